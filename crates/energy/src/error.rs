@@ -1,0 +1,38 @@
+//! The one error type of the crate.
+
+use terrain::{Cell, ClassId};
+
+/// Everything that can go wrong building an energy grid or evaluating the energy model.
+#[derive(Debug, thiserror::Error)]
+pub enum EnergyError {
+    /// Reading the grid file failed (the terrain error names file, line and column).
+    #[error(transparent)]
+    Terrain(#[from] terrain::TerrainError),
+    /// A cost is NaN.
+    #[error("energy cost at cell {cell} is NaN; use inf to mark an impassable cell")]
+    NaNCost {
+        /// The cell.
+        cell: Cell,
+    },
+    /// A cost is negative.
+    #[error("energy cost at cell {cell} is {value} J/m; costs must be >= 0 (inf marks an impassable cell)")]
+    NegativeCost {
+        /// The cell.
+        cell: Cell,
+        /// The cost.
+        value: f64,
+    },
+    /// A robot-model parameter is out of range.
+    #[error("robot model: {field} must be {what}, got {value}")]
+    BadParameter {
+        /// The parameter's name.
+        field: &'static str,
+        /// What is accepted.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The model has no rolling resistance for a class that occurs in the map.
+    #[error("robot model has no rolling resistance for class {0}, which occurs in the map")]
+    UnknownClass(ClassId),
+}

@@ -1,0 +1,23 @@
+//! Energy for terrawatt: what a move between two cells costs, the field robot's physics model,
+//! and the [`EnergyGrid`] (unit-distance cost in J/m per cell) that planners search on.
+//!
+//! - [`move_energy`]: method.md §2. On flat ground `E(a→b) = (e_a + e_b)/2 · d`; with an
+//!   elevation difference `Δh` the move also works against gravity,
+//!   `E = max(0, (e_a + e_b)/2 · ℓ + m·g·Δh)` with `ℓ = √(d² + Δh²)`: moves become directed and
+//!   the clamp at 0 means no regenerative braking.
+//! - [`RobotModel`]: method.md §3, `e_T = m·g·μ_T/η` per terrain class and
+//!   `m·g·(μ_T cos θ + sin θ)·ℓ/η` on a slope.
+//! - [`EnergyGrid`]: J/m per cell, `inf` = impassable; negative and NaN costs are rejected.
+//!
+//! This crate does no search and no estimation; it reads energy grids through the terrain
+//! crate's CSV reader so errors name file, line and column.
+
+mod error;
+mod grid;
+mod model;
+pub mod move_energy;
+
+pub use error::EnergyError;
+pub use grid::{EnergyGrid, parse_energy};
+pub use model::RobotModel;
+pub use move_energy::{STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j};

@@ -1,0 +1,184 @@
+//! The one error type of the crate.
+
+use std::path::PathBuf;
+
+/// What is wrong with one value of a grid file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ValueProblem {
+    /// Not a number at all.
+    NotNumeric,
+    /// `nan`: never a valid cost, class or elevation.
+    NaN,
+    /// `inf` or `-inf` where only finite values make sense (classes, elevations).
+    Infinite,
+    /// Below zero where only non-negative values make sense (classes, energy costs).
+    Negative,
+    /// A class id with a fractional part.
+    NotInteger,
+    /// A class id above [`crate::ClassId::MAX`].
+    TooLarge,
+}
+
+impl std::fmt::Display for ValueProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::NotNumeric => "is not a number",
+            Self::NaN => "is NaN",
+            Self::Infinite => "is infinite (only finite values are accepted here)",
+            Self::Negative => "is negative (only values >= 0 are accepted here)",
+            Self::NotInteger => "is not an integer (class ids are whole numbers)",
+            Self::TooLarge => "is too large for a class id (at most 65535)",
+        })
+    }
+}
+
+/// Everything that can go wrong building or reading a terrain layer.
+#[derive(Debug, thiserror::Error)]
+pub enum TerrainError {
+    /// A file could not be opened or read.
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A grid file holds no rows.
+    #[error("{} is empty: a grid file needs at least one row of values", path.display())]
+    EmptyFile {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A CSV row has a different number of values than the first row.
+    #[error(
+        "{} line {line}: row has {found} values but the first row has {expected}; every row of a grid must have the same length",
+        path.display()
+    )]
+    RaggedRow {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: u64,
+        /// Number of values in the first row.
+        expected: usize,
+        /// Number of values in this row.
+        found: usize,
+    },
+    /// One value of a grid file is not acceptable.
+    #[error("{} line {line}, column {column}: value {value:?} {problem}", path.display())]
+    BadValue {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: u64,
+        /// 1-based column (the value's position in its row).
+        column: usize,
+        /// The text of the value.
+        value: String,
+        /// What is wrong with it.
+        problem: ValueProblem,
+    },
+    /// A CSV file is not valid CSV (e.g. invalid UTF-8).
+    #[error("{} line {line}: malformed CSV: {message}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number (0 if unknown).
+        line: u64,
+        /// What the CSV parser said.
+        message: String,
+    },
+    /// A PNG could not be decoded.
+    #[error("{} is not a readable PNG: {message}", path.display())]
+    Png {
+        /// The file.
+        path: PathBuf,
+        /// What the decoder said.
+        message: String,
+    },
+    /// An RGB PNG was given without a palette, or its colour type is not supported.
+    #[error("{}: {message}", path.display())]
+    PngColour {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong and what is accepted.
+        message: String,
+    },
+    /// A pixel of an RGB class mask has a colour the palette does not list.
+    #[error(
+        "{}: pixel ({x}, {y}) has colour ({}, {}, {}) which the palette does not list ({count} pixels have unlisted colours)",
+        path.display(), rgb[0], rgb[1], rgb[2]
+    )]
+    UnknownColour {
+        /// The PNG.
+        path: PathBuf,
+        /// Column of the first such pixel.
+        x: usize,
+        /// Row of the first such pixel.
+        y: usize,
+        /// Its colour.
+        rgb: [u8; 3],
+        /// How many pixels have colours the palette does not list.
+        count: usize,
+    },
+    /// A palette file is malformed.
+    #[error("palette {} line {line}: {message}", path.display())]
+    Palette {
+        /// The palette file.
+        path: PathBuf,
+        /// 1-based line number (0 if the whole file is at fault).
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// A grid was built with a zero dimension.
+    #[error("a grid must have at least one row and one column, got {width}×{height}")]
+    EmptyGrid {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+    },
+    /// `width × height` overflows.
+    #[error("a {width}×{height} grid is too large")]
+    GridTooLarge {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+    },
+    /// The number of values does not match the dimensions.
+    #[error("a {width}×{height} grid needs {} values, got {found}", width * height)]
+    CellCount {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+        /// Values given.
+        found: usize,
+    },
+    /// Two layers of a map have different shapes.
+    #[error(
+        "the {layer} layer is {}×{} (width×height) but the class map is {}×{}; every layer must cover the same cells",
+        found.0, found.1, expected.0, expected.1
+    )]
+    SizeMismatch {
+        /// Which layer is off (`"elevation"`, `"energy"`, …).
+        layer: &'static str,
+        /// `(width, height)` of the class map.
+        expected: (usize, usize),
+        /// `(width, height)` of the layer.
+        found: (usize, usize),
+    },
+    /// The cell size is not a positive finite number of metres.
+    #[error("cell size must be a positive finite number of metres, got {0}")]
+    BadCellSize(f64),
+    /// An elevation value is not finite (only from in-memory construction; files give `BadValue`).
+    #[error("elevation at cell {cell} is {value}; elevations must be finite metres")]
+    BadElevation {
+        /// The cell.
+        cell: crate::Cell,
+        /// Its value.
+        value: f64,
+    },
+}
