@@ -1,0 +1,77 @@
+//! Search benchmarks (docs/benchmarks.md has the numbers and the command).
+//!
+//! Inputs: `EnergyGrid::random_uniform(n, n, 1.0, 100.0, seed = 1)`, the same grid that
+//! `cargo xtask gen-grid` writes for the SciPy comparison script.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use energy::EnergyGrid;
+use petgraph::visit::EdgeRef;
+use planners::{GridGraph, astar, cost_to_go, dijkstra};
+use terrain::Cell;
+
+fn graph(n: usize) -> GridGraph {
+    let energy = EnergyGrid::random_uniform(n, n, 1.0, 100.0, 1).expect("valid range");
+    GridGraph::new(&energy, 1.0).expect("valid graph")
+}
+
+fn full_field(c: &mut Criterion) {
+    let mut group = c.benchmark_group("cost_to_go");
+    group.sample_size(10);
+    for n in [300usize, 1000] {
+        let g = graph(n);
+        group.throughput(Throughput::Elements((n * n) as u64));
+        group.bench_with_input(BenchmarkId::new("purpose_built", n), &g, |b, g| {
+            b.iter(|| cost_to_go(black_box(g), Cell::new(n / 2, n / 2)).expect("passable goal"));
+        });
+    }
+    let n = 300;
+    let g = graph(n);
+    let goal = g.index_of(Cell::new(n / 2, n / 2)).expect("inside");
+    group.throughput(Throughput::Elements((n * n) as u64));
+    group.bench_with_input(BenchmarkId::new("petgraph_dijkstra", n), &g, |b, g| {
+        b.iter(|| petgraph::algo::dijkstra(black_box(g), goal, None, |e| *e.weight()));
+    });
+    group.finish();
+}
+
+fn single_pair(c: &mut Criterion) {
+    let mut group = c.benchmark_group("single_pair_corner_to_corner");
+    group.sample_size(10);
+    for n in [300usize, 1000] {
+        let g = graph(n);
+        let (s, t) = (Cell::new(0, 0), Cell::new(n - 1, n - 1));
+        group.bench_with_input(BenchmarkId::new("dijkstra", n), &g, |b, g| {
+            b.iter(|| dijkstra(black_box(g), s, t).expect("reachable"));
+        });
+        group.bench_with_input(BenchmarkId::new("astar", n), &g, |b, g| {
+            b.iter(|| astar(black_box(g), s, t).expect("reachable"));
+        });
+    }
+    let n = 300;
+    let g = graph(n);
+    let (s, t) = (0usize, n * n - 1);
+    group.bench_with_input(BenchmarkId::new("petgraph_dijkstra", n), &g, |b, g| {
+        b.iter(|| petgraph::algo::dijkstra(black_box(g), s, Some(t), |e| *e.weight()));
+    });
+    let floor = 1.0;
+    group.bench_with_input(BenchmarkId::new("petgraph_astar", n), &g, |b, g| {
+        b.iter(|| {
+            petgraph::algo::astar(
+                black_box(g),
+                s,
+                |v| v == t,
+                |e| *e.weight(),
+                |v| {
+                    let (dx, dy) = ((n - 1) - v % n, (n - 1) - v / n);
+                    floor * ((2f64.sqrt() - 1.0) * dx.min(dy) as f64 + dx.max(dy) as f64)
+                },
+            )
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, full_field, single_pair);
+criterion_main!(benches);

@@ -1,0 +1,23 @@
+//! Exact search on the 8-connected grid graph of method.md §2, for any cost field in J/m.
+//!
+//! Main types: [`GridGraph`] (implicit: no edge is stored; flat or with the directed gravity
+//! term; no corner cutting; cells with a non-finite cost are never entered), [`Path`] and
+//! [`CostToGo`]. Searches: [`dijkstra`] (single pair, early exit), [`astar`] (admissible,
+//! consistent heuristic: floor cost × octile distance, plus the climb with gravity) and
+//! [`cost_to_go`] (the whole field to a goal). They are the fast path: flat `Vec` storage
+//! indexed by cell, a binary heap, no hashing, ties broken by cell index (deterministic).
+//!
+//! The graph also implements petgraph's visit traits ([`petgraph_visit`]), so
+//! `petgraph::algo::dijkstra` and `astar` run on it without materialising edges; the tests check
+//! that they agree and the benchmarks compare them (docs/benchmarks.md).
+//!
+//! This crate plans on costs it is given; it does not estimate them and reads no files.
+
+mod error;
+mod graph;
+pub mod petgraph_visit;
+mod search;
+
+pub use error::PlanError;
+pub use graph::GridGraph;
+pub use search::{CostToGo, Endpoint, Path, astar, cost_to_go, dijkstra};
