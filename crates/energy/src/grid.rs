@@ -157,7 +157,10 @@ mod tests {
         std::fs::write(&p, "1,2\n3,nan\n").unwrap();
         let e = EnergyGrid::read_csv(&p).unwrap_err();
         assert!(
-            matches!(e, EnergyError::Terrain(TerrainError::BadValue { line: 2, column: 2, problem: ValueProblem::NaN, .. })),
+            matches!(
+                e,
+                EnergyError::Terrain(TerrainError::BadValue { line: 2, column: 2, problem: ValueProblem::NaN, .. })
+            ),
             "{e}"
         );
         assert!(e.to_string().contains("e.csv line 2, column 2"), "{e}");

@@ -3,12 +3,13 @@
 //! Inputs: `EnergyGrid::random_uniform(n, n, 1.0, 100.0, seed = 1)`, the same grid that
 //! `cargo xtask gen-grid` writes for the SciPy comparison script.
 
+#![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use energy::EnergyGrid;
 use petgraph::visit::EdgeRef;
-use planners::{GridGraph, astar, cost_to_go, dijkstra};
+use planners::{FrontierKind, GridGraph, astar, cost_to_go_with, dijkstra};
 use terrain::Cell;
 
 fn graph(n: usize) -> GridGraph {
@@ -22,9 +23,15 @@ fn full_field(c: &mut Criterion) {
     for n in [300usize, 1000] {
         let g = graph(n);
         group.throughput(Throughput::Elements((n * n) as u64));
-        group.bench_with_input(BenchmarkId::new("purpose_built", n), &g, |b, g| {
-            b.iter(|| cost_to_go(black_box(g), Cell::new(n / 2, n / 2)).expect("passable goal"));
-        });
+        for (name, kind) in [
+            ("buckets", FrontierKind::Auto),
+            ("binary_heap", FrontierKind::Binary),
+            ("radix_heap", FrontierKind::Radix),
+        ] {
+            group.bench_with_input(BenchmarkId::new(name, n), &g, |b, g| {
+                b.iter(|| cost_to_go_with(black_box(g), Cell::new(n / 2, n / 2), kind).expect("passable goal"));
+            });
+        }
     }
     let n = 300;
     let g = graph(n);

@@ -1,6 +1,11 @@
 //! The 8-connected grid graph (method.md §2).
+//!
+//! Storage: the cost field (and elevation) is kept with a one-cell border of impassable cells
+//! around it, so that the search's inner loop reaches the eight neighbours of a cell by fixed
+//! index offsets with no bounds checks. "Padded" indices below refer to that storage; the
+//! public API speaks row-major indices of the unpadded grid and [`Cell`]s.
 
-use energy::{EnergyGrid, flat_move_energy_j, slope_move_energy_j};
+use energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j};
 use terrain::{Cell, Grid};
 
 use crate::PlanError;
@@ -8,30 +13,28 @@ use crate::PlanError;
 /// The eight moves `(dx, dy)`: the four straight ones first, then the diagonals.
 pub(crate) const MOVES: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
 
-/// The gravity layer of a graph: elevation per cell and the robot's mass.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Gravity {
-    pub(crate) elevation_m: Vec<f64>,
-    pub(crate) mass_kg: f64,
-}
-
 /// An implicit 8-connected grid graph over a cost field in J/m: no edge is stored.
 ///
 /// A move between neighbours `a → b` has length `d = cell_size_m` (straight) or
 /// `cell_size_m·√2` (diagonal) and costs `(e_a + e_b)/2 · d` on flat ground, or
-/// `max(0, (e_a + e_b)/2 · ℓ + m·g·(h_b − h_a))` with an elevation layer (then moves are
-/// directed). Cells with a non-finite cost are never entered, and a diagonal move is allowed
-/// only when both cells sharing its corner are passable (no corner cutting).
+/// `max(0, (e_a + e_b)/2 · ℓ + m·g·(h_b − h_a))`, `ℓ = √(d² + (h_b − h_a)²)`, with an
+/// elevation layer (then moves are directed). Cells with a non-finite cost are never entered,
+/// and a diagonal move is allowed only when both cells sharing its corner are passable (no
+/// corner cutting).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridGraph {
     width: usize,
     height: usize,
     cell_size_m: f64,
-    costs: Vec<f64>,
-    gravity: Option<Gravity>,
+    /// Costs with an impassable border: `(width + 2) × (height + 2)`.
+    padded_costs: Vec<f64>,
+    /// Elevations with a (never used) zero border, and the robot's mass.
+    gravity: Option<(Vec<f64>, f64)>,
+    min_cost_j_per_m: f64,
+    max_cost_j_per_m: f64,
 }
 
-/// A legal move out of a cell: the neighbour's index and the horizontal length of the move.
+/// A legal move out of a cell: the neighbour's (unpadded) index and the horizontal length.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Move {
     pub(crate) to: usize,
@@ -45,14 +48,19 @@ impl GridGraph {
             return Err(PlanError::BadCellSize(cell_size_m));
         }
         let (width, height) = energy.grid().shape();
-        if u32::try_from(width * height).is_err() || width * height == u32::MAX as usize {
-            return Err(PlanError::TooLarge { cells: width * height });
+        let padded_cells = (width + 2).checked_mul(height + 2);
+        if padded_cells.is_none_or(|n| n >= u32::MAX as usize) {
+            return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
-        Ok(Self { width, height, cell_size_m, costs: energy.as_slice().to_vec(), gravity: None })
+        let padded_costs = pad(energy.grid(), f64::INFINITY);
+        let finite = || energy.as_slice().iter().copied().filter(|c| c.is_finite());
+        let min_cost_j_per_m = finite().reduce(f64::min).unwrap_or(f64::INFINITY);
+        let max_cost_j_per_m = finite().reduce(f64::max).unwrap_or(f64::INFINITY);
+        Ok(Self { width, height, cell_size_m, padded_costs, gravity: None, min_cost_j_per_m, max_cost_j_per_m })
     }
 
     /// Adds the gravity term: `elevation_m` (same shape as the cost field, finite metres) and
-    /// the robot's mass. Moves become directed.
+    /// the robot's mass in kg. Moves become directed.
     pub fn with_elevation(mut self, elevation_m: &Grid<f64>, mass_kg: f64) -> Result<Self, PlanError> {
         if elevation_m.shape() != (self.width, self.height) {
             return Err(PlanError::ElevationShape { expected: (self.width, self.height), found: elevation_m.shape() });
@@ -63,7 +71,7 @@ impl GridGraph {
         if !(mass_kg.is_finite() && mass_kg >= 0.0) {
             return Err(PlanError::BadMass(mass_kg));
         }
-        self.gravity = Some(Gravity { elevation_m: elevation_m.as_slice().to_vec(), mass_kg });
+        self.gravity = Some((pad(elevation_m, 0.0), mass_kg));
         Ok(self)
     }
 
@@ -79,7 +87,7 @@ impl GridGraph {
 
     /// Number of cells.
     pub fn cell_count(&self) -> usize {
-        self.costs.len()
+        self.width * self.height
     }
 
     /// Side of a cell, metres.
@@ -92,9 +100,20 @@ impl GridGraph {
         self.gravity.is_some()
     }
 
-    /// The cost field, J/m, row-major.
-    pub fn costs_j_per_m(&self) -> &[f64] {
-        &self.costs
+    /// The smallest finite cost per metre of the field (`inf` if no cell is passable): the
+    /// floor of A*'s heuristic.
+    pub fn min_cost_j_per_m(&self) -> f64 {
+        self.min_cost_j_per_m
+    }
+
+    /// The largest finite cost per metre of the field (`inf` if no cell is passable).
+    pub fn max_cost_j_per_m(&self) -> f64 {
+        self.max_cost_j_per_m
+    }
+
+    /// The cost of `cell` in J/m, or `None` outside the grid.
+    pub fn cost_j_per_m(&self, cell: Cell) -> Option<f64> {
+        self.index_of(cell).map(|i| self.padded_costs[self.padded(i)])
     }
 
     /// Row-major index of a cell, or `None` outside the grid.
@@ -109,23 +128,49 @@ impl GridGraph {
 
     /// Whether `cell` is inside the grid with a finite cost.
     pub fn is_passable(&self, cell: Cell) -> bool {
-        self.index_of(cell).is_some_and(|i| self.costs[i].is_finite())
+        self.cost_j_per_m(cell).is_some_and(f64::is_finite)
+    }
+
+    /// Row stride of the padded storage.
+    #[inline]
+    pub(crate) fn stride(&self) -> usize {
+        self.width + 2
+    }
+
+    /// Padded index of an unpadded row-major index.
+    #[inline]
+    pub(crate) fn padded(&self, index: usize) -> usize {
+        index + self.stride() + 1 + 2 * (index / self.width)
+    }
+
+    /// Unpadded row-major index of a padded index inside the grid.
+    #[inline]
+    pub(crate) fn unpadded(&self, padded: usize) -> usize {
+        let stride = self.stride();
+        (padded / stride - 1) * self.width + (padded % stride - 1)
+    }
+
+    /// The padded cost storage.
+    #[inline]
+    pub(crate) fn padded_costs(&self) -> &[f64] {
+        &self.padded_costs
+    }
+
+    /// The padded elevation storage and the mass, if the graph has gravity.
+    #[inline]
+    pub(crate) fn padded_gravity(&self) -> Option<(&[f64], f64)> {
+        self.gravity.as_ref().map(|(h, m)| (h.as_slice(), *m))
     }
 
     #[inline]
     pub(crate) fn passable_index(&self, index: usize) -> bool {
-        self.costs[index].is_finite()
+        self.padded_costs[self.padded(index)].is_finite()
     }
 
-    /// The `k`-th move (`k < 8`, order of [`MOVES`]) out of `from`, if it is legal.
-    #[inline]
+    /// The `k`-th move (`k < 8`, order of [`MOVES`]) out of the cell with row-major index
+    /// `from`, if it is legal. (The search does not use this; it walks the padded storage.)
     pub(crate) fn step(&self, from: usize, k: usize) -> Option<Move> {
-        self.step_at(from % self.width, from / self.width, k)
-    }
-
-    /// [`Self::step`] with the source's column and row already known.
-    #[inline]
-    pub(crate) fn step_at(&self, x: usize, y: usize, k: usize) -> Option<Move> {
+        let (x, y) = (from % self.width, from / self.width);
         let (dx, dy) = MOVES[k];
         let nx = x.checked_add_signed(dx).filter(|&v| v < self.width)?;
         let ny = y.checked_add_signed(dy).filter(|&v| v < self.height)?;
@@ -143,19 +188,20 @@ impl GridGraph {
         Some(Move { to, length_m: self.cell_size_m })
     }
 
-    /// Energy in J of the move `from → to` of horizontal length `length_m` (assumed legal).
+    /// Energy in J of the move `from → to` (padded indices) of horizontal length `length_m`,
+    /// assumed legal.
     #[inline]
-    pub(crate) fn energy_index_j(&self, from: usize, to: usize, length_m: f64) -> f64 {
+    pub(crate) fn energy_padded_j(&self, from: usize, to: usize, length_m: f64) -> f64 {
+        let c = &self.padded_costs;
         match &self.gravity {
-            None => flat_move_energy_j(self.costs[from], self.costs[to], length_m),
-            Some(g) => slope_move_energy_j(
-                self.costs[from],
-                self.costs[to],
-                length_m,
-                g.elevation_m[to] - g.elevation_m[from],
-                g.mass_kg,
-            ),
+            None => flat_move_energy_j(c[from], c[to], length_m),
+            Some((h, m)) => slope_move_energy_j(c[from], c[to], length_m, h[to] - h[from], *m),
         }
+    }
+
+    /// Energy in J of the move `from → to` (row-major indices), assumed legal.
+    pub(crate) fn energy_index_j(&self, from: usize, to: usize, length_m: f64) -> f64 {
+        self.energy_padded_j(self.padded(from), self.padded(to), length_m)
     }
 
     /// The legal move `from → to` as (energy J, horizontal length m), or why it is not legal.
@@ -163,15 +209,14 @@ impl GridGraph {
         let illegal = |reason: &'static str| PlanError::IllegalMove { from, to, reason };
         let a = self.index_of(from).ok_or(illegal("it starts outside the grid"))?;
         self.index_of(to).ok_or(illegal("it ends outside the grid"))?;
-        if !from.is_8_adjacent(to) {
-            return Err(illegal("the cells are not 8-adjacent"));
-        }
         if !self.passable_index(a) {
             return Err(illegal("it starts on an impassable cell"));
         }
         let k = MOVES
             .iter()
-            .position(|&(dx, dy)| from.x.checked_add_signed(dx) == Some(to.x) && from.y.checked_add_signed(dy) == Some(to.y))
+            .position(|&(dx, dy)| {
+                from.x.checked_add_signed(dx) == Some(to.x) && from.y.checked_add_signed(dy) == Some(to.y)
+            })
             .ok_or(illegal("the cells are not 8-adjacent"))?;
         let m = self.step(a, k).ok_or(if self.is_passable(to) {
             illegal("it cuts the corner of an impassable cell")
@@ -199,23 +244,34 @@ impl GridGraph {
         Ok((energy_j, length_m))
     }
 
-    /// A lower bound on the cost from `from` to `to` that A* may use (consistent):
-    /// the smallest cost per metre times the octile distance, plus with gravity the climb
-    /// `m·g·(h_to − h_from)`, clamped at 0.
+    /// A consistent lower bound on the cost from `from` to `to` (padded indices): the floor
+    /// cost per metre times the octile distance, plus with gravity the climb `m·g·(h_to −
+    /// h_from)`, clamped at 0. Every move costs at least `floor·d + m·g·Δh` (as `ℓ ≥ d`), so the
+    /// sum over any path is at least this, and the bound changes by at most one move's cost
+    /// between neighbours.
     #[inline]
-    pub(crate) fn lower_bound_j(&self, floor_j_per_m: f64, from: usize, to: usize) -> f64 {
-        let (fx, fy) = (from % self.width, from / self.width);
-        let (tx, ty) = (to % self.width, to / self.width);
-        let (dx, dy) = (fx.abs_diff(tx), fy.abs_diff(ty));
+    pub(crate) fn lower_bound_padded_j(&self, from: usize, to: usize) -> f64 {
+        let stride = self.stride();
+        let dx = (from % stride).abs_diff(to % stride);
+        let dy = (from / stride).abs_diff(to / stride);
         let (lo, hi) = (dx.min(dy), dx.max(dy));
         #[allow(clippy::cast_precision_loss, reason = "grid dimensions are far below 2^52")]
         let octile_m = self.cell_size_m * ((std::f64::consts::SQRT_2 - 1.0) * lo as f64 + hi as f64);
-        let flat = floor_j_per_m * octile_m;
+        let flat = self.min_cost_j_per_m * octile_m;
         match &self.gravity {
             None => flat,
-            Some(g) => (flat + g.mass_kg * energy::STANDARD_GRAVITY_M_PER_S2 * (g.elevation_m[to] - g.elevation_m[from]))
-                .max(0.0),
+            Some((h, m)) => (flat + m * STANDARD_GRAVITY_M_PER_S2 * (h[to] - h[from])).max(0.0),
         }
     }
 }
 
+/// `grid` with a one-cell border of `fill` around it, row-major.
+fn pad(grid: &Grid<f64>, fill: f64) -> Vec<f64> {
+    let (w, h) = grid.shape();
+    let stride = w + 2;
+    let mut out = vec![fill; stride * (h + 2)];
+    for y in 0..h {
+        out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w].copy_from_slice(grid.row(y));
+    }
+    out
+}

@@ -5,7 +5,7 @@
 //! [`CostToGo`]. Searches: [`dijkstra`] (single pair, early exit), [`astar`] (admissible,
 //! consistent heuristic: floor cost × octile distance, plus the climb with gravity) and
 //! [`cost_to_go`] (the whole field to a goal). They are the fast path: flat `Vec` storage
-//! indexed by cell, a binary heap, no hashing, ties broken by cell index (deterministic).
+//! indexed by cell, a radix heap, no hashing, deterministic.
 //!
 //! The graph also implements petgraph's visit traits ([`petgraph_visit`]), so
 //! `petgraph::algo::dijkstra` and `astar` run on it without materialising edges; the tests check
@@ -14,10 +14,12 @@
 //! This crate plans on costs it is given; it does not estimate them and reads no files.
 
 mod error;
+mod frontier;
 mod graph;
 pub mod petgraph_visit;
+mod radix_heap;
 mod search;
 
 pub use error::PlanError;
 pub use graph::GridGraph;
-pub use search::{CostToGo, Endpoint, Path, astar, cost_to_go, dijkstra};
+pub use search::{CostToGo, Endpoint, FrontierKind, Path, astar, cost_to_go, cost_to_go_with, dijkstra, dijkstra_with};

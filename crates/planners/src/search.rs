@@ -1,13 +1,11 @@
-//! The purpose-built exact search: flat `Vec` storage indexed by cell, a binary heap keyed by
-//! the bits of non-negative `f64` costs (whose order is the numeric order), no hashing.
-//!
-//! Ties are broken by cell index, so every search is deterministic.
+//! The purpose-built exact search: flat `Vec` storage indexed by (padded) cell, neighbours by
+//! fixed offsets, a radix heap keyed by the bits of non-negative `f64` costs (whose integer
+//! order is the numeric order), no hashing. Every search is deterministic.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
+use energy::{flat_move_energy_j, slope_move_energy_j};
 use terrain::Cell;
 
+use crate::frontier::{Binary, Buckets, Frontier, Radix};
 use crate::{GridGraph, PlanError};
 
 /// Which end of a query a cell is.
@@ -83,38 +81,36 @@ impl CostToGo {
     }
 }
 
-/// A search's result: tentative costs and the predecessor (forward) or successor (reverse)
-/// of every reached cell.
+/// A search's result over the padded storage: tentative costs and the predecessor (forward)
+/// or successor (reverse) of every reached cell.
 struct Field {
     cost_j: Vec<f64>,
     link: Vec<u32>,
 }
 
-/// Non-negative `f64` as a key whose integer order is the numeric order (`-0.0` folded to `+0.0`).
-#[inline]
-fn key(cost_j: f64) -> u64 {
-    (cost_j + 0.0).to_bits()
-}
-
-/// Best-first search from `source`. `REVERSE` relaxes edges backwards (cost to reach `source`),
-/// `ASTAR` adds the lower bound to `target` to the heap key. Stops when `target` is settled.
-fn search<const REVERSE: bool, const ASTAR: bool>(
+/// Best-first search from padded index `source` over the padded storage. `REVERSE` relaxes
+/// edges backwards (the cost *to* `source`); `ASTAR` adds the lower bound to `target` to the
+/// key. Stops when `target` is settled. `weight(a, b, d)` is the energy of the move `a → b`.
+fn search<const REVERSE: bool, const ASTAR: bool, F: Frontier>(
     graph: &GridGraph,
     source: usize,
     target: Option<usize>,
-    floor_j_per_m: f64,
+    mut heap: F,
+    weight: impl Fn(usize, usize, f64) -> f64,
 ) -> Field {
-    let n = graph.cell_count();
-    let width = graph.width();
+    let costs = graph.padded_costs();
+    let n = costs.len();
+    let stride = graph.stride();
+    let straight_m = graph.cell_size_m();
+    let diagonal_m = straight_m * std::f64::consts::SQRT_2;
     let mut cost_j = vec![f64::INFINITY; n];
     let mut link = vec![NONE; n];
     let mut closed = vec![false; n];
-    let mut heap = BinaryHeap::with_capacity(1024);
-    cost_j[source] = 0.0;
-    #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks cell_count < u32::MAX")]
-    heap.push(Reverse((key(0.0), source as u32)));
     let goal = target.unwrap_or(source);
-    while let Some(Reverse((_, u))) = heap.pop() {
+    cost_j[source] = 0.0;
+    #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
+    heap.push(0.0, source as u32);
+    while let Some(u) = heap.pop() {
         let u = u as usize;
         if closed[u] {
             continue;
@@ -124,31 +120,116 @@ fn search<const REVERSE: bool, const ASTAR: bool>(
             break;
         }
         let g_u = cost_j[u];
-        let (x, y) = (u % width, u / width);
-        for k in 0..8 {
-            let Some(m) = graph.step_at(x, y, k) else { continue };
-            let v = m.to;
-            if closed[v] {
-                continue;
-            }
-            let w = if REVERSE {
-                graph.energy_index_j(v, u, m.length_m)
-            } else {
-                graph.energy_index_j(u, v, m.length_m)
-            };
-            let g_v = g_u + w;
-            if g_v < cost_j[v] {
-                cost_j[v] = g_v;
-                #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks cell_count < u32::MAX")]
-                {
-                    link[v] = u as u32;
-                    let f = if ASTAR { g_v + graph.lower_bound_j(floor_j_per_m, v, goal) } else { g_v };
-                    heap.push(Reverse((key(f), v as u32)));
+        // A macro rather than a closure so the relaxation is always inlined.
+        macro_rules! relax {
+            ($v:expr, $length_m:expr) => {{
+                let v: usize = $v;
+                // Dijkstra never improves a settled cell (weights are >= 0 and a settled cost is
+                // <= g_u); A* must not reopen one, or floating-point rounding could re-link it.
+                if !(ASTAR && closed[v]) {
+                    let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
+                    let g_v = g_u + w;
+                    if g_v < cost_j[v] {
+                        cost_j[v] = g_v;
+                        #[allow(
+                            clippy::cast_possible_truncation,
+                            reason = "GridGraph::new checks the padded size < u32::MAX"
+                        )]
+                        {
+                            link[v] = u as u32;
+                            let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
+                            heap.push(f, v as u32);
+                        }
+                    }
                 }
-            }
+            }};
+        }
+        let (east, west, south, north) = (u + 1, u - 1, u + stride, u - stride);
+        let (e, w, s, nn) =
+            (costs[east].is_finite(), costs[west].is_finite(), costs[south].is_finite(), costs[north].is_finite());
+        if e {
+            relax!(east, straight_m);
+        }
+        if w {
+            relax!(west, straight_m);
+        }
+        if s {
+            relax!(south, straight_m);
+        }
+        if nn {
+            relax!(north, straight_m);
+        }
+        // Diagonals only where both corner-sharing cells are passable (no corner cutting).
+        if e && s && costs[south + 1].is_finite() {
+            relax!(south + 1, diagonal_m);
+        }
+        if e && nn && costs[north + 1].is_finite() {
+            relax!(north + 1, diagonal_m);
+        }
+        if w && s && costs[south - 1].is_finite() {
+            relax!(south - 1, diagonal_m);
+        }
+        if w && nn && costs[north - 1].is_finite() {
+            relax!(north - 1, diagonal_m);
         }
     }
     Field { cost_j, link }
+}
+
+/// Which priority queue a search runs on. Every choice gives the same costs (the tests check
+/// they agree bit for bit); they differ in speed (docs/benchmarks.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrontierKind {
+    /// Dinitz/Dial buckets of width `<=` the smallest edge weight where they apply (Dijkstra
+    /// on a flat graph whose costs are positive and within a bounded ratio), else a binary heap.
+    #[default]
+    Auto,
+    /// Always a binary heap.
+    Binary,
+    /// A radix heap where the keys are monotone (Dijkstra), else a binary heap.
+    Radix,
+}
+
+/// Runs [`search`] with the graph's move energy, monomorphised for flat and sloped graphs and
+/// for the frontier.
+fn run<const REVERSE: bool, const ASTAR: bool>(
+    graph: &GridGraph,
+    source: usize,
+    target: Option<usize>,
+    kind: FrontierKind,
+) -> Field {
+    let c = graph.padded_costs();
+    match graph.padded_gravity() {
+        None => {
+            let flat = |a: usize, b: usize, d: f64| flat_move_energy_j(c[a], c[b], d);
+            let s = graph.cell_size_m();
+            let buckets = (!ASTAR && kind == FrontierKind::Auto)
+                .then(|| {
+                    Buckets::new(
+                        graph.min_cost_j_per_m() * s,
+                        graph.max_cost_j_per_m() * s * std::f64::consts::SQRT_2,
+                        graph.cell_count(),
+                    )
+                })
+                .flatten();
+            match (buckets, kind) {
+                (Some(b), _) => search::<REVERSE, ASTAR, _>(graph, source, target, b, flat),
+                (None, FrontierKind::Radix) if !ASTAR => {
+                    search::<REVERSE, ASTAR, _>(graph, source, target, Radix::new(), flat)
+                }
+                (None, _) => search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), flat),
+            }
+        }
+        Some((h, m)) => {
+            let slope = |a: usize, b: usize, d: f64| slope_move_energy_j(c[a], c[b], d, h[b] - h[a], m);
+            match kind {
+                FrontierKind::Radix if !ASTAR => {
+                    search::<REVERSE, ASTAR, _>(graph, source, target, Radix::new(), slope)
+                }
+                _ => search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), slope),
+            }
+        }
+    }
 }
 
 fn check_endpoint(graph: &GridGraph, cell: Cell, which: Endpoint) -> Result<usize, PlanError> {
@@ -169,7 +250,14 @@ fn finish_path(graph: &GridGraph, cells: Vec<Cell>) -> Result<Path, PlanError> {
     Ok(Path { cells, cost_j, length_m })
 }
 
-fn forward_path(graph: &GridGraph, field: &Field, start: Cell, goal: Cell, s: usize, t: usize) -> Result<Path, PlanError> {
+fn forward_path(
+    graph: &GridGraph,
+    field: &Field,
+    start: Cell,
+    goal: Cell,
+    s: usize,
+    t: usize,
+) -> Result<Path, PlanError> {
     if !field.cost_j[t].is_finite() {
         return Err(PlanError::Unreachable { start, goal });
     }
@@ -179,16 +267,21 @@ fn forward_path(graph: &GridGraph, field: &Field, start: Cell, goal: Cell, s: us
         i = field.link[i] as usize;
         rev.push(i);
     }
-    let cells = rev.into_iter().rev().map(|i| graph.cell_at(i)).collect();
+    let cells = rev.into_iter().rev().map(|p| graph.cell_at(graph.unpadded(p))).collect();
     finish_path(graph, cells)
 }
 
 /// Optimal path from `start` to `goal` by Dijkstra's algorithm, stopping as soon as the goal is
 /// settled.
 pub fn dijkstra(graph: &GridGraph, start: Cell, goal: Cell) -> Result<Path, PlanError> {
-    let s = check_endpoint(graph, start, Endpoint::Start)?;
-    let t = check_endpoint(graph, goal, Endpoint::Goal)?;
-    let field = search::<false, false>(graph, s, Some(t), 0.0);
+    dijkstra_with(graph, start, goal, FrontierKind::Auto)
+}
+
+/// [`dijkstra`] on a chosen priority queue.
+pub fn dijkstra_with(graph: &GridGraph, start: Cell, goal: Cell, kind: FrontierKind) -> Result<Path, PlanError> {
+    let s = graph.padded(check_endpoint(graph, start, Endpoint::Start)?);
+    let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
+    let field = run::<false, false>(graph, s, Some(t), kind);
     forward_path(graph, &field, start, goal, s, t)
 }
 
@@ -196,18 +289,93 @@ pub fn dijkstra(graph: &GridGraph, start: Cell, goal: Cell) -> Result<Path, Plan
 /// metre on the map times the octile distance (plus, with gravity, the climb `m·g·Δh`, clamped
 /// at 0). Same cost as [`dijkstra`]; fewer cells expanded when costs vary little.
 pub fn astar(graph: &GridGraph, start: Cell, goal: Cell) -> Result<Path, PlanError> {
-    let s = check_endpoint(graph, start, Endpoint::Start)?;
-    let t = check_endpoint(graph, goal, Endpoint::Goal)?;
-    let floor = graph.costs_j_per_m().iter().copied().filter(|c| c.is_finite()).fold(f64::INFINITY, f64::min);
-    let field = search::<false, true>(graph, s, Some(t), floor);
+    let s = graph.padded(check_endpoint(graph, start, Endpoint::Start)?);
+    let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
+    let field = run::<false, true>(graph, s, Some(t), FrontierKind::Auto);
     forward_path(graph, &field, start, goal, s, t)
 }
 
 /// The optimal cost from every cell to `goal` (one reverse Dijkstra over the whole graph; with
 /// gravity the edges are walked backwards so the field is the cost *to* the goal).
 pub fn cost_to_go(graph: &GridGraph, goal: Cell) -> Result<CostToGo, PlanError> {
-    let t = check_endpoint(graph, goal, Endpoint::Goal)?;
-    let Field { cost_j, link } = search::<true, false>(graph, t, None, 0.0);
-    Ok(CostToGo { goal, width: graph.width(), cost_j, next: link })
+    cost_to_go_with(graph, goal, FrontierKind::Auto)
 }
 
+/// [`cost_to_go`] on a chosen priority queue.
+pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Result<CostToGo, PlanError> {
+    let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
+    let field = run::<true, false>(graph, t, None, kind);
+    let n = graph.cell_count();
+    let mut cost_j = Vec::with_capacity(n);
+    let mut next = Vec::with_capacity(n);
+    for i in 0..n {
+        let p = graph.padded(i);
+        cost_j.push(field.cost_j[p]);
+        #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
+        next.push(match field.link[p] {
+            NONE => NONE,
+            l => graph.unpadded(l as usize) as u32,
+        });
+    }
+    Ok(CostToGo { goal, width: graph.width(), cost_j, next })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use energy::EnergyGrid;
+    use proptest::prelude::*;
+    use terrain::Grid;
+
+    fn graph(w: usize, h: usize, costs: Vec<f64>, gravity: Option<Vec<f64>>) -> GridGraph {
+        let g = GridGraph::new(&EnergyGrid::new(Grid::from_vec(w, h, costs).unwrap()).unwrap(), 0.7).unwrap();
+        match gravity {
+            None => g,
+            Some(e) => g.with_elevation(&Grid::from_vec(w, h, e).unwrap(), 3.0).unwrap(),
+        }
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    proptest! {
+        /// Every frontier computes the same floating-point fixpoint: bit-identical fields.
+        #[test]
+        fn frontiers_agree_bit_for_bit(
+            (w, h, costs, elevation, goal) in (1usize..14, 1usize..14).prop_flat_map(|(w, h)| (
+                Just(w), Just(h),
+                proptest::collection::vec(prop_oneof![1 => Just(f64::INFINITY), 6 => 0.5f64..100.0], w * h),
+                proptest::option::of(proptest::collection::vec(-2.0f64..2.0, w * h)),
+                0..w * h,
+            ))
+        ) {
+            let g = graph(w, h, costs, elevation);
+            let goal = g.cell_at(goal);
+            prop_assume!(g.is_passable(goal));
+            let fields: Vec<_> = [FrontierKind::Auto, FrontierKind::Binary, FrontierKind::Radix]
+                .into_iter()
+                .map(|k| cost_to_go_with(&g, goal, k).unwrap())
+                .collect();
+            for f in &fields[1..] {
+                prop_assert_eq!(bits(f.as_slice()), bits(fields[0].as_slice()));
+            }
+            for start in (0..w * h).map(|i| g.cell_at(i)).filter(|&c| g.is_passable(c)).take(5) {
+                let paths: Vec<_> = [FrontierKind::Auto, FrontierKind::Binary, FrontierKind::Radix]
+                    .into_iter()
+                    .map(|k| dijkstra_with(&g, start, goal, k).map(|p| p.cost_j.to_bits()).ok())
+                    .collect();
+                prop_assert_eq!(paths[0], paths[1]);
+                prop_assert_eq!(paths[0], paths[2]);
+            }
+        }
+    }
+
+    #[test]
+    fn buckets_apply_only_where_exact() {
+        assert!(Buckets::new(1.0, 141.0, 1_000_000).is_some());
+        assert!(Buckets::new(0.0, 141.0, 100).is_none(), "zero-weight edges need a heap");
+        assert!(Buckets::new(1e-6, 100.0, 100).is_none(), "too many buckets");
+        assert!(Buckets::new(1.0, 100.0, 100_000_000).is_none(), "bucket index would lose exactness");
+    }
+}

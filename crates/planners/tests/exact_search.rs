@@ -2,6 +2,8 @@
 //! here from method.md §2 (not from the crate's move rule), petgraph's algorithms on the
 //! implicit grid, and hand-computed slope cases.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+
 use energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2};
 use petgraph::visit::EdgeRef;
 use planners::{Endpoint, GridGraph, PlanError, astar, cost_to_go, dijkstra};
@@ -112,7 +114,7 @@ impl World {
 
 fn close(a: f64, b: f64) -> bool {
     if a.is_infinite() || b.is_infinite() {
-        return a == b;
+        return a.to_bits() == b.to_bits();
     }
     (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
 }
@@ -173,7 +175,9 @@ fn check_query(w: &World, start: Cell, goal: Cell) -> Result<(), TestCaseError> 
             Err(PlanError::Impassable { which: Endpoint::Goal, .. }) => {
                 prop_assert!(w.passable(start.x, start.y) && !w.passable(goal.x, goal.y));
             }
-            Err(PlanError::Unreachable { .. }) => prop_assert!(truth.is_infinite(), "{name}: unreachable but BF {truth}"),
+            Err(PlanError::Unreachable { .. }) => {
+                prop_assert!(truth.is_infinite(), "{name}: unreachable but BF {truth}")
+            }
             Err(e) => return Err(TestCaseError::fail(format!("{name}: unexpected error {e}"))),
         }
     }
@@ -234,8 +238,8 @@ proptest! {
             .map(|e| (e.source(), e.target(), *e.weight()))
             .collect();
         let mut spec = w.edges();
-        mine.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
-        spec.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        mine.sort_by_key(|e| (e.0, e.1));
+        spec.sort_by_key(|e| (e.0, e.1));
         prop_assert_eq!(mine.len(), spec.len());
         for (a, b) in mine.iter().zip(&spec) {
             prop_assert!(a.0 == b.0 && a.1 == b.1 && close(a.2, b.2), "{a:?} vs {b:?}");

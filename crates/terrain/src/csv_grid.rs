@@ -11,10 +11,7 @@ use std::path::Path;
 use crate::{ClassId, Grid, TerrainError, ValueProblem};
 
 /// Reads a CSV grid from `path`, parsing every value with `parse`.
-pub fn read_csv_grid<T>(
-    path: &Path,
-    parse: impl Fn(&str) -> Result<T, ValueProblem>,
-) -> Result<Grid<T>, TerrainError> {
+pub fn read_csv_grid<T>(path: &Path, parse: impl Fn(&str) -> Result<T, ValueProblem>) -> Result<Grid<T>, TerrainError> {
     let file = std::fs::File::open(path).map_err(|source| TerrainError::Io { path: path.to_owned(), source })?;
     read_csv_grid_from(std::io::BufReader::new(file), path, parse)
 }

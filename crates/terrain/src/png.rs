@@ -68,11 +68,10 @@ impl Palette {
     /// Reads a palette CSV file (header `class,r,g,b`, optional `name`).
     pub fn read(path: &Path) -> Result<Self, TerrainError> {
         let bad = |line: u64, message: String| TerrainError::Palette { path: path.to_owned(), line, message };
-        let mut rdr = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .comment(Some(b'#'))
-            .from_path(path)
-            .map_err(|e| match e.into_kind() {
+        let mut rdr =
+            csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_path(path).map_err(|e| match e
+                .into_kind()
+            {
                 csv::ErrorKind::Io(source) => TerrainError::Io { path: path.to_owned(), source },
                 other => bad(0, format!("{other:?}")),
             })?;
@@ -225,10 +224,7 @@ mod tests {
     fn unknown_colour_names_pixel() {
         let img = image::RgbImage::from_raw(2, 2, vec![0, 128, 0, 0, 128, 0, 0, 128, 0, 9, 9, 9]).unwrap();
         let e = decode_class_png(&png_bytes(img.into()), Path::new("m.png"), Some(&palette())).unwrap_err();
-        assert!(
-            matches!(e, TerrainError::UnknownColour { x: 1, y: 1, rgb: [9, 9, 9], count: 1, .. }),
-            "{e}"
-        );
+        assert!(matches!(e, TerrainError::UnknownColour { x: 1, y: 1, rgb: [9, 9, 9], count: 1, .. }), "{e}");
     }
 
     #[test]
