@@ -1,0 +1,43 @@
+//! `terrawatt`, the command-line program: argument parsing, reading and writing files, and
+//! nothing else. The work is done by the library crates (`terrain`, `energy`, `planners`).
+//!
+//! Every command exits 0 on success and 1 with a one-paragraph error on stderr on bad input
+//! (clap's usage errors exit 2). Output files are written to a temporary file beside the
+//! destination and renamed into place, so a failed run never leaves a partial file.
+
+#![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
+
+mod output;
+mod plan;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Energy-efficient navigation for ground robots on segmented terrain maps.
+#[derive(Debug, Parser)]
+#[command(name = "terrawatt", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Optimal (minimum-energy) path on an energy grid; prints JSON {cost_j, length_m, cells}.
+    Plan(plan::PlanArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Plan(args) => plan::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,112 @@
+//! `terrawatt plan`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use energy::EnergyGrid;
+use planners::GridGraph;
+use serde::Serialize;
+use terrain::Cell;
+
+use crate::output;
+
+/// Arguments of `terrawatt plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Energy grid: headerless CSV of J/m per cell, `inf` = impassable.
+    #[arg(long, value_name = "E.csv")]
+    energy: PathBuf,
+    /// Start cell as X,Y (column, row; row 0 at the top).
+    #[arg(long, value_name = "X,Y", value_parser = parse_cell)]
+    from: Cell,
+    /// Goal cell as X,Y.
+    #[arg(long, value_name = "X,Y", value_parser = parse_cell)]
+    to: Cell,
+    /// Side of a cell in metres.
+    #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
+    cell_size: f64,
+    /// Also write the path as CSV with header `x,y`.
+    #[arg(long, value_name = "path.csv")]
+    out: Option<PathBuf>,
+    /// Elevation grid (headerless CSV, metres) for the gravity term; moves become directed.
+    #[arg(long, value_name = "H.csv", requires = "mass_kg")]
+    elevation: Option<PathBuf>,
+    /// Robot mass in kg for the gravity term (with --elevation).
+    #[arg(long, value_name = "M", requires = "elevation", allow_negative_numbers = true)]
+    mass_kg: Option<f64>,
+    /// Exact search algorithm (both give the optimal cost).
+    #[arg(long, value_enum, default_value_t = Algorithm::Dijkstra)]
+    algorithm: Algorithm,
+}
+
+/// The exact search to run.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Algorithm {
+    /// Dijkstra's algorithm with early exit.
+    Dijkstra,
+    /// A* with the floor-cost × octile-distance heuristic.
+    Astar,
+}
+
+/// Parses `X,Y` into a cell.
+fn parse_cell(text: &str) -> Result<Cell, String> {
+    let bad = || format!("expected X,Y with non-negative whole numbers (column,row), got {text:?}");
+    let (x, y) = text.split_once(',').ok_or_else(bad)?;
+    let x = x.trim().parse::<usize>().map_err(|_| bad())?;
+    let y = y.trim().parse::<usize>().map_err(|_| bad())?;
+    Ok(Cell::new(x, y))
+}
+
+#[derive(Serialize)]
+struct PlanJson {
+    cost_j: f64,
+    length_m: f64,
+    cells: Vec<Cell>,
+}
+
+/// Runs `terrawatt plan`.
+pub fn run(args: &PlanArgs) -> Result<()> {
+    if !(args.cell_size.is_finite() && args.cell_size > 0.0) {
+        bail!("--cell-size must be a positive number of metres, got {}", args.cell_size);
+    }
+    let energy = EnergyGrid::read_csv(&args.energy).context("reading the energy grid (--energy)")?;
+    let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
+    if let (Some(path), Some(mass_kg)) = (&args.elevation, args.mass_kg) {
+        let elevation = terrain::read_elevation_csv(path).context("reading the elevation grid (--elevation)")?;
+        graph = graph
+            .with_elevation(&elevation, mass_kg)
+            .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;
+    }
+    let path = match args.algorithm {
+        Algorithm::Dijkstra => planners::dijkstra(&graph, args.from, args.to),
+        Algorithm::Astar => planners::astar(&graph, args.from, args.to),
+    }
+    .with_context(|| format!("planning on {}", args.energy.display()))?;
+    if let Some(out) = &args.out {
+        #[derive(Serialize)]
+        struct Row {
+            x: usize,
+            y: usize,
+        }
+        output::write_csv(out, path.cells.iter().map(|c| Row { x: c.x, y: c.y }))
+            .with_context(|| format!("writing the path (--out {})", out.display()))?;
+    }
+    let json = PlanJson { cost_j: path.cost_j, length_m: path.length_m, cells: path.cells };
+    println!("{}", serde_json::to_string(&json)?);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_parse() {
+        assert_eq!(parse_cell("3,4"), Ok(Cell::new(3, 4)));
+        assert_eq!(parse_cell(" 3 , 4 "), Ok(Cell::new(3, 4)));
+        for bad in ["3", "3,", "-1,2", "1.5,2", "a,b", "1,2,3"] {
+            assert!(parse_cell(bad).is_err(), "{bad:?}");
+        }
+    }
+}
