@@ -80,5 +80,32 @@ fn single_pair(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_field, single_pair);
+/// Where A* pays: uniform costs (the heuristic is exact up to the octile metric), and the
+/// gravity case, whose Dijkstra cannot use buckets.
+fn special_cases(c: &mut Criterion) {
+    let mut group = c.benchmark_group("special_cases");
+    group.sample_size(10);
+    let n = 1000;
+    let uniform = GridGraph::new(&EnergyGrid::uniform(n, n, 50.0).expect("valid"), 1.0).expect("valid graph");
+    let (s, t) = (Cell::new(0, 0), Cell::new(n - 1, n - 1));
+    group.bench_function("uniform_1000/dijkstra", |b| {
+        b.iter(|| dijkstra(black_box(&uniform), s, t).expect("reachable"))
+    });
+    group.bench_function("uniform_1000/astar", |b| b.iter(|| astar(black_box(&uniform), s, t).expect("reachable")));
+    let hills = terrain::Grid::from_vec(
+        n,
+        n,
+        (0..n * n).map(|i| 5.0 * ((i % n) as f64 / 50.0).sin() * ((i / n) as f64 / 70.0).cos()).collect(),
+    )
+    .expect("valid shape");
+    let sloped = graph(n).with_elevation(&hills, 20.0).expect("valid elevation");
+    for (name, kind) in [("radix_heap", FrontierKind::Radix), ("binary_heap", FrontierKind::Binary)] {
+        group.bench_function(format!("gravity_cost_to_go_1000/{name}"), |b| {
+            b.iter(|| cost_to_go_with(black_box(&sloped), Cell::new(n / 2, n / 2), kind).expect("passable goal"));
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, full_field, single_pair, special_cases);
 criterion_main!(benches);

@@ -11,8 +11,9 @@
 //!   (their integer order is the numeric order), ties by cell index.
 //! - [`Radix`]: a radix heap on the same keys (monotone keys only).
 //!
-//! The search picks [`Buckets`] for Dijkstra on flat graphs where it applies and a heap
-//! otherwise (A*, gravity, zero-cost cells); docs/benchmarks.md has the measurements.
+//! The search picks [`Buckets`] for Dijkstra on flat graphs where it applies, [`Radix`] for
+//! other Dijkstra searches (gravity, zero-cost cells, extreme cost ratios) and [`Binary`] for
+//! A* (whose keys are monotone only up to rounding); docs/benchmarks.md has the measurements.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;

@@ -180,8 +180,9 @@ fn search<const REVERSE: bool, const ASTAR: bool, F: Frontier>(
 /// they agree bit for bit); they differ in speed (docs/benchmarks.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FrontierKind {
-    /// Dinitz/Dial buckets of width `<=` the smallest edge weight where they apply (Dijkstra
-    /// on a flat graph whose costs are positive and within a bounded ratio), else a binary heap.
+    /// The fastest that applies: Dinitz/Dial buckets of width `<=` the smallest edge weight
+    /// (Dijkstra on a flat graph whose costs are positive and within a bounded ratio), else a
+    /// radix heap (Dijkstra), else a binary heap (A*).
     #[default]
     Auto,
     /// Always a binary heap.
@@ -214,9 +215,10 @@ fn run<const REVERSE: bool, const ASTAR: bool>(
                 .flatten();
             match (buckets, kind) {
                 (Some(b), _) => search::<REVERSE, ASTAR, _>(graph, source, target, b, flat),
-                (None, FrontierKind::Radix) if !ASTAR => {
-                    search::<REVERSE, ASTAR, _>(graph, source, target, Radix::new(), flat)
+                (None, FrontierKind::Binary) => {
+                    search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), flat)
                 }
+                (None, _) if !ASTAR => search::<REVERSE, ASTAR, _>(graph, source, target, Radix::new(), flat),
                 (None, _) => search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), flat),
             }
         }
