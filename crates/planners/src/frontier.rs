@@ -4,9 +4,9 @@
 //!   `Δ <= w_min` (the smallest edge weight), no cell can improve another cell of the same
 //!   bucket, so every cell of the lowest non-empty bucket is final and buckets are emptied
 //!   in any order, without comparisons. Needs `w_min > 0` and a bounded `w_max / w_min`;
-//!   `Δ` is taken a relative 1e-6 below the bound so floating-point rounding of `d/Δ` cannot
+//!   `Δ` is taken a relative 1e-4 below the bound so floating-point rounding of `d/Δ` cannot
 //!   put two cells a full edge apart into one bucket (rounding error in bucket units is about
-//!   `2⁻⁵² · d/Δ`, which the size check below keeps under 1e-6).
+//!   `2·2⁻⁵³ · d/Δ`, which the size check below, `d/Δ <= 10¹¹`, keeps under 2.2e-5).
 //! - [`Binary`]: `std::collections::BinaryHeap` keyed by the bits of non-negative `f64` keys
 //!   (their integer order is the numeric order), ties by cell index.
 //! - [`Radix`]: a radix heap on the same keys (monotone keys only).
@@ -91,12 +91,12 @@ impl Buckets {
         if !(w_min > 0.0 && w_max.is_finite() && w_max >= w_min) {
             return None;
         }
-        let width = w_min * (1.0 - 1e-6);
+        let width = w_min * (1.0 - 1e-4);
         let ratio = w_max / width;
         // Largest possible distance in bucket units: a simple path has < `cells` edges.
         #[allow(clippy::cast_precision_loss, reason = "an estimate")]
         let max_units = ratio * cells as f64;
-        if ratio > f64::from(1u32 << 16) || max_units > 1e9 {
+        if ratio > f64::from(1u32 << 16) || max_units > 1e11 {
             return None;
         }
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "ratio <= 2^16 checked above")]
@@ -114,7 +114,7 @@ impl Buckets {
 impl Frontier for Buckets {
     #[inline]
     fn push(&mut self, key_j: f64, cell: u32) {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "keys are >= 0 and < 1e9 units")]
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "keys are >= 0 and < 1e11 units")]
         let k = ((key_j * self.inv_width) as u64).max(self.current);
         debug_assert!(k - self.current <= self.mask, "key beyond the ring");
         #[allow(clippy::cast_possible_truncation, reason = "masked to the ring length")]

@@ -378,6 +378,7 @@ mod tests {
         assert!(Buckets::new(1.0, 141.0, 1_000_000).is_some());
         assert!(Buckets::new(0.0, 141.0, 100).is_none(), "zero-weight edges need a heap");
         assert!(Buckets::new(1e-6, 100.0, 100).is_none(), "too many buckets");
-        assert!(Buckets::new(1.0, 100.0, 100_000_000).is_none(), "bucket index would lose exactness");
+        assert!(Buckets::new(1.0, 100.0, 100_000_000).is_some());
+        assert!(Buckets::new(1.0, 100.0, 2_000_000_000).is_none(), "bucket index would lose exactness");
     }
 }
