@@ -1,0 +1,165 @@
+//! The per-class block-diagonal GP: one independent [`Gp`] per class label.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+
+use crate::{Gp, GpError, Hyperparameters, Point, Posterior};
+
+/// One independent GP per class label (the kernel is zero across classes), each with its own
+/// hyperparameters (a default, overridden per class) and one shared noise std.
+#[derive(Debug, Clone)]
+pub struct ClassBlockGp {
+    noise_std: f64,
+    default: Hyperparameters,
+    overrides: BTreeMap<u32, Hyperparameters>,
+    classes: BTreeMap<u32, Gp>,
+}
+
+impl ClassBlockGp {
+    /// A model with no measurements.
+    pub fn new(
+        default: Hyperparameters,
+        overrides: BTreeMap<u32, Hyperparameters>,
+        noise_std: f64,
+    ) -> Result<Self, GpError> {
+        // Validate everything once, through the same constructor the classes will use.
+        Gp::new(default, noise_std)?;
+        for h in overrides.values() {
+            Gp::new(*h, noise_std)?;
+        }
+        Ok(Self { noise_std, default, overrides, classes: BTreeMap::new() })
+    }
+
+    /// The hyperparameters of a class.
+    pub fn hyperparameters(&self, label: u32) -> Hyperparameters {
+        self.overrides.get(&label).copied().unwrap_or(self.default)
+    }
+
+    /// The GP of a class, if it has measurements.
+    pub fn class(&self, label: u32) -> Option<&Gp> {
+        self.classes.get(&label)
+    }
+
+    /// Total number of measurements.
+    pub fn len(&self) -> usize {
+        self.classes.values().map(Gp::len).sum()
+    }
+
+    /// Whether no class has measurements.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Adds a batch of measurements with their class labels; each class's factor is extended
+    /// (classes in parallel).
+    pub fn add(&mut self, points: &[Point], labels: &[u32], values: &[f64]) -> Result<(), GpError> {
+        if points.len() != labels.len() || points.len() != values.len() {
+            return Err(GpError::LengthMismatch {
+                what: "points, labels and values",
+                left: points.len(),
+                right: labels.len().min(values.len()),
+            });
+        }
+        let mut batches: BTreeMap<u32, (Vec<Point>, Vec<f64>)> = BTreeMap::new();
+        for ((p, &l), &v) in points.iter().zip(labels).zip(values) {
+            let e = batches.entry(l).or_default();
+            e.0.push(*p);
+            e.1.push(v);
+        }
+        for &label in batches.keys() {
+            if !self.classes.contains_key(&label) {
+                let gp = Gp::new(self.hyperparameters(label), self.noise_std)?;
+                self.classes.insert(label, gp);
+            }
+        }
+        // Update on copies so that a failure leaves the model as it was.
+        let updated: Vec<(u32, Result<Gp, GpError>)> = batches
+            .par_iter()
+            .map(|(label, (pts, vals))| {
+                let mut gp = self.classes[label].clone();
+                (*label, gp.add(pts, vals).map(|()| gp))
+            })
+            .collect();
+        let mut fresh = BTreeMap::new();
+        for (label, r) in updated {
+            fresh.insert(label, r?);
+        }
+        self.classes.extend(fresh);
+        Ok(())
+    }
+
+    /// Posterior mean and latent variance at `queries`, each of class `labels[i]` (classes in
+    /// parallel; a class without measurements gives its prior).
+    pub fn predict(&self, queries: &[Point], labels: &[u32]) -> Result<Posterior, GpError> {
+        if queries.len() != labels.len() {
+            return Err(GpError::LengthMismatch {
+                what: "queries and labels",
+                left: queries.len(),
+                right: labels.len(),
+            });
+        }
+        let mut groups: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+        for (i, &l) in labels.iter().enumerate() {
+            groups.entry(l).or_default().push(i);
+        }
+        let parts: Vec<(&Vec<usize>, Posterior)> = groups
+            .par_iter()
+            .map(|(label, idx)| {
+                let pts: Vec<Point> = idx.iter().map(|&i| queries[i]).collect();
+                (idx, self.predict_class(*label, &pts))
+            })
+            .collect();
+        let mut out = Posterior { mean: vec![0.0; queries.len()], variance: vec![0.0; queries.len()] };
+        for (idx, post) in parts {
+            for (k, &i) in idx.iter().enumerate() {
+                out.mean[i] = post.mean[k];
+                out.variance[i] = post.variance[k];
+            }
+        }
+        Ok(out)
+    }
+
+    fn predict_class(&self, label: u32, points: &[Point]) -> Posterior {
+        match self.classes.get(&label) {
+            Some(gp) => gp.predict(points),
+            None => {
+                let h = self.hyperparameters(label);
+                Posterior { mean: vec![h.mean; points.len()], variance: vec![h.prior_variance(); points.len()] }
+            }
+        }
+    }
+
+    /// Posterior mean at every point `(xs[j], ys[i])` of a lattice, each of class
+    /// `labels[i·xs.len() + j]`, row-major: [`Gp::predict_mean_lattice`] per class with data
+    /// (classes in parallel), the prior mean elsewhere.
+    pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64], labels: &[u32]) -> Result<Vec<f64>, GpError> {
+        if labels.len() != xs.len() * ys.len() {
+            return Err(GpError::LengthMismatch {
+                what: "lattice and labels",
+                left: xs.len() * ys.len(),
+                right: labels.len(),
+            });
+        }
+        let present: Vec<u32> = {
+            let mut v: Vec<u32> = labels.to_vec();
+            v.sort_unstable();
+            v.dedup();
+            v
+        };
+        let fields: BTreeMap<u32, Vec<f64>> = present
+            .par_iter()
+            .filter_map(|l| self.classes.get(l).map(|gp| (*l, gp.predict_mean_lattice(xs, ys))))
+            .collect();
+        Ok(labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| fields.get(l).map_or_else(|| self.hyperparameters(*l).mean, |f| f[i]))
+            .collect())
+    }
+
+    /// Sum of the classes' log marginal likelihoods (the block-diagonal model's).
+    pub fn log_marginal_likelihood(&self) -> f64 {
+        self.classes.values().map(Gp::log_marginal_likelihood).sum()
+    }
+}

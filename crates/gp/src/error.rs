@@ -1,0 +1,45 @@
+//! The one error type of the crate.
+
+/// Everything that can go wrong building or updating a GP.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GpError {
+    /// A hyperparameter is out of range.
+    #[error("GP hyperparameter {field} must be {what}, got {value}")]
+    BadHyperparameter {
+        /// Its name.
+        field: &'static str,
+        /// What is accepted.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// Slices that must have one entry per measurement (or query) differ in length.
+    #[error("{what}: {left} vs {right} entries")]
+    LengthMismatch {
+        /// Which slices.
+        what: &'static str,
+        /// Length of the first.
+        left: usize,
+        /// Length of the second.
+        right: usize,
+    },
+    /// A position or value is not finite.
+    #[error("measurement {index}: {what} is {value}; positions and values must be finite")]
+    NonFinite {
+        /// Index within the batch.
+        index: usize,
+        /// Which part.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// `K + σ_ε² I` could not be factorised even with the largest jitter.
+    #[error(
+        "the kernel matrix is not positive definite even with jitter {jitter:e} on the diagonal; \
+         check for a zero noise std or extreme length scales"
+    )]
+    NotPositiveDefinite {
+        /// The largest jitter tried.
+        jitter: f64,
+    },
+}

@@ -1,0 +1,55 @@
+//! Hyperparameters and the squared-exponential kernel with a constant offset.
+
+use crate::{GpError, Point};
+
+/// The hyperparameters of one GP (one class, or the distance-only model).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hyperparameters {
+    /// Prior mean `μ`, J/m.
+    pub mean: f64,
+    /// Signal standard deviation `σ_f`, J/m.
+    pub signal_std: f64,
+    /// Length scale `σ_d`, metres.
+    pub length_scale_m: f64,
+    /// Constant offset standard deviation `σ_b`, J/m (0 in the paper-faithful configuration).
+    pub offset_std: f64,
+}
+
+impl Hyperparameters {
+    /// Checks ranges: finite mean, `σ_f >= 0`, `σ_d > 0`, `σ_b >= 0`, all finite.
+    pub fn validate(&self) -> Result<(), GpError> {
+        let bad = |field, what, value| Err(GpError::BadHyperparameter { field, what, value });
+        if !self.mean.is_finite() {
+            return bad("mean", "finite", self.mean);
+        }
+        if !(self.signal_std.is_finite() && self.signal_std >= 0.0) {
+            return bad("signal_std", "finite and >= 0", self.signal_std);
+        }
+        if !(self.length_scale_m.is_finite() && self.length_scale_m > 0.0) {
+            return bad("length_scale_m", "finite and > 0", self.length_scale_m);
+        }
+        if !(self.offset_std.is_finite() && self.offset_std >= 0.0) {
+            return bad("offset_std", "finite and >= 0", self.offset_std);
+        }
+        Ok(())
+    }
+
+    /// Prior variance of the latent function at any point, `σ_b² + σ_f²`.
+    pub fn prior_variance(&self) -> f64 {
+        self.offset_std * self.offset_std + self.signal_std * self.signal_std
+    }
+
+    /// `k(p, q) = σ_b² + σ_f² · exp(−|p − q|² / (2 σ_d²))`.
+    #[inline]
+    pub fn kernel(&self, p: Point, q: Point) -> f64 {
+        let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+        self.offset_std * self.offset_std
+            + self.signal_std * self.signal_std * (-(dx * dx + dy * dy) * self.inv_two_l2()).exp()
+    }
+
+    /// `1 / (2 σ_d²)`.
+    #[inline]
+    pub(crate) fn inv_two_l2(&self) -> f64 {
+        0.5 / (self.length_scale_m * self.length_scale_m)
+    }
+}

@@ -1,0 +1,266 @@
+//! One Gaussian process with an incrementally extended Cholesky factor.
+
+use faer::linalg::matmul::matmul;
+use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
+use faer::{Accum, Mat, MatRef, Par, Side};
+use rayon::prelude::*;
+
+use crate::{GpError, Hyperparameters, Point};
+
+/// Queries per block in [`Gp::predict`]: fixed, so the arithmetic (and therefore every bit of the
+/// result) does not depend on the number of threads.
+const QUERY_BLOCK: usize = 256;
+/// Lattice rows per block in [`Gp::predict_mean_lattice`], for the same reason.
+const LATTICE_BLOCK: usize = 32;
+
+/// Posterior mean and latent variance (without the measurement noise) at query points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Posterior {
+    /// Posterior mean, J/m.
+    pub mean: Vec<f64>,
+    /// Posterior variance of the latent function, (J/m)², clamped at 0 against rounding.
+    pub variance: Vec<f64>,
+}
+
+/// A GP with one squared-exponential kernel (plus constant offset) and one prior mean.
+///
+/// Holds the measurements, the lower Cholesky factor `L` of `K + σ_ε² I` and
+/// `α = (K + σ_ε² I)⁻¹ (y − μ)`. [`Gp::add`] extends `L` by a bordered append.
+#[derive(Debug, Clone)]
+pub struct Gp {
+    hyper: Hyperparameters,
+    noise_std: f64,
+    points: Vec<Point>,
+    values: Vec<f64>,
+    factor: Mat<f64>,
+    alpha: Vec<f64>,
+    jitter_added: f64,
+}
+
+impl Gp {
+    /// A GP with no measurements. `noise_std` must be finite and `> 0`.
+    pub fn new(hyper: Hyperparameters, noise_std: f64) -> Result<Self, GpError> {
+        hyper.validate()?;
+        if !(noise_std.is_finite() && noise_std > 0.0) {
+            return Err(GpError::BadHyperparameter { field: "noise_std", what: "finite and > 0", value: noise_std });
+        }
+        Ok(Self {
+            hyper,
+            noise_std,
+            points: Vec::new(),
+            values: Vec::new(),
+            factor: Mat::zeros(0, 0),
+            alpha: Vec::new(),
+            jitter_added: 0.0,
+        })
+    }
+
+    /// The hyperparameters.
+    pub fn hyperparameters(&self) -> &Hyperparameters {
+        &self.hyper
+    }
+
+    /// The noise standard deviation `σ_ε`.
+    pub fn noise_std(&self) -> f64 {
+        self.noise_std
+    }
+
+    /// Number of measurements.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether there are no measurements (the posterior is the prior).
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The measurement positions.
+    pub fn points(&self) -> &[Point] {
+        &self.points
+    }
+
+    /// The measured values.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// The lower Cholesky factor `L` of `K + σ_ε² I` (`n × n`).
+    pub fn factor(&self) -> MatRef<'_, f64> {
+        self.factor.as_ref()
+    }
+
+    /// `α = (K + σ_ε² I)⁻¹ (y − μ)`.
+    pub fn alpha(&self) -> &[f64] {
+        &self.alpha
+    }
+
+    /// Total jitter added to the diagonal so far (0 unless a factorisation needed it).
+    pub fn jitter_added(&self) -> f64 {
+        self.jitter_added
+    }
+
+    /// The noisy covariance `K(X, X) + σ_ε² I` of the current measurements (dense; for tests
+    /// and diagnostics).
+    pub fn covariance(&self) -> Mat<f64> {
+        let s2 = self.noise_std * self.noise_std;
+        Mat::from_fn(self.len(), self.len(), |i, j| {
+            self.hyper.kernel(self.points[i], self.points[j]) + if i == j { s2 } else { 0.0 }
+        })
+    }
+
+    /// Adds a batch of measurements, extending the factor in O(n²·m):
+    /// `Z = L⁻¹ K(X, X_new)`, `S = K(X_new, X_new) + σ_ε² I − Zᵀ Z = L₂₂ L₂₂ᵀ`,
+    /// `L ← [[L, 0], [Zᵀ, L₂₂]]`; then `α` by two triangular solves (O(n²)).
+    pub fn add(&mut self, points: &[Point], values: &[f64]) -> Result<(), GpError> {
+        if points.len() != values.len() {
+            return Err(GpError::LengthMismatch { what: "points and values", left: points.len(), right: values.len() });
+        }
+        for (index, (p, &v)) in points.iter().zip(values).enumerate() {
+            for (what, value) in [("x_m", p[0]), ("y_m", p[1]), ("value", v)] {
+                if !value.is_finite() {
+                    return Err(GpError::NonFinite { index, what, value });
+                }
+            }
+        }
+        if points.is_empty() {
+            return Ok(());
+        }
+        let (n, m) = (self.len(), points.len());
+        let h = self.hyper;
+        let mut z = Mat::from_fn(n, m, |i, j| h.kernel(self.points[i], points[j]));
+        solve_lower_triangular_in_place(self.factor.as_ref(), z.as_mut(), Par::Seq);
+        let s2 = self.noise_std * self.noise_std;
+        let mut s = Mat::from_fn(m, m, |i, j| h.kernel(points[i], points[j]) + if i == j { s2 } else { 0.0 });
+        matmul(s.as_mut(), Accum::Add, z.transpose(), z.as_ref(), -1.0, Par::Seq);
+        let (l22, jitter) = jittered_cholesky(s)?;
+        self.jitter_added += jitter;
+        self.factor.resize_with(n + m, n + m, |_, _| 0.0);
+        for j in 0..n {
+            for i in 0..m {
+                self.factor[(n + i, j)] = z[(j, i)];
+            }
+        }
+        for j in 0..m {
+            for i in j..m {
+                self.factor[(n + i, n + j)] = l22[(i, j)];
+            }
+        }
+        self.points.extend_from_slice(points);
+        self.values.extend_from_slice(values);
+        self.update_alpha();
+        Ok(())
+    }
+
+    fn update_alpha(&mut self) {
+        let mu = self.hyper.mean;
+        let mut r = Mat::from_fn(self.len(), 1, |i, _| self.values[i] - mu);
+        solve_lower_triangular_in_place(self.factor.as_ref(), r.as_mut(), Par::Seq);
+        solve_upper_triangular_in_place(self.factor.transpose(), r.as_mut(), Par::Seq);
+        self.alpha = (0..self.len()).map(|i| r[(i, 0)]).collect();
+    }
+
+    /// Posterior mean and latent variance at `queries` (dense: O(n) for the mean and O(n²) for
+    /// the variance per query). Blocks of queries run in parallel; results do not depend on the
+    /// number of threads.
+    pub fn predict(&self, queries: &[Point]) -> Posterior {
+        let prior_var = self.hyper.prior_variance();
+        if self.is_empty() {
+            return Posterior { mean: vec![self.hyper.mean; queries.len()], variance: vec![prior_var; queries.len()] };
+        }
+        let blocks: Vec<(Vec<f64>, Vec<f64>)> = queries
+            .par_chunks(QUERY_BLOCK)
+            .map(|block| {
+                let h = self.hyper;
+                let mut ks = Mat::from_fn(self.len(), block.len(), |i, j| h.kernel(self.points[i], block[j]));
+                let mean: Vec<f64> = (0..block.len())
+                    .map(|j| h.mean + (0..self.len()).map(|i| ks[(i, j)] * self.alpha[i]).sum::<f64>())
+                    .collect();
+                solve_lower_triangular_in_place(self.factor.as_ref(), ks.as_mut(), Par::Seq);
+                let var: Vec<f64> = (0..block.len())
+                    .map(|j| (prior_var - ks.col(j).iter().map(|v| v * v).sum::<f64>()).max(0.0))
+                    .collect();
+                (mean, var)
+            })
+            .collect();
+        let mut out =
+            Posterior { mean: Vec::with_capacity(queries.len()), variance: Vec::with_capacity(queries.len()) };
+        for (m, v) in blocks {
+            out.mean.extend(m);
+            out.variance.extend(v);
+        }
+        out
+    }
+
+    /// Posterior mean at every point `(xs[j], ys[i])` of a rectilinear lattice, row-major
+    /// (`ys.len()` rows of `xs.len()`), exactly (same formula as [`Gp::predict`], reordered):
+    /// the kernel is separable, `exp(−(dx² + dy²)/2σ²) = exp(−dx²/2σ²)·exp(−dy²/2σ²)`, so
+    /// `mean = μ + σ_b²·Σα + A·B` with `A[i, k] = σ_f²·α_k·exp(−(ys_i − y_k)²/2σ²)` and
+    /// `B[k, j] = exp(−(xs_j − x_k)²/2σ²)`: one matrix product instead of `n` kernel
+    /// evaluations per query.
+    pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+        let (w, n) = (xs.len(), self.len());
+        let h = self.hyper;
+        if n == 0 {
+            return vec![h.mean; w * ys.len()];
+        }
+        let c = h.inv_two_l2();
+        let s2 = h.signal_std * h.signal_std;
+        let base = h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>();
+        let b = Mat::from_fn(n, w, |k, j| {
+            let d = xs[j] - self.points[k][0];
+            (-d * d * c).exp()
+        });
+        let rows: Vec<Vec<f64>> = ys
+            .par_chunks(LATTICE_BLOCK)
+            .map(|block| {
+                let a = Mat::from_fn(block.len(), n, |i, k| {
+                    let d = block[i] - self.points[k][1];
+                    s2 * self.alpha[k] * (-d * d * c).exp()
+                });
+                let mut out = Mat::<f64>::zeros(block.len(), w);
+                matmul(out.as_mut(), Accum::Replace, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
+                let mut flat = Vec::with_capacity(block.len() * w);
+                for i in 0..block.len() {
+                    flat.extend((0..w).map(|j| base + out[(i, j)]));
+                }
+                flat
+            })
+            .collect();
+        rows.concat()
+    }
+
+    /// Log marginal likelihood `−½ (y−μ)ᵀ α − Σ log Lᵢᵢ − (n/2) log 2π` (0 with no data).
+    pub fn log_marginal_likelihood(&self) -> f64 {
+        let n = self.len();
+        let fit: f64 = self.values.iter().zip(&self.alpha).map(|(y, a)| (y - self.hyper.mean) * a).sum();
+        let log_det_half: f64 = (0..n).map(|i| self.factor[(i, i)].ln()).sum();
+        #[allow(clippy::cast_precision_loss, reason = "n is far below 2^52")]
+        let n_f = n as f64;
+        -0.5 * fit - log_det_half - 0.5 * n_f * (2.0 * std::f64::consts::PI).ln()
+    }
+}
+
+/// Lower Cholesky factor of a symmetric matrix, retrying with jitter on the diagonal
+/// (`10⁻¹⁰ · mean(diag)`, ×10 per try, up to `10⁻⁴ · mean(diag)`). Returns the factor and the
+/// jitter used (0 if none was needed).
+fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
+    if let Ok(llt) = a.llt(Side::Lower) {
+        return Ok((llt.L().to_owned(), 0.0));
+    }
+    let n = a.nrows();
+    #[allow(clippy::cast_precision_loss, reason = "n is far below 2^52")]
+    let mean_diag = ((0..n).map(|i| a[(i, i)].abs()).sum::<f64>() / n as f64).max(f64::MIN_POSITIVE);
+    let mut jitter = 1e-10 * mean_diag;
+    while jitter <= 1e-4 * mean_diag * (1.0 + 1e-12) {
+        let mut b = a.clone();
+        for i in 0..n {
+            b[(i, i)] += jitter;
+        }
+        if let Ok(llt) = b.llt(Side::Lower) {
+            return Ok((llt.L().to_owned(), jitter));
+        }
+        jitter *= 10.0;
+    }
+    Err(GpError::NotPositiveDefinite { jitter: jitter / 10.0 })
+}

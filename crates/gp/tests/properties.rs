@@ -1,0 +1,305 @@
+//! The GP against independent truths: a naive dense Cholesky written here (not faer's), the
+//! closed-form log marginal likelihood, and algebraic properties.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+
+use std::collections::BTreeMap;
+
+use gp::{ClassBlockGp, Gp, Hyperparameters, Point};
+use proptest::prelude::*;
+
+/// Naive Cholesky, row by row (the textbook algorithm), of a dense symmetric matrix.
+fn naive_cholesky(a: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let n = a.len();
+    let mut l = vec![vec![0.0; n]; n];
+    for i in 0..n {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                l[i][j] = (a[i][i] - s).sqrt();
+            } else {
+                l[i][j] = (a[i][j] - s) / l[j][j];
+            }
+        }
+    }
+    l
+}
+
+/// Solves `L Lᵀ x = b` by forward and back substitution.
+fn naive_solve(l: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
+    let n = l.len();
+    let mut z = vec![0.0; n];
+    for i in 0..n {
+        z[i] = (b[i] - (0..i).map(|k| l[i][k] * z[k]).sum::<f64>()) / l[i][i];
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        x[i] = (z[i] - (i + 1..n).map(|k| l[k][i] * x[k]).sum::<f64>()) / l[i][i];
+    }
+    x
+}
+
+/// The explicit block kernel: zero across classes.
+fn block_kernel(
+    h: &BTreeMap<u32, Hyperparameters>,
+    default: Hyperparameters,
+    p: Point,
+    cp: u32,
+    q: Point,
+    cq: u32,
+) -> f64 {
+    if cp != cq {
+        return 0.0;
+    }
+    let hh = h.get(&cp).copied().unwrap_or(default);
+    let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+    hh.offset_std.powi(2) + hh.signal_std.powi(2) * (-d2 / (2.0 * hh.length_scale_m.powi(2))).exp()
+}
+
+/// Dense posterior over all classes at once with the explicit block kernel.
+#[allow(clippy::too_many_arguments)]
+fn dense_posterior(
+    h: &BTreeMap<u32, Hyperparameters>,
+    default: Hyperparameters,
+    noise: f64,
+    pts: &[Point],
+    labels: &[u32],
+    ys: &[f64],
+    queries: &[Point],
+    qlabels: &[u32],
+) -> (Vec<f64>, Vec<f64>) {
+    let n = pts.len();
+    let mu = |c: u32| h.get(&c).copied().unwrap_or(default).mean;
+    let k: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    block_kernel(h, default, pts[i], labels[i], pts[j], labels[j])
+                        + if i == j { noise * noise } else { 0.0 }
+                })
+                .collect()
+        })
+        .collect();
+    let l = naive_cholesky(&k);
+    let r: Vec<f64> = (0..n).map(|i| ys[i] - mu(labels[i])).collect();
+    let alpha = naive_solve(&l, &r);
+    let mut means = Vec::new();
+    let mut vars = Vec::new();
+    for (q, &cq) in queries.iter().zip(qlabels) {
+        let kq: Vec<f64> = (0..n).map(|i| block_kernel(h, default, *q, cq, pts[i], labels[i])).collect();
+        means.push(mu(cq) + kq.iter().zip(&alpha).map(|(a, b)| a * b).sum::<f64>());
+        let v = naive_solve(&l, &kq);
+        vars.push(block_kernel(h, default, *q, cq, *q, cq) - kq.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>());
+    }
+    (means, vars)
+}
+
+fn rel_close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
+}
+
+fn hyper() -> impl Strategy<Value = Hyperparameters> {
+    (20.0f64..80.0, 0.5f64..10.0, 0.5f64..8.0, prop_oneof![Just(0.0), 0.1f64..5.0]).prop_map(
+        |(mean, signal_std, length_scale_m, offset_std)| Hyperparameters {
+            mean,
+            signal_std,
+            length_scale_m,
+            offset_std,
+        },
+    )
+}
+
+/// Measurements on integer cell centres (duplicates allowed), labels 0..3, values 10..120.
+fn data(max: usize) -> impl Strategy<Value = Vec<(Point, u32, f64)>> {
+    proptest::collection::vec(((0u32..12, 0u32..12), 0u32..3, 10.0f64..120.0), 1..max)
+        .prop_map(|v| v.into_iter().map(|((x, y), c, e)| ([f64::from(x) + 0.5, f64::from(y) + 0.5], c, e)).collect())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn block_gp_equals_dense_block_kernel(
+        default in hyper(),
+        h1 in hyper(),
+        noise in 0.3f64..5.0,
+        batches in proptest::collection::vec(data(12), 1..4),
+        queries in proptest::collection::vec(((0.0f64..12.0, 0.0f64..12.0), 0u32..4), 1..20),
+    ) {
+        let overrides: BTreeMap<u32, Hyperparameters> = [(1u32, h1)].into_iter().collect();
+        let mut model = ClassBlockGp::new(default, overrides.clone(), noise).unwrap();
+        let mut all = Vec::new();
+        for b in &batches {
+            let pts: Vec<Point> = b.iter().map(|m| m.0).collect();
+            let labels: Vec<u32> = b.iter().map(|m| m.1).collect();
+            let ys: Vec<f64> = b.iter().map(|m| m.2).collect();
+            model.add(&pts, &labels, &ys).unwrap();
+            all.extend(b.iter().copied());
+        }
+        let pts: Vec<Point> = all.iter().map(|m| m.0).collect();
+        let labels: Vec<u32> = all.iter().map(|m| m.1).collect();
+        let ys: Vec<f64> = all.iter().map(|m| m.2).collect();
+        let qs: Vec<Point> = queries.iter().map(|q| [q.0.0, q.0.1]).collect();
+        let ql: Vec<u32> = queries.iter().map(|q| q.1).collect();
+        let got = model.predict(&qs, &ql).unwrap();
+        let (mean, var) = dense_posterior(&overrides, default, noise, &pts, &labels, &ys, &qs, &ql);
+        for i in 0..qs.len() {
+            prop_assert!(rel_close(got.mean[i], mean[i], 1e-9), "mean {i}: {} vs {}", got.mean[i], mean[i]);
+            // The variance is a difference of O(prior) terms: compare on the prior's scale.
+            let scale = model.hyperparameters(ql[i]).prior_variance();
+            prop_assert!((got.variance[i] - var[i].max(0.0)).abs() <= 1e-9 * (1.0 + scale), "var {i}: {} vs {}", got.variance[i], var[i]);
+            prop_assert!(got.variance[i] >= 0.0 && got.variance[i] <= scale * (1.0 + 1e-12));
+        }
+        // The lattice mean is the same posterior mean, reordered.
+        let (xs, ys_l): (Vec<f64>, Vec<f64>) = ((0..12).map(|x| f64::from(x) + 0.5).collect(), (0..9).map(|y| f64::from(y) * 1.3).collect());
+        let lattice_labels: Vec<u32> = (0..xs.len() * ys_l.len()).map(|i| u32::try_from(i % 4).unwrap()).collect();
+        let lat = model.predict_mean_lattice(&xs, &ys_l, &lattice_labels).unwrap();
+        let lq: Vec<Point> = (0..lat.len()).map(|i| [xs[i % xs.len()], ys_l[i / xs.len()]]).collect();
+        let dense = model.predict(&lq, &lattice_labels).unwrap();
+        for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
+            prop_assert!(rel_close(*a, *b, 1e-9), "lattice {i}: {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn incremental_factor_equals_fresh_factorisation(
+        h in hyper(),
+        noise in 0.3f64..5.0,
+        batches in proptest::collection::vec(data(10), 2..6),
+    ) {
+        let mut gp = Gp::new(h, noise).unwrap();
+        for b in &batches {
+            let pts: Vec<Point> = b.iter().map(|m| m.0).collect();
+            let ys: Vec<f64> = b.iter().map(|m| m.2).collect();
+            gp.add(&pts, &ys).unwrap();
+        }
+        prop_assume!(gp.jitter_added() == 0.0);
+        let k = gp.covariance();
+        let dense: Vec<Vec<f64>> = (0..gp.len()).map(|i| (0..gp.len()).map(|j| k[(i, j)]).collect()).collect();
+        let fresh = naive_cholesky(&dense);
+        let l = gp.factor();
+        for i in 0..gp.len() {
+            for j in 0..gp.len() {
+                let want = if j <= i { fresh[i][j] } else { 0.0 };
+                prop_assert!((l[(i, j)] - want).abs() <= 1e-9 * (1.0 + fresh[i][i].abs()), "L[{i},{j}] {} vs {want}", l[(i, j)]);
+            }
+        }
+        // α solves the system.
+        let r: Vec<f64> = gp.values().iter().map(|y| y - h.mean).collect();
+        let alpha = naive_solve(&fresh, &r);
+        for (a, b) in gp.alpha().iter().zip(&alpha) {
+            prop_assert!(rel_close(*a, *b, 1e-8), "{a} vs {b}");
+        }
+        // The log marginal likelihood in closed form.
+        let n = gp.len() as f64;
+        let fit: f64 = r.iter().zip(&alpha).map(|(a, b)| a * b).sum();
+        let logdet: f64 = (0..gp.len()).map(|i| 2.0 * fresh[i][i].ln()).sum();
+        let lml = -0.5 * fit - 0.5 * logdet - 0.5 * n * (2.0 * std::f64::consts::PI).ln();
+        prop_assert!(rel_close(gp.log_marginal_likelihood(), lml, 1e-9), "{} vs {lml}", gp.log_marginal_likelihood());
+    }
+
+    #[test]
+    fn distance_only_gp_equals_dense_formula(h in hyper(), noise in 0.3f64..5.0, d in data(25)) {
+        let pts: Vec<Point> = d.iter().map(|m| m.0).collect();
+        let ys: Vec<f64> = d.iter().map(|m| m.2).collect();
+        let mut gp = Gp::new(h, noise).unwrap();
+        gp.add(&pts, &ys).unwrap();
+        let qs: Vec<Point> = (0..15).map(|i| [f64::from(i) * 0.8, 11.0 - f64::from(i) * 0.7]).collect();
+        let labels = vec![0u32; pts.len()];
+        let ql = vec![0u32; qs.len()];
+        let (mean, var) = dense_posterior(&BTreeMap::new(), h, noise, &pts, &labels, &ys, &qs, &ql);
+        let got = gp.predict(&qs);
+        for i in 0..qs.len() {
+            prop_assert!(rel_close(got.mean[i], mean[i], 1e-9));
+            prop_assert!((got.variance[i] - var[i].max(0.0)).abs() <= 1e-9 * (1.0 + h.prior_variance()));
+        }
+    }
+}
+
+fn sample_model(n: usize) -> (ClassBlockGp, Vec<Point>, Vec<u32>) {
+    let default = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 1.0 };
+    let mut model = ClassBlockGp::new(default, BTreeMap::new(), 1.0).unwrap();
+    let pts: Vec<Point> = (0..n).map(|i| [(i * 7 % 40) as f64 + 0.5, (i * 13 % 40) as f64 + 0.5]).collect();
+    let labels: Vec<u32> = (0..n).map(|i| u32::try_from(i % 5).unwrap()).collect();
+    let ys: Vec<f64> = (0..n).map(|i| 40.0 + (i % 17) as f64).collect();
+    model.add(&pts, &labels, &ys).unwrap();
+    let qs: Vec<Point> = (0..1600).map(|i| [(i % 40) as f64 + 0.5, (i / 40) as f64 + 0.5]).collect();
+    let ql: Vec<u32> = (0..1600).map(|i| u32::try_from(i % 6).unwrap()).collect();
+    (model, qs, ql)
+}
+
+#[test]
+fn bit_identical_at_any_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let (model, qs, ql) = sample_model(600);
+            let p = model.predict(&qs, &ql).unwrap();
+            let xs: Vec<f64> = (0..40).map(|x| f64::from(x) + 0.5).collect();
+            let lat = model.predict_mean_lattice(&xs, &xs, &ql).unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (bits(&p.mean), bits(&p.variance), bits(&lat))
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(4));
+}
+
+#[test]
+fn mean_moves_toward_a_measurement_as_noise_shrinks() {
+    let h = Hyperparameters { mean: 50.0, signal_std: 10.0, length_scale_m: 2.0, offset_std: 0.0 };
+    let mut last_gap = f64::INFINITY;
+    for noise in [10.0, 3.0, 1.0, 0.3, 0.1, 0.01] {
+        let mut gp = Gp::new(h, noise).unwrap();
+        gp.add(&[[1.5, 1.5]], &[80.0]).unwrap();
+        let m = gp.predict(&[[1.5, 1.5]]).mean[0];
+        let gap = (80.0 - m).abs();
+        assert!(gap < last_gap, "noise {noise}: gap {gap} did not shrink from {last_gap}");
+        last_gap = gap;
+    }
+    assert!(last_gap < 0.01);
+}
+
+#[test]
+fn a_class_without_data_keeps_its_prior() {
+    let h = Hyperparameters { mean: 35.0, signal_std: 4.0, length_scale_m: 5.0, offset_std: 2.0 };
+    let mut model = ClassBlockGp::new(h, BTreeMap::new(), 1.0).unwrap();
+    model.add(&[[0.5, 0.5]], &[0], &[90.0]).unwrap();
+    let p = model.predict(&[[0.5, 0.5]], &[7]).unwrap();
+    assert!(rel_close(p.mean[0], 35.0, 1e-15));
+    assert!(rel_close(p.variance[0], 16.0 + 4.0, 1e-15));
+    // ... while the measured class moved, also far away thanks to the offset term.
+    let far = model.predict(&[[40.5, 40.5]], &[0]).unwrap();
+    assert!(far.mean[0] > 35.0 + 1.0, "{}", far.mean[0]);
+}
+
+#[test]
+fn duplicates_and_near_singular_kernels_do_not_fail() {
+    // Long length scale on adjacent cells with a tiny noise: K is numerically singular.
+    let h = Hyperparameters { mean: 50.0, signal_std: 20.0, length_scale_m: 1e4, offset_std: 0.0 };
+    let mut gp = Gp::new(h, 1e-9).unwrap();
+    let pts: Vec<Point> = (0..40).map(|i| [f64::from(i % 8) + 0.5, f64::from(i / 8) + 0.5]).collect();
+    let ys: Vec<f64> = (0..40).map(|i| 50.0 + f64::from(i % 3)).collect();
+    gp.add(&pts, &ys).unwrap();
+    gp.add(&pts[..5], &ys[..5]).unwrap(); // exact duplicates
+    assert!(gp.jitter_added() > 0.0, "this case needs jitter");
+    let p = gp.predict(&[[3.0, 3.0], [100.0, 100.0]]);
+    assert!(p.mean.iter().chain(&p.variance).all(|v| v.is_finite()));
+    assert!(p.variance.iter().all(|&v| (0.0..=400.0 * (1.0 + 1e-12)).contains(&v)));
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let h = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 2.0, offset_std: 0.0 };
+    assert!(Gp::new(Hyperparameters { length_scale_m: 0.0, ..h }, 1.0).is_err());
+    assert!(Gp::new(Hyperparameters { length_scale_m: -1.0, ..h }, 1.0).is_err());
+    assert!(Gp::new(Hyperparameters { signal_std: f64::NAN, ..h }, 1.0).is_err());
+    assert!(Gp::new(h, 0.0).is_err());
+    assert!(Gp::new(h, -1.0).is_err());
+    let mut gp = Gp::new(h, 1.0).unwrap();
+    assert!(gp.add(&[[0.0, 0.0]], &[1.0, 2.0]).is_err());
+    assert!(gp.add(&[[0.0, f64::NAN]], &[1.0]).is_err());
+    assert!(gp.add(&[[0.0, 0.0]], &[f64::INFINITY]).is_err());
+    assert!(gp.is_empty(), "a rejected batch changes nothing");
+}
