@@ -1,5 +1,5 @@
 //! `terrawatt`, the command-line program: argument parsing, reading and writing files, and
-//! nothing else. The work is done by the library crates (`terrain`, `energy`, `planners`).
+//! nothing else. The work is done by the library crates (`terrain`, `energy`, `planners`, `nav`).
 //!
 //! Every command exits 0 on success and 1 with a one-paragraph error on stderr on bad input
 //! (clap's usage errors exit 2). Output files are written to a temporary file beside the
@@ -7,6 +7,7 @@
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
 
+mod estimate;
 mod output;
 mod plan;
 
@@ -26,12 +27,15 @@ struct Cli {
 enum Command {
     /// Optimal (minimum-energy) path on an energy grid; prints JSON {cost_j, length_m, cells}.
     Plan(plan::PlanArgs),
+    /// GP posterior (mean, variance) of the energy per metre at every cell from measurements.
+    Estimate(estimate::EstimateArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => plan::run(&args),
+        Command::Estimate(args) => estimate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -32,6 +32,16 @@ pub enum EnergyError {
         /// The value given.
         value: f64,
     },
+    /// A row of a measurements file is malformed.
+    #[error("measurements {} line {line}: {message}", path.display())]
+    BadMeasurement {
+        /// The file.
+        path: std::path::PathBuf,
+        /// 1-based line number (0 if the whole file is at fault).
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
     /// The model has no rolling resistance for a class that occurs in the map.
     #[error("robot model has no rolling resistance for class {0}, which occurs in the map")]
     UnknownClass(ClassId),

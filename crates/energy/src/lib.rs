@@ -8,16 +8,19 @@
 //! - [`RobotModel`]: method.md §3, `e_T = m·g·μ_T/η` per terrain class and
 //!   `m·g·(μ_T cos θ + sin θ)·ℓ/η` on a slope.
 //! - [`EnergyGrid`]: J/m per cell, `inf` = impassable; negative and NaN costs are rejected.
+//! - [`Measurement`] and [`read_measurements_csv`]: measured J/m per cell (the input of the GP).
 //!
 //! This crate does no search and no estimation; it reads energy grids through the terrain
 //! crate's CSV reader so errors name file, line and column.
 
 mod error;
 mod grid;
+mod measurements;
 mod model;
 pub mod move_energy;
 
 pub use error::EnergyError;
 pub use grid::{EnergyGrid, parse_energy};
+pub use measurements::{Measurement, read_measurements_csv};
 pub use model::RobotModel;
 pub use move_energy::{STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j};

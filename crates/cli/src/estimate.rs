@@ -1,0 +1,70 @@
+//! `terrawatt estimate`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use nav::{GpConfig, MapEstimator};
+use serde::Serialize;
+use terrain::{Palette, TerrainMap};
+
+use crate::output;
+
+/// Arguments of `terrawatt estimate`.
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    /// Class map: headerless CSV grid of class ids, or a PNG mask.
+    #[arg(long, value_name = "C.(csv|png)")]
+    classes: PathBuf,
+    /// Palette for an RGB class PNG (CSV with header class,r,g,b).
+    #[arg(long, value_name = "P.csv")]
+    palette: Option<PathBuf>,
+    /// Measurements: CSV with header x,y,energy (cell column, cell row, J/m).
+    #[arg(long, value_name = "M.csv")]
+    measurements: PathBuf,
+    /// GP configuration (RON).
+    #[arg(long, value_name = "GP.ron")]
+    gp: PathBuf,
+    /// Side of a cell in metres (positions are cell centres).
+    #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
+    cell_size: f64,
+    /// Output CSV: x,y,class,mean,variance, one row per cell, row-major.
+    #[arg(long, value_name = "OUT.csv")]
+    out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct Row {
+    x: usize,
+    y: usize,
+    class: u16,
+    mean: f64,
+    variance: f64,
+}
+
+/// Runs `terrawatt estimate`.
+pub fn run(args: &EstimateArgs) -> Result<()> {
+    if !(args.cell_size.is_finite() && args.cell_size > 0.0) {
+        bail!("--cell-size must be a positive number of metres, got {}", args.cell_size);
+    }
+    let text = std::fs::read_to_string(&args.gp).with_context(|| format!("cannot read --gp {}", args.gp.display()))?;
+    let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", args.gp.display()))?;
+    let palette = args.palette.as_deref().map(Palette::read).transpose().context("reading the palette (--palette)")?;
+    let classes =
+        terrain::read_class_map(&args.classes, palette.as_ref()).context("reading the class map (--classes)")?;
+    let map = TerrainMap::new(classes, args.cell_size)?;
+    let measurements = energy::read_measurements_csv(&args.measurements, map.width(), map.height())
+        .context("reading the measurements (--measurements)")?;
+    let mut estimator = MapEstimator::new(&map, &config).with_context(|| format!("in --gp {}", args.gp.display()))?;
+    estimator.add(&measurements).context("fitting the GP to the measurements")?;
+    let posterior = estimator.posterior()?;
+    let rows = map.classes().iter_cells().map(|(cell, class)| Row {
+        x: cell.x,
+        y: cell.y,
+        class: class.0,
+        mean: posterior.mean[cell],
+        variance: posterior.variance[cell],
+    });
+    output::write_csv(&args.out, rows).with_context(|| format!("writing --out {}", args.out.display()))?;
+    Ok(())
+}

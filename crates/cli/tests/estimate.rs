@@ -1,0 +1,150 @@
+//! `terrawatt estimate` run as a program on files.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn terrawatt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(args).output().expect("the binary runs")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+const GP: &str = "(kernel: PerClass, noise_std: 2.0,
+    default: (mean: 40.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 0.0),
+    classes: { 1: (mean: 60.0, signal_std: 4.0, length_scale_m: 2.0, offset_std: 0.0) })";
+
+/// Parses OUT.csv into rows of (x, y, class, mean, variance).
+fn rows(path: &Path) -> Vec<(usize, usize, u16, f64, f64)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x,y,class,mean,variance"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+                f[3].parse().unwrap(),
+                f[4].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn one_measurement_by_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let classes = write(d, "c.csv", "0,0,1\n0,1,1\n");
+    let meas = write(d, "m.csv", "x,y,energy\n0,0,50\n");
+    let gp = write(d, "gp.ron", GP);
+    let out = d.join("out.csv");
+    let o = terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--cell-size",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = rows(&out);
+    assert_eq!(r.len(), 6);
+    assert_eq!((r[5].0, r[5].1, r[5].2), (2, 1, 1), "row-major order with classes");
+    // At the measured cell: k0 = 25, σ² = 4: mean = 40 + 25/29·10, var = 25 − 625/29.
+    let (k0, s2) = (25.0, 4.0);
+    assert!((r[0].3 - (40.0 + k0 / (k0 + s2) * 10.0)).abs() < 1e-9, "{:?}", r[0]);
+    assert!((r[0].4 - (k0 - k0 * k0 / (k0 + s2))).abs() < 1e-9, "{:?}", r[0]);
+    // (1, 0) is 2 m away (cell size 2): k = 25·exp(−4/18).
+    let k = 25.0 * (-4.0f64 / 18.0).exp();
+    assert!((r[1].3 - (40.0 + k / (k0 + s2) * 10.0)).abs() < 1e-9, "{:?}", r[1]);
+    assert!((r[1].4 - (k0 - k * k / (k0 + s2))).abs() < 1e-9, "{:?}", r[1]);
+    // Class 1 has no data: its prior.
+    assert!((r[2].3 - 60.0).abs() < 1e-12 && (r[2].4 - 16.0).abs() < 1e-12, "{:?}", r[2]);
+}
+
+#[test]
+fn reads_a_png_class_mask_through_a_palette() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let png = d.join("c.png");
+    image::RgbImage::from_raw(2, 1, vec![0, 128, 0, 150, 100, 50]).unwrap().save(&png).unwrap();
+    let palette = write(d, "p.csv", "class,name,r,g,b\n0,grass,0,128,0\n1,dirt,150,100,50\n");
+    let meas = write(d, "m.csv", "x,y,energy\n1,0,70\n1,0,72\n");
+    let gp = write(d, "gp.ron", GP);
+    let out = d.join("out.csv");
+    let o = terrawatt(&[
+        "estimate",
+        "--classes",
+        png.to_str().unwrap(),
+        "--palette",
+        &palette,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = rows(&out);
+    assert_eq!((r[0].2, r[1].2), (0, 1));
+    assert!(r[1].3 > 60.0 && r[1].3 < 71.0, "{:?}", r[1]);
+    assert!((r[0].3 - 40.0).abs() < 1e-12);
+}
+
+#[test]
+fn bad_inputs_are_rejected_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let classes = write(d, "c.csv", "0,0,1\n0,1,1\n");
+    let meas = write(d, "m.csv", "x,y,energy\n0,0,50\n");
+    let gp = write(d, "gp.ron", GP);
+    let bad_ron = write(d, "bad.ron", "(kernel: PerClass,\n noise_std: 2.0\n default: (mean: 1.0))");
+    let zero_ls = write(d, "zero.ron", &GP.replace("length_scale_m: 3.0", "length_scale_m: 0.0"));
+    let zero_noise = write(d, "noise.ron", &GP.replace("noise_std: 2.0", "noise_std: 0.0"));
+    let matern = write(d, "matern.ron", &GP.replace("PerClass", "Matern52"));
+    let outside = write(d, "outside.csv", "x,y,energy\n0,0,50\n3,0,50\n");
+    let nan = write(d, "nan.csv", "x,y,energy\n0,0,nan\n");
+    let header = write(d, "header.csv", "col,row,energy\n0,0,50\n");
+    let ragged = write(d, "ragged.csv", "0,0,1\n0,1\n");
+    let rgb = d.join("rgb.png");
+    image::RgbImage::from_raw(1, 1, vec![1, 2, 3]).unwrap().save(&rgb).unwrap();
+    let rgb = rgb.to_string_lossy().into_owned();
+    let out = d.join("never.csv");
+    let o = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--classes", &classes, "--measurements", &meas, "--gp", &bad_ron], "3:"),
+        (vec!["--classes", &classes, "--measurements", &meas, "--gp", &zero_ls], "length_scale_m"),
+        (vec!["--classes", &classes, "--measurements", &meas, "--gp", &zero_noise], "noise_std"),
+        (vec!["--classes", &classes, "--measurements", &meas, "--gp", &matern], "Matern52"),
+        (vec!["--classes", &classes, "--measurements", &outside, "--gp", &gp], "line 3: x = 3 is outside the map"),
+        (vec!["--classes", &classes, "--measurements", &nan, "--gp", &gp], "line 2: energy = NaN is not finite"),
+        (vec!["--classes", &classes, "--measurements", &header, "--gp", &gp], "`x` is missing"),
+        (vec!["--classes", &ragged, "--measurements", &meas, "--gp", &gp], "ragged.csv line 2"),
+        (vec!["--classes", &rgb, "--measurements", &meas, "--gp", &gp], "palette"),
+        (vec!["--classes", &classes, "--measurements", &meas, "--gp", &gp, "--cell-size", "0"], "--cell-size"),
+    ];
+    for (args, needle) in cases {
+        let mut full = vec!["estimate"];
+        full.extend(args.iter().copied());
+        full.extend(["--out", o]);
+        let r = terrawatt(&full);
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{full:?}: {stderr}");
+        assert!(stderr.contains(needle), "{full:?}: stderr lacks {needle:?}:\n{stderr}");
+        assert!(!out.exists(), "{full:?} left an output file");
+    }
+}

@@ -1,0 +1,157 @@
+//! The GP energy-map estimator over a terrain map.
+
+use energy::Measurement;
+use gp::{ClassBlockGp, GpError, Point};
+use terrain::{Cell, Grid, TerrainMap, cell_centre_m};
+
+use crate::{GpConfig, KernelKind};
+
+/// Everything that can go wrong configuring or updating the estimator.
+#[derive(Debug, thiserror::Error)]
+pub enum NavError {
+    /// The GP config is malformed or out of range.
+    #[error("GP config: {0}")]
+    Config(String),
+    /// The GP could not be updated.
+    #[error(transparent)]
+    Gp(#[from] GpError),
+    /// A measurement lies outside the map.
+    #[error("measurement at cell {cell} is outside the {width}×{height} map")]
+    MeasurementOutside {
+        /// The cell.
+        cell: Cell,
+        /// Map columns.
+        width: usize,
+        /// Map rows.
+        height: usize,
+    },
+}
+
+/// The posterior over every cell: mean (J/m) and latent variance ((J/m)²).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapEstimate {
+    /// Posterior mean per cell, J/m.
+    pub mean: Grid<f64>,
+    /// Posterior latent variance per cell, (J/m)².
+    pub variance: Grid<f64>,
+}
+
+/// The per-class (or distance-only) GP over a map's cells, updated with measurements in
+/// batches (the factor is extended, never recomputed).
+#[derive(Debug, Clone)]
+pub struct MapEstimator {
+    width: usize,
+    height: usize,
+    cell_size_m: f64,
+    /// GP label of every cell, row-major: the class id (PerClass) or 0 (DistanceOnly).
+    labels: Vec<u32>,
+    model: ClassBlockGp,
+}
+
+impl MapEstimator {
+    /// An estimator with no measurements: every cell has its class prior.
+    pub fn new(map: &TerrainMap, config: &GpConfig) -> Result<Self, NavError> {
+        config.validate()?;
+        let labels = match config.kernel {
+            KernelKind::PerClass => map.classes().as_slice().iter().map(|c| u32::from(c.0)).collect(),
+            KernelKind::DistanceOnly => vec![0; map.classes().len()],
+        };
+        let overrides = match config.kernel {
+            KernelKind::PerClass => config.classes.iter().map(|(c, p)| (u32::from(*c), (*p).into())).collect(),
+            KernelKind::DistanceOnly => Default::default(),
+        };
+        let model = ClassBlockGp::new(config.default.into(), overrides, config.noise_std)?;
+        Ok(Self { width: map.width(), height: map.height(), cell_size_m: map.cell_size_m(), labels, model })
+    }
+
+    /// The underlying GP.
+    pub fn model(&self) -> &ClassBlockGp {
+        &self.model
+    }
+
+    /// Adds a batch of measurements (each at its cell's centre).
+    pub fn add(&mut self, measurements: &[Measurement]) -> Result<(), NavError> {
+        let mut points = Vec::with_capacity(measurements.len());
+        let mut labels = Vec::with_capacity(measurements.len());
+        let mut values = Vec::with_capacity(measurements.len());
+        for m in measurements {
+            let (x, y) = (m.cell.x, m.cell.y);
+            if x >= self.width || y >= self.height {
+                return Err(NavError::MeasurementOutside { cell: m.cell, width: self.width, height: self.height });
+            }
+            points.push(self.centre(m.cell));
+            labels.push(self.labels[y * self.width + x]);
+            values.push(m.energy_j_per_m);
+        }
+        self.model.add(&points, &labels, &values)?;
+        Ok(())
+    }
+
+    fn centre(&self, cell: Cell) -> Point {
+        let (x, y) = cell_centre_m(cell, self.cell_size_m);
+        [x, y]
+    }
+
+    /// Mean and latent variance at every cell (dense: O(n²) per cell for the variance).
+    pub fn posterior(&self) -> Result<MapEstimate, NavError> {
+        let points: Vec<Point> =
+            (0..self.labels.len()).map(|i| self.centre(Cell::new(i % self.width, i / self.width))).collect();
+        let p = self.model.predict(&points, &self.labels)?;
+        Ok(MapEstimate {
+            mean: Grid::from_vec(self.width, self.height, p.mean).map_err(|e| NavError::Config(e.to_string()))?,
+            variance: Grid::from_vec(self.width, self.height, p.variance)
+                .map_err(|e| NavError::Config(e.to_string()))?,
+        })
+    }
+
+    /// The posterior mean at every cell by the lattice fast path (one matrix product per class).
+    pub fn mean(&self) -> Result<Grid<f64>, NavError> {
+        let xs: Vec<f64> = (0..self.width).map(|x| self.centre(Cell::new(x, 0))[0]).collect();
+        let ys: Vec<f64> = (0..self.height).map(|y| self.centre(Cell::new(0, y))[1]).collect();
+        let mean = self.model.predict_mean_lattice(&xs, &ys, &self.labels)?;
+        Grid::from_vec(self.width, self.height, mean).map_err(|e| NavError::Config(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use terrain::ClassId;
+
+    fn map() -> TerrainMap {
+        let classes: Vec<ClassId> = (0..30).map(|i| ClassId(if i % 6 < 3 { 0 } else { 1 })).collect();
+        TerrainMap::new(Grid::from_vec(6, 5, classes).unwrap(), 2.0).unwrap()
+    }
+
+    fn config(kernel: KernelKind) -> GpConfig {
+        GpConfig::from_ron_str(&format!(
+            "(kernel: {kernel:?}, noise_std: 0.5, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 4.0, offset_std: 3.0))"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn per_class_keeps_classes_apart_and_distance_only_does_not() {
+        let m = [Measurement { cell: Cell::new(2, 2), energy_j_per_m: 70.0 }];
+        let mut ours = MapEstimator::new(&map(), &config(KernelKind::PerClass)).unwrap();
+        ours.add(&m).unwrap();
+        let mut local = MapEstimator::new(&map(), &config(KernelKind::DistanceOnly)).unwrap();
+        local.add(&m).unwrap();
+        let (po, pl) = (ours.posterior().unwrap(), local.posterior().unwrap());
+        // (3, 2) is class 1, next to the measured class-0 cell.
+        assert!((po.mean[Cell::new(3, 2)] - 40.0).abs() < 1e-12, "other class unchanged");
+        assert!(pl.mean[Cell::new(3, 2)] > 50.0, "distance-only spreads across classes");
+        assert!(po.mean[Cell::new(0, 0)] > 45.0, "same class moved, offset term reaches far");
+        // The lattice fast path is the same mean.
+        for (a, b) in ours.mean().unwrap().as_slice().iter().zip(po.mean.as_slice()) {
+            assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()));
+        }
+    }
+
+    #[test]
+    fn outside_measurements_are_rejected() {
+        let mut e = MapEstimator::new(&map(), &config(KernelKind::PerClass)).unwrap();
+        let err = e.add(&[Measurement { cell: Cell::new(6, 0), energy_j_per_m: 1.0 }]).unwrap_err();
+        assert!(err.to_string().contains("outside the 6×5 map"), "{err}");
+    }
+}
