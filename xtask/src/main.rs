@@ -4,6 +4,11 @@
 //!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid, so that
 //!   `scripts/bench_scipy_dijkstra.py` times SciPy on exactly the same graph.
 //!
+//! - `gp-compare --dir DIR`: the terrawatt half of `scripts/bench_sklearn_gp.py` (run it in
+//!   release mode: `cargo run --release -p xtask -- gp-compare --dir DIR`). Reads the
+//!   measurements the script wrote, times appending the last 10 to a GP holding the first 2000
+//!   and the posterior mean over the 500×500 lattice, and compares that mean with sklearn's.
+//!
 //! Argument parsing is by hand to keep xtask's dependencies few.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "xtask is an edge that prints")]
@@ -23,11 +28,12 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask gen-grid --size N [--seed S] --out FILE";
+const USAGE: &str = "usage: cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo run --release -p xtask -- gp-compare --dir DIR";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
         Some("gen-grid") => gen_grid(&args[1..]),
+        Some("gp-compare") => gp_compare(&args[1..]),
         Some("-h" | "--help") | None => {
             println!("{USAGE}");
             Ok(())
@@ -58,5 +64,77 @@ fn gen_grid(args: &[String]) -> Result<()> {
     }
     w.flush()?;
     println!("wrote {size}×{size} grid (seed {seed}) to {}", out.display());
+    Ok(())
+}
+
+/// The terrawatt half of `scripts/bench_sklearn_gp.py`.
+fn gp_compare(args: &[String]) -> Result<()> {
+    const SIDE: usize = 500;
+    const N_BASE: usize = 2000;
+    let dir = PathBuf::from(flag(args, "--dir").context(USAGE)?);
+    let measurements = energy::read_measurements_csv(&dir.join("measurements.csv"), SIDE, SIDE)?;
+    let point = |m: &energy::Measurement| {
+        #[allow(clippy::cast_precision_loss, reason = "cell indices are small")]
+        [m.cell.x as f64 + 0.5, m.cell.y as f64 + 0.5]
+    };
+    let pts: Vec<gp::Point> = measurements.iter().map(point).collect();
+    let ys: Vec<f64> = measurements.iter().map(|m| m.energy_j_per_m).collect();
+    if pts.len() <= N_BASE {
+        bail!("expected more than {N_BASE} measurements, found {}", pts.len());
+    }
+    let hyper = gp::Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0 };
+    let mut base = gp::Gp::new(hyper, 1.0)?;
+    base.add(&pts[..N_BASE], &ys[..N_BASE])?;
+    let mut append_s = Vec::new();
+    let mut grown_s = Vec::new();
+    for _ in 0..20 {
+        // The one append in n/4 that grows the factor's storage.
+        let mut g = base.clone();
+        let t = std::time::Instant::now();
+        g.add(&pts[N_BASE..], &ys[N_BASE..])?;
+        grown_s.push(t.elapsed().as_secs_f64());
+    }
+    grown_s.sort_by(f64::total_cmp);
+    // Steady state: the storage has room (it grows by 25% when full).
+    base.reserve(pts.len() - N_BASE);
+    for _ in 0..20 {
+        let mut g = base.clone();
+        let t = std::time::Instant::now();
+        g.add(&pts[N_BASE..], &ys[N_BASE..])?;
+        append_s.push(t.elapsed().as_secs_f64());
+    }
+    append_s.sort_by(f64::total_cmp);
+    #[allow(clippy::cast_precision_loss, reason = "small")]
+    let centres: Vec<f64> = (0..SIDE).map(|i| i as f64 + 0.5).collect();
+    let mut mean_s = Vec::new();
+    let mut mean = Vec::new();
+    for _ in 0..5 {
+        let t = std::time::Instant::now();
+        mean = base.predict_mean_lattice(&centres, &centres);
+        mean_s.push(t.elapsed().as_secs_f64());
+    }
+    mean_s.sort_by(f64::total_cmp);
+    let sk = terrain::read_csv_grid(&dir.join("sklearn_mean.csv"), terrain::parse_number)?;
+    let (mut max_abs, mut max_rel) = (0.0f64, 0.0f64);
+    for (a, b) in mean.iter().zip(sk.as_slice()) {
+        max_abs = max_abs.max((a - b).abs());
+        max_rel = max_rel.max((a - b).abs() / b.abs().max(1e-300));
+    }
+    let times = std::fs::read_to_string(dir.join("sklearn_times.txt")).unwrap_or_default();
+    let sk_times: Vec<f64> = times.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+    println!(
+        "terrawatt append 10 to {N_BASE}: {:.2} ms best, {:.2} ms median (of 20)",
+        append_s[0] * 1e3,
+        append_s[append_s.len() / 2] * 1e3
+    );
+    println!("  (the one append in n/4 that grows the storage: {:.2} ms best)", grown_s[0] * 1e3);
+    println!("terrawatt lattice mean on {} cells: {:.1} ms best (of 5)", SIDE * SIDE, mean_s[0] * 1e3);
+    if let [fit, predict] = sk_times[..] {
+        println!("speed-up: refit {:.0}x, mean {:.0}x", fit / append_s[0], predict / mean_s[0]);
+    }
+    println!("max |terrawatt - sklearn| = {max_abs:.3e} J/m, max relative {max_rel:.3e}");
+    if max_rel > 1e-9 {
+        bail!("the means differ by more than 1e-9 relative");
+    }
     Ok(())
 }

@@ -44,12 +44,37 @@ impl Hyperparameters {
     pub fn kernel(&self, p: Point, q: Point) -> f64 {
         let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
         self.offset_std * self.offset_std
-            + self.signal_std * self.signal_std * (-(dx * dx + dy * dy) * self.inv_two_l2()).exp()
+            + self.signal_std * self.signal_std * exp_neg(-(dx * dx + dy * dy) * self.inv_two_l2())
     }
 
     /// `1 / (2 σ_d²)`.
     #[inline]
     pub(crate) fn inv_two_l2(&self) -> f64 {
         0.5 / (self.length_scale_m * self.length_scale_m)
+    }
+}
+
+/// `exp(x)` for `x <= 0`, returning `0.0` without calling `exp` below −746, where `exp` itself
+/// rounds to exactly `0.0` (the smallest subnormal is `exp(−744.44…)`). Bit-identical to
+/// `x.exp()`, and it skips libm's slow underflow path for far-apart points.
+#[inline]
+pub(crate) fn exp_neg(x: f64) -> f64 {
+    if x < -746.0 { 0.0 } else { x.exp() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_neg_is_bit_identical_to_exp() {
+        let mut x = 0.0f64;
+        while x > -2000.0 {
+            assert_eq!(exp_neg(x).to_bits(), x.exp().to_bits(), "{x}");
+            x -= 0.37;
+        }
+        for x in [-745.0, -745.1, -745.13, -745.2, -746.0, -746.0001, -1e6, f64::NEG_INFINITY] {
+            assert_eq!(exp_neg(x).to_bits(), x.exp().to_bits(), "{x}");
+        }
     }
 }

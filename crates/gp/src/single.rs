@@ -5,6 +5,7 @@ use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_uppe
 use faer::{Accum, Mat, MatRef, Par, Side};
 use rayon::prelude::*;
 
+use crate::kernel::exp_neg;
 use crate::{GpError, Hyperparameters, Point};
 
 /// Queries per block in [`Gp::predict`]: fixed, so the arithmetic (and therefore every bit of the
@@ -25,14 +26,21 @@ pub struct Posterior {
 /// A GP with one squared-exponential kernel (plus constant offset) and one prior mean.
 ///
 /// Holds the measurements, the lower Cholesky factor `L` of `K + σ_ε² I` and
-/// `α = (K + σ_ε² I)⁻¹ (y − μ)`. [`Gp::add`] extends `L` by a bordered append.
-#[derive(Debug, Clone)]
+/// `α = (K + σ_ε² I)⁻¹ (y − μ)`. [`Gp::add`] extends `L` by a bordered append. The factor's
+/// storage grows by 25% (at least 256 rows) when full, so an append copies the factor only once
+/// every `n/4` measurements: amortised O(n) per measurement, on top of the O(n²·m) append.
+#[derive(Debug)]
 pub struct Gp {
     hyper: Hyperparameters,
     noise_std: f64,
     points: Vec<Point>,
     values: Vec<f64>,
     factor: Mat<f64>,
+    /// Rows and columns reserved for the factor (grown geometrically, so that appending does
+    /// not copy the factor every batch).
+    capacity: usize,
+    /// `w = L⁻¹ (y − μ)`, extended by each append (the new rows of `L` only).
+    whitened: Vec<f64>,
     alpha: Vec<f64>,
     jitter_added: f64,
 }
@@ -50,6 +58,8 @@ impl Gp {
             points: Vec::new(),
             values: Vec::new(),
             factor: Mat::zeros(0, 0),
+            capacity: 0,
+            whitened: Vec::new(),
             alpha: Vec::new(),
             jitter_added: 0.0,
         })
@@ -111,7 +121,9 @@ impl Gp {
 
     /// Adds a batch of measurements, extending the factor in O(n²·m):
     /// `Z = L⁻¹ K(X, X_new)`, `S = K(X_new, X_new) + σ_ε² I − Zᵀ Z = L₂₂ L₂₂ᵀ`,
-    /// `L ← [[L, 0], [Zᵀ, L₂₂]]`; then `α` by two triangular solves (O(n²)).
+    /// `L ← [[L, 0], [Zᵀ, L₂₂]]`; the whitened residual `w = L⁻¹(y − μ)` gains its new rows
+    /// `L₂₂⁻¹(r₂ − Zᵀ w)`, and `α = L⁻ᵀ w` takes one backward solve (O(n²)). Two passes over `L`
+    /// in all. On error nothing changes.
     pub fn add(&mut self, points: &[Point], values: &[f64]) -> Result<(), GpError> {
         if points.len() != values.len() {
             return Err(GpError::LengthMismatch { what: "points and values", left: points.len(), right: values.len() });
@@ -135,6 +147,9 @@ impl Gp {
         matmul(s.as_mut(), Accum::Add, z.transpose(), z.as_ref(), -1.0, Par::Seq);
         let (l22, jitter) = jittered_cholesky(s)?;
         self.jitter_added += jitter;
+        if n + m > self.capacity {
+            self.reserve(m);
+        }
         self.factor.resize_with(n + m, n + m, |_, _| 0.0);
         for j in 0..n {
             for i in 0..m {
@@ -146,16 +161,31 @@ impl Gp {
                 self.factor[(n + i, n + j)] = l22[(i, j)];
             }
         }
+        // w₂ = L₂₂⁻¹ (r₂ − Zᵀ w₁): only the new rows of L are touched.
+        let mu = self.hyper.mean;
+        let mut w2 =
+            Mat::from_fn(m, 1, |i, _| values[i] - mu - (0..n).map(|k| z[(k, i)] * self.whitened[k]).sum::<f64>());
+        solve_lower_triangular_in_place(l22.as_ref(), w2.as_mut(), Par::Seq);
+        self.whitened.extend((0..m).map(|i| w2[(i, 0)]));
         self.points.extend_from_slice(points);
         self.values.extend_from_slice(values);
         self.update_alpha();
         Ok(())
     }
 
+    /// Makes room for `additional` more measurements without reallocating the factor (grows by
+    /// at least 25% or 256 rows).
+    pub fn reserve(&mut self, additional: usize) {
+        let needed = self.len() + additional;
+        if needed > self.capacity {
+            self.capacity = needed.max(self.capacity + (self.capacity / 4).max(256));
+            self.factor.reserve(self.capacity, self.capacity);
+        }
+    }
+
+    /// `α = L⁻ᵀ w`: one backward solve (one pass over `L`).
     fn update_alpha(&mut self) {
-        let mu = self.hyper.mean;
-        let mut r = Mat::from_fn(self.len(), 1, |i, _| self.values[i] - mu);
-        solve_lower_triangular_in_place(self.factor.as_ref(), r.as_mut(), Par::Seq);
+        let mut r = Mat::from_fn(self.len(), 1, |i, _| self.whitened[i]);
         solve_upper_triangular_in_place(self.factor.transpose(), r.as_mut(), Par::Seq);
         self.alpha = (0..self.len()).map(|i| r[(i, 0)]).collect();
     }
@@ -192,6 +222,20 @@ impl Gp {
         out
     }
 
+    /// Posterior mean only at `queries` (dense, O(n) per query; no variance). Blocks of queries
+    /// run in parallel; results do not depend on the number of threads.
+    pub fn predict_mean(&self, queries: &[Point]) -> Vec<f64> {
+        let h = self.hyper;
+        queries
+            .par_chunks(QUERY_BLOCK)
+            .flat_map_iter(|block| {
+                block.iter().map(move |&q| {
+                    h.mean + self.points.iter().zip(&self.alpha).map(|(&p, a)| h.kernel(p, q) * a).sum::<f64>()
+                })
+            })
+            .collect()
+    }
+
     /// Posterior mean at every point `(xs[j], ys[i])` of a rectilinear lattice, row-major
     /// (`ys.len()` rows of `xs.len()`), exactly (same formula as [`Gp::predict`], reordered):
     /// the kernel is separable, `exp(−(dx² + dy²)/2σ²) = exp(−dx²/2σ²)·exp(−dy²/2σ²)`, so
@@ -209,14 +253,14 @@ impl Gp {
         let base = h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>();
         let b = Mat::from_fn(n, w, |k, j| {
             let d = xs[j] - self.points[k][0];
-            (-d * d * c).exp()
+            exp_neg(-d * d * c)
         });
         let rows: Vec<Vec<f64>> = ys
             .par_chunks(LATTICE_BLOCK)
             .map(|block| {
                 let a = Mat::from_fn(block.len(), n, |i, k| {
                     let d = block[i] - self.points[k][1];
-                    s2 * self.alpha[k] * (-d * d * c).exp()
+                    s2 * self.alpha[k] * exp_neg(-d * d * c)
                 });
                 let mut out = Mat::<f64>::zeros(block.len(), w);
                 matmul(out.as_mut(), Accum::Replace, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
@@ -238,6 +282,27 @@ impl Gp {
         #[allow(clippy::cast_precision_loss, reason = "n is far below 2^52")]
         let n_f = n as f64;
         -0.5 * fit - log_det_half - 0.5 * n_f * (2.0 * std::f64::consts::PI).ln()
+    }
+}
+
+impl Clone for Gp {
+    /// A copy with the same reserved capacity (so that a clone appends as cheaply as the original).
+    fn clone(&self) -> Self {
+        let n = self.len();
+        let mut factor = Mat::zeros(0, 0);
+        factor.reserve(self.capacity, self.capacity);
+        factor.resize_with(n, n, |i, j| self.factor[(i, j)]);
+        Self {
+            hyper: self.hyper,
+            noise_std: self.noise_std,
+            points: self.points.clone(),
+            values: self.values.clone(),
+            factor,
+            capacity: self.capacity,
+            whitened: self.whitened.clone(),
+            alpha: self.alpha.clone(),
+            jitter_added: self.jitter_added,
+        }
     }
 }
 

@@ -1,0 +1,112 @@
+//! GP benchmarks (docs/benchmarks.md has the numbers and the command).
+//!
+//! Data: `n` measurement positions at random cell centres of a 500 m × 500 m map (1 m cells),
+//! values `50 + 5·N(0,1)`-like uniform noise, drawn by ChaCha8 from seed 7; hyperparameters
+//! `μ = 50, σ_f = 5 J/m, σ_d = 10 m, σ_b = 0`, `σ_ε = 1 J/m` (the sklearn comparison,
+//! `scripts/bench_sklearn_gp.py`, uses the same sizes and hyperparameters).
+
+#![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
+
+use std::hint::black_box;
+
+use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use gp::{Gp, Hyperparameters, Point};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const HYPER: Hyperparameters = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0 };
+
+fn data(n: usize, seed: u64) -> (Vec<Point>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let pts = (0..n)
+        .map(|_| [f64::from(rng.random_range(0u32..500)) + 0.5, f64::from(rng.random_range(0u32..500)) + 0.5])
+        .collect();
+    let ys = (0..n).map(|_| 50.0 + rng.random_range(-8.0..8.0)).collect();
+    (pts, ys)
+}
+
+fn fitted(n: usize) -> Gp {
+    let (pts, ys) = data(n, 7);
+    let mut gp = Gp::new(HYPER, 1.0).expect("valid");
+    gp.add(&pts, &ys).expect("factorises");
+    gp
+}
+
+fn append(c: &mut Criterion) {
+    let mut group = c.benchmark_group("append_10");
+    group.sample_size(20);
+    for n in [500usize, 1000, 2000, 4000] {
+        let mut gp = fitted(n);
+        // Steady state: the factor has room for the batch (it grows by 25% when full).
+        gp.reserve(10);
+        let (pts, ys) = data(10, 8);
+        group.bench_with_input(BenchmarkId::new("to_n", n), &gp, |b, gp| {
+            b.iter_batched(
+                || gp.clone(),
+                |mut g| {
+                    g.add(black_box(&pts), black_box(&ys)).expect("factorises");
+                    g
+                },
+                BatchSize::LargeInput,
+            );
+        });
+    }
+    // The one append in n/4 that grows the storage (copies the factor).
+    let gp = fitted(2000);
+    let (pts, ys) = data(10, 8);
+    group.bench_function("to_n/2000_with_growth", |b| {
+        b.iter_batched(
+            || gp.clone(),
+            |mut g| {
+                g.add(black_box(&pts), black_box(&ys)).expect("factorises");
+                g
+            },
+            BatchSize::LargeInput,
+        );
+    });
+    let (pts, ys) = data(2010, 7);
+    group.bench_function("fresh_factorisation_2010", |b| {
+        b.iter(|| {
+            let mut g = Gp::new(HYPER, 1.0).expect("valid");
+            g.add(black_box(&pts), black_box(&ys)).expect("factorises");
+            g
+        });
+    });
+    group.finish();
+}
+
+fn lattice(side: usize) -> Vec<f64> {
+    (0..side).map(|i| i as f64 * 500.0 / side as f64 + 0.5).collect()
+}
+
+fn mean(c: &mut Criterion) {
+    let mut group = c.benchmark_group("posterior_mean");
+    group.sample_size(10);
+    let gp = fitted(2000);
+    for side in [100usize, 250, 500, 1000] {
+        let xs = lattice(side);
+        group.throughput(Throughput::Elements((side * side) as u64));
+        group.bench_with_input(BenchmarkId::new("lattice_n2000_cells", side * side), &xs, |b, xs| {
+            b.iter(|| gp.predict_mean_lattice(black_box(xs), black_box(xs)));
+        });
+    }
+    for n in [250usize, 500, 1000, 4000] {
+        let g = fitted(n);
+        let xs = lattice(500);
+        group.throughput(Throughput::Elements(250_000));
+        group.bench_with_input(BenchmarkId::new("lattice_250k_cells_n", n), &xs, |b, xs| {
+            b.iter(|| g.predict_mean_lattice(black_box(xs), black_box(xs)));
+        });
+    }
+    let xs = lattice(250);
+    let queries: Vec<Point> = xs.iter().flat_map(|&y| xs.iter().map(move |&x| [x, y])).collect();
+    group.throughput(Throughput::Elements(queries.len() as u64));
+    group.bench_function("dense_mean_n2000_cells_62500", |b| b.iter(|| gp.predict_mean(black_box(&queries))));
+    let few: Vec<Point> = queries.iter().step_by(25).copied().collect();
+    group.throughput(Throughput::Elements(few.len() as u64));
+    group.bench_function("dense_mean_and_variance_n2000_cells_2500", |b| b.iter(|| gp.predict(black_box(&few))));
+    group.finish();
+}
+
+criterion_group!(benches, append, mean);
+criterion_main!(benches);
