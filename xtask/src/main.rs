@@ -1,14 +1,20 @@
 //! `cargo xtask <task>`: the project's own automation.
 //!
+//! - `reproduce-table [--check] [--bless] [--json]`: runs every scenario in
+//!   `fixtures/scenarios/*.ron` (sorted by file name) with the four methods, prints the paper's
+//!   table (or, with `--json`, the JSON of interfaces.md), writes `results/table.{md,csv,json}`;
+//!   `--check` fails if a ratio moved more than 0.1 percentage point from
+//!   `fixtures/expected/table.ron` or a claim of the paper broke; `--bless` rewrites the
+//!   expectation.
 //! - `gen-grid --size N [--seed S] --out FILE`: writes the seeded random energy grid the search
 //!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid, so that
 //!   `scripts/bench_scipy_dijkstra.py` times SciPy on exactly the same graph.
 //!
-//! - `gp-compare --dir DIR`: the terrawatt half of `scripts/bench_sklearn_gp.py` (run it in
-//!   release mode: `cargo run --release -p xtask -- gp-compare --dir DIR`). Reads the
+//! - `gp-compare --dir DIR`: the terrawatt half of `scripts/bench_sklearn_gp.py`. Reads the
 //!   measurements the script wrote, times appending the last 10 to a GP holding the first 2000
 //!   and the posterior mean over the 500×500 lattice, and compares that mean with sklearn's.
 //!
+//! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
 //! Argument parsing is by hand to keep xtask's dependencies few.
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "xtask is an edge that prints")]
@@ -28,10 +34,11 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo run --release -p xtask -- gp-compare --dir DIR";
+const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
+        Some("reproduce-table") => reproduce_table(&args[1..]),
         Some("gen-grid") => gen_grid(&args[1..]),
         Some("gp-compare") => gp_compare(&args[1..]),
         Some("-h" | "--help") | None => {
@@ -135,6 +142,64 @@ fn gp_compare(args: &[String]) -> Result<()> {
     println!("max |terrawatt - sklearn| = {max_abs:.3e} J/m, max relative {max_rel:.3e}");
     if max_rel > 1e-9 {
         bail!("the means differ by more than 1e-9 relative");
+    }
+    Ok(())
+}
+
+/// The repository root (xtask's manifest is in `xtask/`).
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn reproduce_table(args: &[String]) -> Result<()> {
+    let has = |f: &str| args.iter().any(|a| a == f);
+    if let Some(bad) = args.iter().find(|a| !["--check", "--bless", "--json"].contains(&a.as_str())) {
+        bail!("unknown option {bad:?}\n{USAGE}");
+    }
+    let root = root();
+    let dir = root.join("fixtures/scenarios");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    paths.sort();
+    if paths.is_empty() {
+        bail!("no scenarios (*.ron) in {}", dir.display());
+    }
+    let t0 = std::time::Instant::now();
+    let scenarios = paths.iter().map(|p| experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
+    let table = experiments::Table::run(&scenarios)?;
+    let elapsed = t0.elapsed();
+    if has("--json") {
+        println!("{}", serde_json::to_string_pretty(&table.json())?);
+    } else {
+        print!("{}", table.markdown());
+        eprintln!("{} scenarios × 4 methods in {:.2} s", scenarios.len(), elapsed.as_secs_f64());
+    }
+    let results = root.join("results");
+    std::fs::create_dir_all(&results).with_context(|| format!("creating {}", results.display()))?;
+    std::fs::write(results.join("table.md"), table.markdown())?;
+    std::fs::write(results.join("table.csv"), table.csv())?;
+    std::fs::write(results.join("table.json"), serde_json::to_string_pretty(&table.json())? + "\n")?;
+    let expected_path = root.join("fixtures/expected/table.ron");
+    if has("--bless") {
+        std::fs::create_dir_all(root.join("fixtures/expected"))?;
+        let text = ron::ser::to_string_pretty(&table.expectation(), ron::ser::PrettyConfig::default())?;
+        std::fs::write(&expected_path, text + "\n")?;
+        eprintln!("blessed {}", expected_path.display());
+    }
+    if has("--check") {
+        let text = std::fs::read_to_string(&expected_path).with_context(|| {
+            format!("reading the expectation {} (run --bless to create it)", expected_path.display())
+        })?;
+        let expected: experiments::Expectation =
+            ron::from_str(&text).with_context(|| format!("parsing {}", expected_path.display()))?;
+        let check = experiments::check_table(&table, &expected);
+        if !check.failures.is_empty() {
+            bail!("reproduce-table --check failed:\n  {}", check.failures.join("\n  "));
+        }
+        eprintln!("check passed: every ratio within 0.1 pp of {}, the paper's claims hold", expected_path.display());
     }
     Ok(())
 }

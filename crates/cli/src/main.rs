@@ -1,5 +1,5 @@
 //! `terrawatt`, the command-line program: argument parsing, reading and writing files, and
-//! nothing else. The work is done by the library crates (`terrain`, `energy`, `planners`, `nav`).
+//! nothing else. The work is done by the library crates (`terrain`, `energy`, `planners`, `nav`, `experiments`).
 //!
 //! Every command exits 0 on success and 1 with a one-paragraph error on stderr on bad input
 //! (clap's usage errors exit 2). Output files are written to a temporary file beside the
@@ -10,6 +10,7 @@
 mod estimate;
 mod output;
 mod plan;
+mod simulate;
 
 use std::process::ExitCode;
 
@@ -29,6 +30,8 @@ enum Command {
     Plan(plan::PlanArgs),
     /// GP posterior (mean, variance) of the energy per metre at every cell from measurements.
     Estimate(estimate::EstimateArgs),
+    /// Runs a scenario's episode(s); prints a JSON array, one object per method.
+    Simulate(simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +39,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Plan(args) => plan::run(&args),
         Command::Estimate(args) => estimate::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,6 +15,21 @@ pub enum NavError {
     /// The GP could not be updated.
     #[error(transparent)]
     Gp(#[from] GpError),
+    /// Planning failed (unreachable goal, endpoints outside the map or impassable).
+    #[error(transparent)]
+    Plan(#[from] planners::PlanError),
+    /// The loop exceeded its step bound.
+    #[error("the robot did not reach the goal within {steps} moves")]
+    StepBound {
+        /// The bound.
+        steps: usize,
+    },
+    /// The plan could not be followed a single step.
+    #[error("the robot is stuck at {cell}: the plan's next cell is impassable")]
+    Stuck {
+        /// Where.
+        cell: Cell,
+    },
     /// A measurement lies outside the map.
     #[error("measurement at cell {cell} is outside the {width}×{height} map")]
     MeasurementOutside {

@@ -1,7 +1,9 @@
-//! Navigation for terrawatt. So far: the energy-map estimator that turns per-cell measurements
-//! into a posterior over every cell of a [`terrain::TerrainMap`] (method.md §4), configured by
-//! the GP config of interfaces.md ([`GpConfig`], RON). The online loop (plan → drive `m` new
-//! cells → measure → update → replan) will live here too, over the same estimator.
+//! Navigation for terrawatt: the online loop of method.md §6 ([`run_episode`]: plan → drive `m`
+//! new cells → measure → update → replan) over a [`CostEstimator`], and the estimators built on
+//! the GP: [`MapEstimator`] turns per-cell measurements into a posterior over every cell of a
+//! [`terrain::TerrainMap`] (method.md §4), configured by the GP config of interfaces.md
+//! ([`GpConfig`], RON), and [`GpCostEstimator`] is "ours" (and the local planner, with a
+//! distance-only config) for the loop.
 //!
 //! Positions given to the GP are cell centres in metres, `((x + ½)·s, (y + ½)·s)`. With
 //! `kernel: PerClass` each terrain class is its own GP ([`gp::ClassBlockGp`]); with
@@ -9,7 +11,11 @@
 //! planner's model).
 
 mod config;
+mod episode;
 mod estimator;
 
 pub use config::{ClassPrior, GpConfig, KernelKind};
+pub use episode::{
+    CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpCostEstimator, LoopParams, Snapshot, World, run_episode,
+};
 pub use estimator::{MapEstimate, MapEstimator, NavError};

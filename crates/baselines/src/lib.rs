@@ -1,0 +1,85 @@
+//! The baselines of the paper (section 5.2, method.md §7), as [`nav::CostEstimator`]s for the
+//! same online loop as "ours":
+//!
+//! - [`ShortestDistance`]: a uniform cost on every passable cell, planned once: the shortest
+//!   path, with no energy information.
+//! - [`local_planner`]: the same loop and GP machinery as "ours" with one squared-exponential
+//!   kernel over distance for every cell ([`local_planner_config`]): it cannot tell classes
+//!   apart, so its prior mean is the smallest of the per-class priors.
+//! - [`Optimal`]: the ground truth, planned once: the 100% of the table.
+
+use energy::{EnergyGrid, Measurement};
+use nav::{CostEstimator, GpConfig, GpCostEstimator, KernelKind, NavError};
+use terrain::TerrainMap;
+
+/// Shortest distance: 1 J/m on every passable cell, so the plan minimises length.
+#[derive(Debug, Clone)]
+pub struct ShortestDistance {
+    costs: EnergyGrid,
+}
+
+impl ShortestDistance {
+    /// The uniform map over `map` (impassable classes stay impassable).
+    pub fn new(map: &TerrainMap) -> Result<Self, NavError> {
+        let grid = map.classes().map(|c| if map.impassable_classes().contains(c) { f64::INFINITY } else { 1.0 });
+        Ok(Self { costs: EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))? })
+    }
+}
+
+impl CostEstimator for ShortestDistance {
+    fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
+        Ok(self.costs.clone())
+    }
+
+    fn observe(&mut self, _batch: &[Measurement]) -> Result<(), NavError> {
+        Ok(())
+    }
+
+    fn is_static(&self) -> bool {
+        true
+    }
+}
+
+/// The optimum: plans once on the ground truth.
+#[derive(Debug, Clone)]
+pub struct Optimal {
+    truth: EnergyGrid,
+}
+
+impl Optimal {
+    /// Plans on `truth` (J/m, `inf` = impassable).
+    pub fn new(truth: &EnergyGrid) -> Self {
+        Self { truth: truth.clone() }
+    }
+}
+
+impl CostEstimator for Optimal {
+    fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
+        Ok(self.truth.clone())
+    }
+
+    fn observe(&mut self, _batch: &[Measurement]) -> Result<(), NavError> {
+        Ok(())
+    }
+
+    fn is_static(&self) -> bool {
+        true
+    }
+}
+
+/// The local planner's GP config derived from "ours": `kernel: DistanceOnly`, the default
+/// kernel, and as prior mean the smallest prior mean of the classes present in the map (its
+/// admissible bound when it cannot tell classes apart).
+pub fn local_planner_config(ours: &GpConfig, map: &TerrainMap) -> GpConfig {
+    let mean = map.classes_present().iter().map(|c| ours.prior(c.0).mean).fold(f64::INFINITY, f64::min);
+    let mut default = ours.default;
+    if mean.is_finite() {
+        default.mean = mean;
+    }
+    GpConfig { kernel: KernelKind::DistanceOnly, noise_std: ours.noise_std, default, classes: Default::default() }
+}
+
+/// The local planner: a distance-only GP through the same loop.
+pub fn local_planner(map: &TerrainMap, config: &GpConfig, floor_j_per_m: f64) -> Result<GpCostEstimator, NavError> {
+    GpCostEstimator::new(map, config, floor_j_per_m)
+}

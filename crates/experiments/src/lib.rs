@@ -1,0 +1,11 @@
+//! Experiments: scenarios (RON files, interfaces.md), the runner that drives every method
+//! through the online loop, and the paper's comparison table with its committed expectation.
+//!
+//! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
+//! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
+
+mod scenario;
+mod table;
+
+pub use scenario::{Init, Method, Scenario, ScenarioFile};
+pub use table::{Check, Expectation, ExpectedRow, Table, TableRow, check_table};

@@ -1,0 +1,219 @@
+//! Scenarios: one simulated episode each.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use energy::EnergyGrid;
+use nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, World};
+use serde::Deserialize;
+use terrain::{Cell, ClassId, Palette, TerrainMap};
+
+/// How unmeasured classes start (method.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub enum Init {
+    /// The prior means of `gp` as given: meant to be lower bounds of the true costs.
+    #[default]
+    Admissible,
+    /// Every class (and the local planner) starts at this mean, J/m, above the true costs.
+    High(f64),
+}
+
+/// A scenario file (interfaces.md), paths relative to the file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Name shown in tables.
+    pub name: String,
+    /// Side of a cell, metres.
+    pub cell_size_m: f64,
+    /// Class map: CSV grid or PNG mask.
+    pub classes: PathBuf,
+    /// Palette for an RGB class PNG (optional).
+    #[serde(default)]
+    pub palette: Option<PathBuf>,
+    /// Ground-truth J/m, CSV grid.
+    pub truth_energy: PathBuf,
+    /// Start cell `(x, y)`.
+    pub start: (usize, usize),
+    /// Goal cell `(x, y)`.
+    pub goal: (usize, usize),
+    /// The GP of "ours" (`kernel: PerClass`).
+    pub gp: GpConfig,
+    /// Replan every `m` new cells.
+    pub replan_every: usize,
+    /// Measurement noise std, J/m.
+    pub measurement_noise_std: f64,
+    /// Seed of the measurement noise.
+    pub seed: u64,
+    /// Classes that cannot be driven on (optional).
+    #[serde(default)]
+    pub impassable: Vec<u16>,
+    /// The local planner's GP (optional; default: `gp` made distance-only with the smallest
+    /// per-class prior mean).
+    #[serde(default)]
+    pub local_gp: Option<GpConfig>,
+    /// Initialisation (optional, default `Admissible`).
+    #[serde(default)]
+    pub init: Init,
+}
+
+/// The methods of the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Method {
+    /// The per-class GP ("ours").
+    Ours,
+    /// Shortest distance.
+    Shortest,
+    /// The distance-only GP.
+    Local,
+    /// The ground-truth optimum.
+    Optimal,
+}
+
+impl Method {
+    /// Every method, in the table's column order.
+    pub const ALL: [Method; 4] = [Method::Ours, Method::Shortest, Method::Local, Method::Optimal];
+
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ours => "ours",
+            Method::Shortest => "shortest",
+            Method::Local => "local",
+            Method::Optimal => "optimal",
+        }
+    }
+
+    /// Parses a name.
+    pub fn parse(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// A loaded scenario: the world, the endpoints and the configuration.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The parsed file.
+    pub file: ScenarioFile,
+    /// The world.
+    pub world: World,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file and the files it names.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario {}", path.display()))?;
+        let file: ScenarioFile =
+            ron::from_str(&text).with_context(|| format!("scenario {} is not valid", path.display()))?;
+        Self::from_file(path, file)
+    }
+
+    /// Builds a scenario from a parsed file; relative paths are taken from `path`'s directory.
+    pub fn from_file(path: &Path, file: ScenarioFile) -> Result<Self> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let ctx = |field: &str| format!("scenario {}: field `{field}`", path.display());
+        file.gp.validate().with_context(|| ctx("gp"))?;
+        if let Some(l) = &file.local_gp {
+            l.validate().with_context(|| ctx("local_gp"))?;
+        }
+        if file.replan_every == 0 {
+            bail!("{}: must be >= 1", ctx("replan_every"));
+        }
+        if !(file.measurement_noise_std.is_finite() && file.measurement_noise_std >= 0.0) {
+            bail!("{}: must be a finite number >= 0, got {}", ctx("measurement_noise_std"), file.measurement_noise_std);
+        }
+        if let Init::High(v) = file.init
+            && !v.is_finite()
+        {
+            bail!("{}: High(..) needs a finite mean, got {v}", ctx("init"));
+        }
+        let palette =
+            file.palette.as_ref().map(|p| Palette::read(&dir.join(p))).transpose().with_context(|| ctx("palette"))?;
+        let classes =
+            terrain::read_class_map(&dir.join(&file.classes), palette.as_ref()).with_context(|| ctx("classes"))?;
+        let map = TerrainMap::new(classes, file.cell_size_m)
+            .with_context(|| ctx("cell_size_m"))?
+            .with_impassable(file.impassable.iter().map(|&c| ClassId(c)));
+        let truth = EnergyGrid::read_csv(&dir.join(&file.truth_energy)).with_context(|| ctx("truth_energy"))?;
+        if truth.grid().shape() != map.classes().shape() {
+            bail!(
+                "{}: the energy grid is {}×{} but the class map is {}×{}",
+                ctx("truth_energy"),
+                truth.width(),
+                truth.height(),
+                map.width(),
+                map.height()
+            );
+        }
+        let world = World::new(map, truth).with_context(|| ctx("truth_energy"))?;
+        for (field, (x, y)) in [("start", file.start), ("goal", file.goal)] {
+            let cell = Cell::new(x, y);
+            if !world.truth.grid().contains(cell) {
+                bail!("{}: cell {cell} is outside the {}×{} map", ctx(field), world.map.width(), world.map.height());
+            }
+            if !world.truth.is_passable(cell) {
+                bail!("{}: cell {cell} is impassable", ctx(field));
+            }
+        }
+        Ok(Self { path: path.to_owned(), file, world })
+    }
+
+    /// Start cell.
+    pub fn start(&self) -> Cell {
+        Cell::new(self.file.start.0, self.file.start.1)
+    }
+
+    /// Goal cell.
+    pub fn goal(&self) -> Cell {
+        Cell::new(self.file.goal.0, self.file.goal.1)
+    }
+
+    /// The GP config of "ours" after the initialisation is applied.
+    pub fn ours_config(&self) -> GpConfig {
+        apply_init(&self.file.gp, self.file.init)
+    }
+
+    /// The GP config of the local planner after the initialisation is applied.
+    pub fn local_config(&self) -> GpConfig {
+        let base = self
+            .file
+            .local_gp
+            .clone()
+            .unwrap_or_else(|| baselines::local_planner_config(&self.file.gp, &self.world.map));
+        apply_init(&base, self.file.init)
+    }
+
+    /// Runs one method through the online loop.
+    pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
+        let map = &self.world.map;
+        let mut estimator: Box<dyn CostEstimator> = match method {
+            Method::Ours => Box::new(GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
+            Method::Local => Box::new(baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
+            Method::Shortest => Box::new(baselines::ShortestDistance::new(map)?),
+            Method::Optimal => Box::new(baselines::Optimal::new(&self.world.truth)),
+        };
+        let params = LoopParams {
+            replan_every: self.file.replan_every,
+            measurement_noise_std: self.file.measurement_noise_std,
+            seed: self.file.seed,
+            max_steps: None,
+            record_snapshots,
+        };
+        nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
+            .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
+    }
+}
+
+/// Sets every prior mean to `v` for `Init::High(v)`.
+fn apply_init(config: &GpConfig, init: Init) -> GpConfig {
+    let mut c = config.clone();
+    if let Init::High(v) = init {
+        c.default.mean = v;
+        for p in c.classes.values_mut() {
+            p.mean = v;
+        }
+    }
+    c
+}

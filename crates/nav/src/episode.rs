@@ -1,0 +1,217 @@
+//! The online loop of method.md §6 over any [`CostEstimator`].
+
+use energy::{EnergyGrid, Measurement};
+use planners::{GridGraph, PlanError};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use terrain::{Cell, Grid, TerrainMap};
+
+use crate::{MapEstimator, NavError};
+
+/// What the robot believes each cell costs, updated from measurements.
+pub trait CostEstimator {
+    /// The cost map to plan on now: J/m per cell, `inf` on impassable cells.
+    fn plan_costs(&self) -> Result<EnergyGrid, NavError>;
+    /// Takes a batch of new measurements into account.
+    fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError>;
+    /// Whether the estimate never changes (then the loop plans once and follows the plan).
+    fn is_static(&self) -> bool {
+        false
+    }
+}
+
+/// The world of one episode: the map (classes, cell size, impassable classes) and the ground
+/// truth the robot never sees directly.
+#[derive(Debug, Clone)]
+pub struct World {
+    /// The segmented map.
+    pub map: TerrainMap,
+    /// Ground-truth J/m per cell (`inf` on the map's impassable classes).
+    pub truth: EnergyGrid,
+}
+
+impl World {
+    /// A world; the truth must have the map's shape, and impassable classes become `inf`.
+    pub fn new(map: TerrainMap, truth: EnergyGrid) -> Result<Self, NavError> {
+        let truth = truth.with_impassable_classes(&map).map_err(|e| NavError::Config(e.to_string()))?;
+        Ok(Self { map, truth })
+    }
+
+    /// The graph over the ground truth.
+    pub fn truth_graph(&self) -> Result<GridGraph, NavError> {
+        Ok(GridGraph::new(&self.truth, self.map.cell_size_m())?)
+    }
+}
+
+/// Parameters of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopParams {
+    /// Replan after entering this many never-measured cells (the paper's `m`, >= 1).
+    pub replan_every: usize,
+    /// Standard deviation of the Gaussian noise added to each measurement, J/m.
+    pub measurement_noise_std: f64,
+    /// Seed of the measurement noise.
+    pub seed: u64,
+    /// Give up after this many moves (`None`: 20 × the number of cells).
+    pub max_steps: Option<usize>,
+    /// Keep a copy of the planning map at every replan (for figures).
+    pub record_snapshots: bool,
+}
+
+/// The planning map at one replan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Index into [`Episode::cells`] of the cell the plan started from.
+    pub at_step: usize,
+    /// The costs planned on, J/m.
+    pub costs: Grid<f64>,
+    /// The plan made from there.
+    pub plan: Vec<Cell>,
+}
+
+/// One run from start to goal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Episode {
+    /// The driven trajectory, start to goal inclusive.
+    pub cells: Vec<Cell>,
+    /// Its ground-truth energy, J: the sum of its moves' energies on the truth.
+    pub energy_j: f64,
+    /// Its horizontal length, m.
+    pub length_m: f64,
+    /// How many plans were made.
+    pub replans: usize,
+    /// How many distinct cells were measured.
+    pub measured_cells: usize,
+    /// The planning maps, if recorded.
+    pub snapshots: Vec<Snapshot>,
+}
+
+/// Runs the online loop: plan on the estimate from the current cell (Dijkstra), follow the plan
+/// measuring every entered cell (truth + seeded Gaussian noise) until `replan_every`
+/// never-measured cells have been entered or the goal is reached, update the estimate, replan.
+pub fn run_episode(
+    world: &World,
+    start: Cell,
+    goal: Cell,
+    estimator: &mut dyn CostEstimator,
+    params: &LoopParams,
+) -> Result<Episode, NavError> {
+    if params.replan_every == 0 {
+        return Err(NavError::Config("replan_every must be >= 1".into()));
+    }
+    if !(params.measurement_noise_std.is_finite() && params.measurement_noise_std >= 0.0) {
+        return Err(NavError::Config(format!(
+            "measurement_noise_std must be finite and >= 0, got {}",
+            params.measurement_noise_std
+        )));
+    }
+    let truth = world.truth_graph()?;
+    // Validate the endpoints on the truth (impassable, outside) before driving.
+    for (cell, which) in [(start, planners::Endpoint::Start), (goal, planners::Endpoint::Goal)] {
+        if truth.index_of(cell).is_none() {
+            return Err(PlanError::OutOfBounds { which, cell, width: truth.width(), height: truth.height() }.into());
+        }
+        if !truth.is_passable(cell) {
+            return Err(PlanError::Impassable { which, cell }.into());
+        }
+    }
+    let noise = Normal::new(0.0, params.measurement_noise_std).map_err(|e| NavError::Config(e.to_string()))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let (width, height) = (world.map.width(), world.map.height());
+    let max_steps = params.max_steps.unwrap_or(20 * width * height);
+    let mut measured = vec![false; width * height];
+    let mut measured_cells = 0usize;
+    let mut cells = vec![start];
+    let mut replans = 0usize;
+    let mut snapshots = Vec::new();
+    let mut current = start;
+    while current != goal {
+        let costs = estimator.plan_costs()?;
+        let graph = GridGraph::new(&costs, world.map.cell_size_m())?;
+        let plan = planners::dijkstra(&graph, current, goal)?;
+        replans += 1;
+        if params.record_snapshots {
+            snapshots.push(Snapshot {
+                at_step: cells.len() - 1,
+                costs: costs.grid().clone(),
+                plan: plan.cells.clone(),
+            });
+        }
+        let mut batch = Vec::new();
+        let mut new_cells = 0usize;
+        for &next in &plan.cells[1..] {
+            if !truth.is_passable(next) {
+                // The estimate thought this cell passable; the truth does not. Stop here and
+                // replan (the estimator is told nothing: impassability is known from the map).
+                break;
+            }
+            cells.push(next);
+            current = next;
+            if cells.len() > max_steps {
+                return Err(NavError::StepBound { steps: max_steps });
+            }
+            let i = next.y * width + next.x;
+            let e = truth.cost_j_per_m(next).unwrap_or(f64::INFINITY) + noise.sample(&mut rng);
+            batch.push(Measurement { cell: next, energy_j_per_m: e });
+            if !measured[i] {
+                measured[i] = true;
+                measured_cells += 1;
+                new_cells += 1;
+            }
+            if !estimator.is_static() && new_cells >= params.replan_every {
+                break;
+            }
+        }
+        if batch.is_empty() && current != goal {
+            return Err(NavError::Stuck { cell: current });
+        }
+        estimator.observe(&batch)?;
+    }
+    let (energy_j, length_m) = truth.path_energy_j(&cells)?;
+    Ok(Episode { cells, energy_j, length_m, replans, measured_cells, snapshots })
+}
+
+/// "Ours" (and, with a distance-only config, the local planner): the GP posterior mean,
+/// clamped below at a floor, with `inf` on impassable classes.
+#[derive(Debug, Clone)]
+pub struct GpCostEstimator {
+    estimator: MapEstimator,
+    impassable: Vec<bool>,
+    floor_j_per_m: f64,
+}
+
+/// The default floor of the planning map (method.md §4: "clamped below at a small positive
+/// floor"), J/m.
+pub const DEFAULT_COST_FLOOR_J_PER_M: f64 = 1e-3;
+
+impl GpCostEstimator {
+    /// A GP estimator over `map` with `config`; the planning map is the posterior mean clamped
+    /// below at `floor_j_per_m`.
+    pub fn new(map: &TerrainMap, config: &crate::GpConfig, floor_j_per_m: f64) -> Result<Self, NavError> {
+        if !(floor_j_per_m.is_finite() && floor_j_per_m > 0.0) {
+            return Err(NavError::Config(format!("the cost floor must be > 0, got {floor_j_per_m}")));
+        }
+        let impassable = map.classes().as_slice().iter().map(|c| map.impassable_classes().contains(c)).collect();
+        Ok(Self { estimator: MapEstimator::new(map, config)?, impassable, floor_j_per_m })
+    }
+
+    /// The underlying map estimator.
+    pub fn estimator(&self) -> &MapEstimator {
+        &self.estimator
+    }
+}
+
+impl CostEstimator for GpCostEstimator {
+    fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
+        let mut mean = self.estimator.mean()?;
+        for (m, &blocked) in mean.as_mut_slice().iter_mut().zip(&self.impassable) {
+            *m = if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
+        }
+        EnergyGrid::new(mean).map_err(|e| NavError::Config(e.to_string()))
+    }
+
+    fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {
+        self.estimator.add(batch)
+    }
+}
