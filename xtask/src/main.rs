@@ -5,7 +5,7 @@
 //!   table (or, with `--json`, the JSON of interfaces.md), writes `results/table.{md,csv,json}`;
 //!   `--check` fails if a ratio moved more than 0.1 percentage point from
 //!   `fixtures/expected/table.ron` or a claim of the paper broke; `--bless` rewrites the
-//!   expectation.
+//!   expectation. `--expected FILE` and `--results DIR` point elsewhere (for tests).
 //! - `gen-grid --size N [--seed S] --out FILE`: writes the seeded random energy grid the search
 //!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid, so that
 //!   `scripts/bench_scipy_dijkstra.py` times SciPy on exactly the same graph.
@@ -34,7 +34,7 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR";
+const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
@@ -153,8 +153,13 @@ fn root() -> PathBuf {
 
 fn reproduce_table(args: &[String]) -> Result<()> {
     let has = |f: &str| args.iter().any(|a| a == f);
-    if let Some(bad) = args.iter().find(|a| !["--check", "--bless", "--json"].contains(&a.as_str())) {
-        bail!("unknown option {bad:?}\n{USAGE}");
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--check" | "--bless" | "--json" => i += 1,
+            "--expected" | "--results" if i + 1 < args.len() => i += 2,
+            bad => bail!("unknown option {bad:?}\n{USAGE}"),
+        }
     }
     let root = root();
     let dir = root.join("fixtures/scenarios");
@@ -177,14 +182,17 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         print!("{}", table.markdown());
         eprintln!("{} scenarios × 4 methods in {:.2} s", scenarios.len(), elapsed.as_secs_f64());
     }
-    let results = root.join("results");
+    let results = flag(args, "--results").map_or_else(|| root.join("results"), PathBuf::from);
     std::fs::create_dir_all(&results).with_context(|| format!("creating {}", results.display()))?;
     std::fs::write(results.join("table.md"), table.markdown())?;
     std::fs::write(results.join("table.csv"), table.csv())?;
     std::fs::write(results.join("table.json"), serde_json::to_string_pretty(&table.json())? + "\n")?;
-    let expected_path = root.join("fixtures/expected/table.ron");
+    let expected_path =
+        flag(args, "--expected").map_or_else(|| root.join("fixtures/expected/table.ron"), PathBuf::from);
     if has("--bless") {
-        std::fs::create_dir_all(root.join("fixtures/expected"))?;
+        if let Some(dir) = expected_path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
         let text = ron::ser::to_string_pretty(&table.expectation(), ron::ser::PrettyConfig::default())?;
         std::fs::write(&expected_path, text + "\n")?;
         eprintln!("blessed {}", expected_path.display());

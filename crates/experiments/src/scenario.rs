@@ -157,6 +157,9 @@ impl Scenario {
                 bail!("{}: cell {cell} is impassable", ctx(field));
             }
         }
+        let graph = world.truth_graph().with_context(|| ctx("cell_size_m"))?;
+        let (start, goal) = (Cell::new(file.start.0, file.start.1), Cell::new(file.goal.0, file.goal.1));
+        nav_plan(&graph, start, goal).with_context(|| format!("scenario {}: start and goal", path.display()))?;
         Ok(Self { path: path.to_owned(), file, world })
     }
 
@@ -204,6 +207,12 @@ impl Scenario {
         nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
             .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
     }
+}
+
+/// Checks that the goal is reachable on the truth.
+fn nav_plan(graph: &planners::GridGraph, start: Cell, goal: Cell) -> Result<()> {
+    planners::dijkstra(graph, start, goal)?;
+    Ok(())
 }
 
 /// Sets every prior mean to `v` for `Init::High(v)`.

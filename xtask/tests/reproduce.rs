@@ -1,0 +1,48 @@
+//! `cargo xtask reproduce-table --check` against the committed and a tampered expectation.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+
+use std::path::Path;
+use std::process::Command;
+
+fn reproduce(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask")).arg("reproduce-table").args(args).output().expect("xtask runs")
+}
+
+#[test]
+fn check_passes_on_the_committed_expectation_and_fails_when_tampered() {
+    let dir = tempfile::tempdir().unwrap();
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/expected/table.ron");
+    let text = std::fs::read_to_string(&committed).unwrap();
+    let good = dir.path().join("good.ron");
+    std::fs::write(&good, &text).unwrap();
+    let results = dir.path().join("results");
+    let r = results.to_str().unwrap();
+    let out = reproduce(&["--check", "--expected", good.to_str().unwrap(), "--results", r]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.starts_with("| Index | Scenario | Ours | Shortest distance | Local planner | Optimal |"), "{table}");
+    for f in ["table.md", "table.csv", "table.json"] {
+        assert!(results.join(f).exists(), "{f} not written");
+    }
+
+    // Move the first `ours:` ratio by 0.2 percentage point.
+    let start = text.find("ours: ").unwrap() + "ours: ".len();
+    let end = start + text[start..].find(',').unwrap();
+    let value: f64 = text[start..end].parse().unwrap();
+    let tampered_text = format!("{}{}{}", &text[..start], value + 0.2, &text[end..]);
+    let tampered = dir.path().join("tampered.ron");
+    std::fs::write(&tampered, tampered_text).unwrap();
+    let out = reproduce(&["--check", "--expected", tampered.to_str().unwrap(), "--results", r]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a tampered expectation must fail the check");
+    assert!(stderr.contains("ours") && stderr.contains("more than 0.1 pp apart"), "{stderr}");
+
+    let out = reproduce(&["--json", "--results", r]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows[0]["index"], 1);
+    for m in ["ours", "shortest", "local", "optimal"] {
+        assert!(rows[0]["energy_j"][m].as_f64().unwrap() > 0.0);
+    }
+}
