@@ -74,3 +74,15 @@ c[(xx + yy < 177) & (xx + yy > 105)] = 2
 c[(xx < 60) & (yy < 60)] = 0
 c[(yy < 18)] = 0
 write("4-two-classes", c, {0: 40.0, 1: 70.0, 2: 95.0}, 4)
+
+
+# The initialisation figure (fixtures/init/): 100 x 50, grass (1) everywhere but a dirt road (0)
+# 12 rows above the straight line from start to goal; only the admissible initial cost explores it.
+N_INIT_W, N_INIT_H = 100, 50
+c = np.ones((N_INIT_H, N_INIT_W), int)
+c[28:33, :] = 0
+truth = np.where(c == 0, 30.0, 75.0)
+d = os.path.join(OUT, "..", "init")
+os.makedirs(d, exist_ok=True)
+np.savetxt(os.path.join(d, "classes.csv"), c, delimiter=",", fmt="%d")
+np.savetxt(os.path.join(d, "energy.csv"), truth, delimiter=",", fmt="%.6f")

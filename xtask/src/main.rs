@@ -174,7 +174,8 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     }
     let t0 = std::time::Instant::now();
     let scenarios = paths.iter().map(|p| experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
-    let table = experiments::Table::run(&scenarios)?;
+    let episodes = experiments::run_all(&scenarios)?;
+    let table = experiments::Table::from_episodes(&scenarios, &episodes);
     let elapsed = t0.elapsed();
     if has("--json") {
         println!("{}", serde_json::to_string_pretty(&table.json())?);
@@ -187,6 +188,7 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     std::fs::write(results.join("table.md"), table.markdown())?;
     std::fs::write(results.join("table.csv"), table.csv())?;
     std::fs::write(results.join("table.json"), serde_json::to_string_pretty(&table.json())? + "\n")?;
+    figures(&root, &results, &scenarios, &episodes)?;
     let expected_path =
         flag(args, "--expected").map_or_else(|| root.join("fixtures/expected/table.ron"), PathBuf::from);
     if has("--bless") {
@@ -209,5 +211,61 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         }
         eprintln!("check passed: every ratio within 0.1 pp of {}, the paper's claims hold", expected_path.display());
     }
+    Ok(())
+}
+
+/// One figure per scenario (truth + the four trajectories) and the initialisation figure.
+fn figures(
+    root: &std::path::Path,
+    results: &std::path::Path,
+    scenarios: &[experiments::Scenario],
+    episodes: &[[nav::Episode; 4]],
+) -> Result<()> {
+    use experiments::figures::{METHOD_COLOURS, Trace, init_figure, scenario_figure};
+    let dir = results.join("figures");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let labels = ["ours", "shortest distance", "local planner", "optimal"];
+    for (s, eps) in scenarios.iter().zip(episodes) {
+        let traces: Vec<Trace<'_>> = eps
+            .iter()
+            .zip(labels)
+            .zip(METHOD_COLOURS)
+            .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
+            .collect();
+        let title = format!("{}: ground truth and trajectories", s.file.name);
+        scenario_figure(&dir.join(format!("{}.png", s.file.name)), &title, s.world.truth.grid(), &traces)?;
+    }
+    let init_path = root.join("fixtures/init/scenario.ron");
+    let admissible = experiments::Scenario::load(&init_path)?;
+    let mut file = admissible.file.clone();
+    file.init = experiments::Init::High(150.0);
+    let high = experiments::Scenario::from_file(&init_path, file)?;
+    let (a, h) = (admissible.run(experiments::Method::Ours, true)?, high.run(experiments::Method::Ours, true)?);
+    let last = |e: &nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
+    let (ea, eh) = (last(&a)?, last(&h)?);
+    init_figure(
+        &dir.join("initialisation.png"),
+        &[
+            (
+                "high initial cost (150 J/m): estimate at the goal",
+                &eh,
+                Trace {
+                    label: &format!("ours, high init: {:.0} J", h.energy_j),
+                    cells: &h.cells,
+                    colour: METHOD_COLOURS[0],
+                },
+            ),
+            (
+                "admissible initial cost (30 J/m): estimate at the goal",
+                &ea,
+                Trace {
+                    label: &format!("ours, admissible init: {:.0} J", a.energy_j),
+                    cells: &a.cells,
+                    colour: METHOD_COLOURS[0],
+                },
+            ),
+        ],
+    )?;
+    eprintln!("figures in {}", dir.display());
     Ok(())
 }

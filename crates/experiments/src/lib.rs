@@ -1,11 +1,13 @@
 //! Experiments: scenarios (RON files, interfaces.md), the runner that drives every method
-//! through the online loop, and the paper's comparison table with its committed expectation.
+//! through the online loop, the paper's comparison table with its committed expectation, and
+//! the figures ([`figures`]).
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
 
+pub mod figures;
 mod scenario;
 mod table;
 
 pub use scenario::{Init, Method, Scenario, ScenarioFile};
-pub use table::{Check, Expectation, ExpectedRow, Table, TableRow, check_table};
+pub use table::{ByMethod, Check, Expectation, ExpectedRow, Table, TableRow, check_table, run_all};

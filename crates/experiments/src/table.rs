@@ -6,6 +6,8 @@ use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use nav::Episode;
+
 use crate::{Method, Scenario};
 
 /// Energy in J of each method on one scenario.
@@ -42,6 +44,22 @@ impl ByMethod {
     }
 }
 
+/// Every method on every scenario (in parallel, deterministic), episodes in the order of
+/// [`Method::ALL`].
+pub fn run_all(scenarios: &[Scenario]) -> Result<Vec<[Episode; 4]>> {
+    let jobs: Vec<(usize, Method)> =
+        (0..scenarios.len()).flat_map(|i| Method::ALL.into_iter().map(move |m| (i, m))).collect();
+    let mut episodes: Vec<Result<Episode>> = jobs.par_iter().map(|&(i, m)| scenarios[i].run(m, false)).collect();
+    let mut out = Vec::new();
+    while !episodes.is_empty() {
+        let rest = episodes.split_off(4);
+        let four: Vec<Episode> = episodes.into_iter().collect::<Result<_>>()?;
+        out.push(four.try_into().map_err(|_| anyhow::anyhow!("four methods per scenario"))?);
+        episodes = rest;
+    }
+    Ok(out)
+}
+
 /// One row of the table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TableRow {
@@ -71,26 +89,21 @@ impl Table {
     /// Runs every method on every scenario (in parallel; the result does not depend on the
     /// number of threads: each episode is independent and seeded by its scenario).
     pub fn run(scenarios: &[Scenario]) -> Result<Table> {
-        let jobs: Vec<(usize, Method)> =
-            (0..scenarios.len()).flat_map(|i| Method::ALL.into_iter().map(move |m| (i, m))).collect();
-        let energies: Vec<Result<f64>> =
-            jobs.par_iter().map(|&(i, m)| scenarios[i].run(m, false).map(|e| e.energy_j)).collect();
+        Ok(Self::from_episodes(scenarios, &run_all(scenarios)?))
+    }
+
+    /// The table of episodes from [`run_all`].
+    pub fn from_episodes(scenarios: &[Scenario], episodes: &[[Episode; 4]]) -> Table {
         let mut rows = Vec::new();
-        for (i, s) in scenarios.iter().enumerate() {
-            let mut e = [0.0; 4];
-            for (k, _) in Method::ALL.iter().enumerate() {
-                e[k] = match &energies[i * 4 + k] {
-                    Ok(v) => *v,
-                    Err(err) => anyhow::bail!("{err:#}"),
-                };
-            }
+        for (i, (s, eps)) in scenarios.iter().zip(episodes).enumerate() {
+            let e = [eps[0].energy_j, eps[1].energy_j, eps[2].energy_j, eps[3].energy_j];
             rows.push(TableRow {
                 index: i + 1,
                 scenario: s.file.name.clone(),
                 energy_j: ByMethod { ours: e[0], shortest: e[1], local: e[2], optimal: e[3] },
             });
         }
-        Ok(Table { rows })
+        Table { rows }
     }
 
     /// The table in the paper's layout: energy in J and, in parentheses, % of optimal.

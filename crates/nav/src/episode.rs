@@ -83,7 +83,7 @@ pub struct Episode {
     pub replans: usize,
     /// How many distinct cells were measured.
     pub measured_cells: usize,
-    /// The planning maps, if recorded.
+    /// The planning maps at every replan and, last, the estimate at the goal, if recorded.
     pub snapshots: Vec<Snapshot>,
 }
 
@@ -167,6 +167,10 @@ pub fn run_episode(
             return Err(NavError::Stuck { cell: current });
         }
         estimator.observe(&batch)?;
+    }
+    if params.record_snapshots {
+        let costs = estimator.plan_costs()?;
+        snapshots.push(Snapshot { at_step: cells.len() - 1, costs: costs.grid().clone(), plan: vec![goal] });
     }
     let (energy_j, length_m) = truth.path_energy_j(&cells)?;
     Ok(Episode { cells, energy_j, length_m, replans, measured_cells, snapshots })

@@ -1,0 +1,151 @@
+//! Figures like the paper's: a scenario's ground-truth energy map with a colour bar and every
+//! method's trajectory overlaid, and the initialisation figure (high vs admissible initial cost:
+//! trajectories over the estimate at the end).
+//!
+//! Drawn with plotters into an RGB buffer (text with the bundled DejaVu Sans Mono, so no
+//! system fonts are needed) and encoded as PNG with the `image` crate, written atomically.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Context, Result, anyhow};
+use plotters::prelude::*;
+use plotters::style::register_font;
+use terrain::{Cell, Grid};
+
+static FONT: Once = Once::new();
+const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSansMono.ttf");
+
+fn font() {
+    FONT.call_once(|| {
+        // The bundled font is valid; if registration failed, text would be missing, not wrong.
+        let _ = register_font("sans-serif", FontStyle::Normal, FONT_BYTES);
+    });
+}
+
+/// One trajectory to overlay.
+pub struct Trace<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// Cells driven.
+    pub cells: &'a [Cell],
+    /// Line colour.
+    pub colour: RGBColor,
+}
+
+/// Colours of the four methods: ours, shortest, local, optimal.
+pub const METHOD_COLOURS: [RGBColor; 4] =
+    [RGBColor(230, 30, 30), RGBColor(255, 255, 255), RGBColor(255, 150, 0), RGBColor(0, 220, 255)];
+
+/// One panel: a cost map (J/m) with traces, `scale` pixels per cell.
+struct Panel<'a> {
+    title: String,
+    costs: &'a Grid<f64>,
+    traces: &'a [Trace<'a>],
+}
+
+const SCALE: u32 = 4;
+const MARGIN: u32 = 30;
+const BAR: u32 = 90;
+
+/// Draws panels side by side, with one shared colour bar on the right, into a PNG.
+fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
+    font();
+    let (w, h) = panels[0].costs.shape();
+    let (pw, ph) = (w as u32 * SCALE, h as u32 * SCALE);
+    let width = MARGIN + panels.len() as u32 * (pw + MARGIN) + BAR;
+    let height = MARGIN + ph + 70;
+    let finite = |g: &Grid<f64>| g.as_slice().iter().copied().filter(|v| v.is_finite()).collect::<Vec<_>>();
+    let all: Vec<f64> = panels.iter().flat_map(|p| finite(p.costs)).collect();
+    let lo = all.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = all.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(lo + 1e-9);
+    let mut buf = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let colour = |v: f64| -> RGBColor {
+            if v.is_finite() {
+                ViridisRGB.get_color_normalized(v as f32, lo as f32, hi as f32)
+            } else {
+                RGBColor(40, 40, 40)
+            }
+        };
+        for (k, p) in panels.iter().enumerate() {
+            let x0 = (MARGIN + k as u32 * (pw + MARGIN)) as i32;
+            let y0 = MARGIN as i32;
+            root.draw(&Text::new(p.title.clone(), (x0, 8), ("sans-serif", 15).into_font())).map_err(|e| err(&e))?;
+            for (cell, &v) in p.costs.iter_cells() {
+                let (cx, cy) = (x0 + (cell.x as u32 * SCALE) as i32, y0 + (cell.y as u32 * SCALE) as i32);
+                root.draw(&Rectangle::new([(cx, cy), (cx + SCALE as i32, cy + SCALE as i32)], colour(v).filled()))
+                    .map_err(|e| err(&e))?;
+            }
+            let centre =
+                |c: &Cell| (x0 + (c.x as u32 * SCALE + SCALE / 2) as i32, y0 + (c.y as u32 * SCALE + SCALE / 2) as i32);
+            // The first trace is drawn last (on top) and thinnest, so overlapping paths stay visible.
+            for (i, t) in p.traces.iter().enumerate().rev() {
+                let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
+                root.draw(&PathElement::new(points, t.colour.stroke_width(2 + 2 * i as u32))).map_err(|e| err(&e))?;
+            }
+            for (i, t) in p.traces.iter().enumerate() {
+                let ly = y0 + ph as i32 + 12 + 16 * (i as i32 / 2);
+                let lx = x0 + (i as i32 % 2) * (pw as i32 / 2);
+                root.draw(&PathElement::new(vec![(lx, ly + 6), (lx + 18, ly + 6)], t.colour.stroke_width(3)))
+                    .map_err(|e| err(&e))?;
+                root.draw(&PathElement::new(vec![(lx, ly + 9), (lx + 18, ly + 9)], BLACK.stroke_width(1)))
+                    .map_err(|e| err(&e))?;
+                root.draw(&Text::new(t.label.to_string(), (lx + 24, ly), ("sans-serif", 13).into_font()))
+                    .map_err(|e| err(&e))?;
+            }
+            if let (Some(s), Some(g)) =
+                (p.traces.first().and_then(|t| t.cells.first()), p.traces.first().and_then(|t| t.cells.last()))
+            {
+                for (c, label) in [(s, "S"), (g, "G")] {
+                    let (x, y) = centre(c);
+                    root.draw(&Circle::new((x, y), 5, WHITE.filled())).map_err(|e| err(&e))?;
+                    root.draw(&Text::new(label, (x - 4, y - 7), ("sans-serif", 12).into_font()))
+                        .map_err(|e| err(&e))?;
+                }
+            }
+        }
+        // Colour bar.
+        let bx = (width - BAR + 10) as i32;
+        let steps = ph as i32;
+        for i in 0..steps {
+            let v = hi - (hi - lo) * f64::from(i) / f64::from(steps - 1);
+            root.draw(&Rectangle::new([(bx, MARGIN as i32 + i), (bx + 18, MARGIN as i32 + i + 1)], colour(v).filled()))
+                .map_err(|e| err(&e))?;
+        }
+        for k in 0..=4 {
+            let v = hi - (hi - lo) * f64::from(k) / 4.0;
+            let y = MARGIN as i32 + (f64::from(steps - 1) * f64::from(k) / 4.0) as i32;
+            root.draw(&Text::new(format!("{v:.0}"), (bx + 22, y - 6), ("sans-serif", 12).into_font()))
+                .map_err(|e| err(&e))?;
+        }
+        root.draw(&Text::new("J/m", (bx, MARGIN as i32 + steps + 6), ("sans-serif", 12).into_font()))
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    let image = image::RgbImage::from_raw(width, height, buf).context("figure buffer has the wrong size")?;
+    let tmp = path.with_extension("png.tmp");
+    image.save_with_format(&tmp, image::ImageFormat::Png).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// The scenario figure: ground truth with every method's trajectory.
+pub fn scenario_figure(path: &Path, title: &str, truth: &Grid<f64>, traces: &[Trace<'_>]) -> Result<()> {
+    draw(path, &[Panel { title: title.to_owned(), costs: truth, traces }])
+}
+
+/// The initialisation figure: for each case (label, estimate at the end, trajectory), a panel.
+pub fn init_figure(path: &Path, cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Result<()> {
+    let traces: Vec<[Trace<'_>; 1]> =
+        cases.iter().map(|(_, _, t)| [Trace { label: t.label, cells: t.cells, colour: t.colour }]).collect();
+    let panels: Vec<Panel<'_>> = cases
+        .iter()
+        .zip(&traces)
+        .map(|((title, costs, _), t)| Panel { title: (*title).to_owned(), costs, traces: t })
+        .collect();
+    draw(path, &panels)
+}
