@@ -6,8 +6,10 @@
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
 
 pub mod figures;
+mod generate;
 mod scenario;
 mod table;
 
-pub use scenario::{Init, Method, Scenario, ScenarioFile};
+pub use generate::GeneratedTruth;
+pub use scenario::{Init, Method, Scenario, ScenarioFile, TruthSource};
 pub use table::{ByMethod, Check, Expectation, ExpectedRow, Table, TableRow, check_table, run_all};

@@ -8,6 +8,8 @@ use nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEs
 use serde::Deserialize;
 use terrain::{Cell, ClassId, Palette, TerrainMap};
 
+use crate::generate::GeneratedTruth;
+
 /// How unmeasured classes start (method.md §5).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
 pub enum Init {
@@ -31,8 +33,9 @@ pub struct ScenarioFile {
     /// Palette for an RGB class PNG (optional).
     #[serde(default)]
     pub palette: Option<PathBuf>,
-    /// Ground-truth J/m, CSV grid.
-    pub truth_energy: PathBuf,
+    /// Ground-truth J/m: a CSV grid (`"energy.csv"`) or a seeded description
+    /// (`(levels: {0: 35.0, 1: 60.0}, variation: 0.05, length_scale_m: 6.0, seed: 1)`).
+    pub truth_energy: TruthSource,
     /// Start cell `(x, y)`.
     pub start: (usize, usize),
     /// Goal cell `(x, y)`.
@@ -55,6 +58,16 @@ pub struct ScenarioFile {
     /// Initialisation (optional, default `Admissible`).
     #[serde(default)]
     pub init: Init,
+}
+
+/// Where the ground truth comes from.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum TruthSource {
+    /// A CSV grid, relative to the scenario file.
+    File(PathBuf),
+    /// Generated from per-class levels and a seeded smooth variation.
+    Generated(GeneratedTruth),
 }
 
 /// The methods of the table.
@@ -136,7 +149,10 @@ impl Scenario {
         let map = TerrainMap::new(classes, file.cell_size_m)
             .with_context(|| ctx("cell_size_m"))?
             .with_impassable(file.impassable.iter().map(|&c| ClassId(c)));
-        let truth = EnergyGrid::read_csv(&dir.join(&file.truth_energy)).with_context(|| ctx("truth_energy"))?;
+        let truth = match &file.truth_energy {
+            TruthSource::File(p) => EnergyGrid::read_csv(&dir.join(p)).with_context(|| ctx("truth_energy"))?,
+            TruthSource::Generated(g) => g.generate(&map).with_context(|| ctx("truth_energy"))?,
+        };
         if truth.grid().shape() != map.classes().shape() {
             bail!(
                 "{}: the energy grid is {}×{} but the class map is {}×{}",

@@ -185,3 +185,28 @@ fn bad_scenarios_are_rejected_naming_the_field() {
     check((0, 0), (1, 1), GP, "init: Highest(3.0),", "Highest");
     check((0, 0), (1, 1), GP, "replan_every: 0,", "replan_every");
 }
+
+#[test]
+fn a_generated_truth_loads_and_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("classes.csv"), "0,0,1,1\n0,0,1,1\n2,2,1,1\n").unwrap();
+    let text = format!(
+        "(name: \"g\", cell_size_m: 2.0, classes: \"classes.csv\",
+          truth_energy: (levels: {{0: 35.0, 1: 60.0, 2: 90.0}}, variation: 0.05, length_scale_m: 4.0, seed: 9),
+          start: (0, 0), goal: (3, 2), gp: {GP}, replan_every: 2, measurement_noise_std: 0.0, seed: 1)"
+    );
+    let path = dir.path().join("g.ron");
+    std::fs::write(&path, &text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    let t = s.world.truth.as_slice();
+    assert!((t[0] - 35.0).abs() < 35.0 * 0.25 && (t[2] - 60.0).abs() < 60.0 * 0.25, "{t:?}");
+    let again = Scenario::load(&path).unwrap();
+    assert_eq!(s.world.truth, again.world.truth, "seeded");
+    for m in Method::ALL {
+        assert!(s.run(m, false).unwrap().energy_j > 0.0);
+    }
+    let missing = text.replace("2: 90.0", "3: 90.0");
+    std::fs::write(&path, missing).unwrap();
+    let e = Scenario::load(&path).unwrap_err();
+    assert!(format!("{e:#}").contains("class 2 occurs in the map but has no level"), "{e:#}");
+}
