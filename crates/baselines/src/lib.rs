@@ -1,61 +1,41 @@
 //! The baselines of the paper (section 5.2, method.md §7), as [`nav::CostEstimator`]s for the
 //! same online loop as "ours":
 //!
-//! - [`ShortestDistance`]: a uniform cost on every passable cell, planned once: the shortest
-//!   path, with no energy information.
+//! - [`StaticCosts::shortest_distance`]: a uniform cost on every passable cell, planned once:
+//!   the shortest path, with no energy information.
 //! - [`local_planner`]: the same loop and GP machinery as "ours" with one squared-exponential
 //!   kernel over distance for every cell ([`local_planner_config`]): it cannot tell classes
 //!   apart, so its prior mean is the smallest of the per-class priors.
-//! - [`Optimal`]: the ground truth, planned once: the 100% of the table.
+//! - [`StaticCosts::optimal`]: the ground truth, planned once: the 100% of the table.
 
 use energy::{EnergyGrid, Measurement};
 use nav::{CostEstimator, GpConfig, GpCostEstimator, KernelKind, NavError};
 use terrain::TerrainMap;
 
-/// Shortest distance: 1 J/m on every passable cell, so the plan minimises length.
+/// A cost map that never changes, so the loop plans once and follows the plan: shortest
+/// distance (a uniform map) and the optimum (the truth).
 #[derive(Debug, Clone)]
-pub struct ShortestDistance {
+pub struct StaticCosts {
     costs: EnergyGrid,
 }
 
-impl ShortestDistance {
-    /// The uniform map over `map` (impassable classes stay impassable).
-    pub fn new(map: &TerrainMap) -> Result<Self, NavError> {
+impl StaticCosts {
+    /// Shortest distance: 1 J/m on every passable cell (impassable classes stay impassable),
+    /// so the plan minimises length.
+    pub fn shortest_distance(map: &TerrainMap) -> Result<Self, NavError> {
         let grid = map.classes().map(|c| if map.impassable_classes().contains(c) { f64::INFINITY } else { 1.0 });
         Ok(Self { costs: EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))? })
     }
+
+    /// The optimum: the ground truth (J/m, `inf` = impassable).
+    pub fn optimal(truth: &EnergyGrid) -> Self {
+        Self { costs: truth.clone() }
+    }
 }
 
-impl CostEstimator for ShortestDistance {
+impl CostEstimator for StaticCosts {
     fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
         Ok(self.costs.clone())
-    }
-
-    fn observe(&mut self, _batch: &[Measurement]) -> Result<(), NavError> {
-        Ok(())
-    }
-
-    fn is_static(&self) -> bool {
-        true
-    }
-}
-
-/// The optimum: plans once on the ground truth.
-#[derive(Debug, Clone)]
-pub struct Optimal {
-    truth: EnergyGrid,
-}
-
-impl Optimal {
-    /// Plans on `truth` (J/m, `inf` = impassable).
-    pub fn new(truth: &EnergyGrid) -> Self {
-        Self { truth: truth.clone() }
-    }
-}
-
-impl CostEstimator for Optimal {
-    fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
-        Ok(self.truth.clone())
     }
 
     fn observe(&mut self, _batch: &[Measurement]) -> Result<(), NavError> {

@@ -210,8 +210,8 @@ impl Scenario {
         let mut estimator: Box<dyn CostEstimator> = match method {
             Method::Ours => Box::new(GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
             Method::Local => Box::new(baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
-            Method::Shortest => Box::new(baselines::ShortestDistance::new(map)?),
-            Method::Optimal => Box::new(baselines::Optimal::new(&self.world.truth)),
+            Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(map)?),
+            Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),
         };
         let params = LoopParams {
             replan_every: self.file.replan_every,
