@@ -11,6 +11,7 @@ mod estimate;
 mod output;
 mod plan;
 mod simulate;
+mod study;
 
 use std::process::ExitCode;
 
@@ -32,6 +33,10 @@ enum Command {
     Estimate(estimate::EstimateArgs),
     /// Runs a scenario's episode(s); prints a JSON array, one object per method.
     Simulate(simulate::SimulateArgs),
+    /// Runs a study over generated environments; writes episodes.csv and summary.md.
+    Study(study::StudyArgs),
+    /// Joins study shards into the summary a single run gives.
+    StudyMerge(study::MergeArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +45,8 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan::run(&args),
         Command::Estimate(args) => estimate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Study(args) => study::run(&args),
+        Command::StudyMerge(args) => study::merge(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

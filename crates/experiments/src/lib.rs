@@ -5,9 +5,12 @@
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
 
+pub mod families;
 pub mod figures;
 mod generate;
 mod scenario;
+pub mod stats;
+pub mod study;
 mod table;
 
 pub use generate::GeneratedTruth;

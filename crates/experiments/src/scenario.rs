@@ -179,6 +179,17 @@ impl Scenario {
         Ok(Self { path: path.to_owned(), file, world })
     }
 
+    /// A scenario over a world built in memory (a generated environment). `file` gives the run
+    /// parameters; its `classes` and `truth_energy` fields only describe where the world came
+    /// from. Validates the configs and that the goal is reachable.
+    pub fn in_memory(file: ScenarioFile, world: World) -> Result<Self> {
+        file.gp.validate().context("field `gp`")?;
+        let graph = world.truth_graph()?;
+        planners::dijkstra(&graph, Cell::new(file.start.0, file.start.1), Cell::new(file.goal.0, file.goal.1))
+            .with_context(|| format!("environment {}: start and goal", file.name))?;
+        Ok(Self { path: PathBuf::from(&file.name), file, world })
+    }
+
     /// Start cell.
     pub fn start(&self) -> Cell {
         Cell::new(self.file.start.0, self.file.start.1)

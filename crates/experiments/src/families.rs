@@ -1,0 +1,258 @@
+//! Environment families generated from a seed, for studies (docs/studies.md).
+//!
+//! Every environment: a square map of `size × size` cells of 1 m, terrain classes laid out by
+//! the family, per-site class levels, a ±5% smooth within-class variation (one std), a start
+//! near the bottom-left corner and a goal near the top-right one, reachable on the truth.
+//!
+//! Two kinds of prior knowledge:
+//! - *informative*: each class has a typical cost (35, 60, 110, 45, 80 J/m for classes 0–4); a
+//!   site scales it by `U(0.8, 1.2)`; the robot's admissible prior for a class is its lower
+//!   bound `0.8 × typical` (method.md §5);
+//! - *uninformative*: each site draws every class's level from `U(30, 90)` J/m, unrelated to the
+//!   class; the robot knows one global lower bound, 30 J/m.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use nav::{ClassPrior, GpConfig, KernelKind, World};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use terrain::{Cell, ClassId, Grid, TerrainMap};
+
+use crate::{GeneratedTruth, Init, Scenario, ScenarioFile, TruthSource};
+
+/// Layout families.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Family {
+    /// Voronoi regions of three classes (12 sites).
+    Voronoi,
+    /// A farm: crop rows (impassable) in a field with dirt paths between groups of rows and
+    /// headland roads, grass around.
+    Farm,
+    /// Blobs of four or five classes on a background class.
+    Blobs,
+}
+
+impl Family {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Voronoi => "voronoi",
+            Family::Farm => "farm",
+            Family::Blobs => "blobs",
+        }
+    }
+}
+
+/// Which prior knowledge the robot has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Prior {
+    /// Per-class typical costs, per-class lower bounds.
+    Informative,
+    /// Levels unrelated to the class, one global lower bound.
+    Uninformative,
+}
+
+/// Typical cost of classes 0–4, J/m.
+pub const TYPICAL_J_PER_M: [f64; 5] = [35.0, 60.0, 110.0, 45.0, 80.0];
+
+/// Everything that defines one generated environment and its run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvironmentSpec {
+    /// Layout.
+    pub family: Family,
+    /// Prior knowledge.
+    pub prior: Prior,
+    /// Side in cells (1 m each).
+    pub size: usize,
+    /// Seed of the layout, levels, variation and measurement noise.
+    pub seed: u64,
+    /// Replan every `m` new cells.
+    pub replan_every: usize,
+}
+
+fn classes_of(family: Family, size: usize, rng: &mut ChaCha8Rng) -> (Grid<ClassId>, Vec<u16>, Vec<u16>) {
+    let n = size;
+    #[allow(clippy::cast_precision_loss, reason = "small")]
+    let nf = n as f64;
+    let mut classes = vec![0u16; n * n];
+    let mut impassable = Vec::new();
+    let used: Vec<u16> = match family {
+        Family::Voronoi => {
+            let sites: Vec<(f64, f64, u16)> =
+                (0..12u16).map(|i| (rng.random_range(0.0..nf), rng.random_range(0.0..nf), i % 3)).collect();
+            for y in 0..n {
+                for x in 0..n {
+                    #[allow(clippy::cast_precision_loss, reason = "small")]
+                    let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                    let nearest = sites
+                        .iter()
+                        .min_by(|a, b| {
+                            ((a.0 - px).powi(2) + (a.1 - py).powi(2))
+                                .total_cmp(&((b.0 - px).powi(2) + (b.1 - py).powi(2)))
+                        })
+                        .map_or(0, |s| s.2);
+                    classes[y * n + x] = nearest;
+                }
+            }
+            vec![0, 1, 2]
+        }
+        Family::Farm => {
+            // Grass (1) everywhere; a field from 15% to 85% of the map: crop rows (2, impassable)
+            // every 3rd column, grouped by 4 with a dirt path (0) between groups; headland
+            // roads (0) above and below the field.
+            classes.fill(1);
+            let (lo, hi) = (n * 15 / 100, n * 85 / 100);
+            for y in lo..hi {
+                for x in lo..hi {
+                    let col = x - lo;
+                    let group = col % 14;
+                    classes[y * n + x] = if group >= 12 {
+                        0
+                    } else if col % 3 == 0 {
+                        2
+                    } else {
+                        1
+                    };
+                }
+            }
+            for x in lo.saturating_sub(2)..(hi + 2).min(n) {
+                for y in [lo.saturating_sub(2), lo.saturating_sub(1), hi, (hi + 1).min(n - 1)] {
+                    classes[y * n + x] = 0;
+                }
+            }
+            impassable.push(2);
+            vec![0, 1, 2]
+        }
+        Family::Blobs => {
+            let k: u16 = rng.random_range(4..6);
+            for _ in 0..12 {
+                let (cx, cy) = (rng.random_range(0.0..nf), rng.random_range(0.0..nf));
+                let r = rng.random_range(nf / 10.0..nf / 4.0);
+                let c = rng.random_range(1..k);
+                for y in 0..n {
+                    for x in 0..n {
+                        #[allow(clippy::cast_precision_loss, reason = "small")]
+                        let d2 = (x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2);
+                        if d2 < r * r {
+                            classes[y * n + x] = c;
+                        }
+                    }
+                }
+            }
+            (0..k).collect()
+        }
+    };
+    let grid = Grid::from_vec(n, n, classes.into_iter().map(ClassId).collect()).unwrap_or_else(|_| unreachable!());
+    (grid, used, impassable)
+}
+
+/// The first passable cell reachable in a spiral-free scan of a corner region.
+fn corner_cell(map: &TerrainMap, from_x: bool, from_y: bool, rng: &mut ChaCha8Rng) -> Option<Cell> {
+    let n = map.width();
+    let span = (n / 5).max(1);
+    for _ in 0..200 {
+        let (dx, dy) = (rng.random_range(0..span), rng.random_range(0..span));
+        let x = if from_x { dx } else { n - 1 - dx };
+        let y = if from_y { dy } else { n - 1 - dy };
+        let c = Cell::new(x, y);
+        if map.is_passable(c) {
+            return Some(c);
+        }
+    }
+    None
+}
+
+/// Generates the environment of `spec` as a scenario ready to run.
+pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
+    if spec.size < 8 {
+        bail!("environment size must be at least 8 cells, got {}", spec.size);
+    }
+    for attempt in 0..20u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_mul(1_000_003).wrapping_add(attempt));
+        let (classes, used, impassable) = classes_of(spec.family, spec.size, &mut rng);
+        let map = TerrainMap::new(classes, 1.0)?.with_impassable(impassable.iter().map(|&c| ClassId(c)));
+        let mut levels = BTreeMap::new();
+        let mut priors = BTreeMap::new();
+        for &c in &used {
+            let typical = TYPICAL_J_PER_M[usize::from(c)];
+            match spec.prior {
+                Prior::Informative => {
+                    levels.insert(c, typical * rng.random_range(0.8..1.2));
+                    priors.insert(c, 0.8 * typical);
+                }
+                Prior::Uninformative => {
+                    levels.insert(c, rng.random_range(30.0..90.0));
+                    priors.insert(c, 30.0);
+                }
+            }
+        }
+        let truth_spec =
+            GeneratedTruth { levels, variation: 0.05, length_scale_m: 4.0, seed: rng.random_range(0..u64::MAX) };
+        let truth = truth_spec.generate(&map)?;
+        let (Some(start), Some(goal)) =
+            (corner_cell(&map, true, false, &mut rng), corner_cell(&map, false, true, &mut rng))
+        else {
+            continue;
+        };
+        #[allow(clippy::cast_precision_loss, reason = "small")]
+        let length_scale_m = spec.size as f64;
+        let prior = |mean: f64| ClassPrior { mean, signal_std: 20.0, length_scale_m, offset_std: 0.0 };
+        let gp = GpConfig {
+            kernel: KernelKind::PerClass,
+            noise_std: 1.0,
+            default: prior(priors.values().copied().fold(f64::INFINITY, f64::min)),
+            classes: priors.iter().map(|(&c, &m)| (c, prior(m))).collect(),
+        };
+        let name = format!("{}-{}", spec.family.name(), spec.seed);
+        let file = ScenarioFile {
+            name: name.clone(),
+            cell_size_m: 1.0,
+            classes: PathBuf::from(format!("<generated {name}>")),
+            palette: None,
+            truth_energy: TruthSource::Generated(truth_spec),
+            start: (start.x, start.y),
+            goal: (goal.x, goal.y),
+            gp,
+            replan_every: spec.replan_every,
+            measurement_noise_std: 1.0,
+            seed: spec.seed,
+            impassable,
+            local_gp: None,
+            init: Init::Admissible,
+        };
+        let world = World::new(map, truth)?;
+        if let Ok(s) = Scenario::in_memory(file, world) {
+            return Ok(s);
+        }
+    }
+    bail!("could not place a reachable start and goal in {:?} environment {}", spec.family, spec.seed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn environments_are_seeded_and_valid() {
+        for family in [Family::Voronoi, Family::Farm, Family::Blobs] {
+            for prior in [Prior::Informative, Prior::Uninformative] {
+                let spec = EnvironmentSpec { family, prior, size: 32, seed: 5, replan_every: 10 };
+                let a = generate(&spec).unwrap();
+                let b = generate(&spec).unwrap();
+                assert_eq!(a.world.truth, b.world.truth, "{family:?} seeded");
+                assert_eq!((a.file.start, a.file.goal), (b.file.start, b.file.goal));
+                let c = generate(&EnvironmentSpec { seed: 6, ..spec }).unwrap();
+                assert_ne!(a.world.truth, c.world.truth);
+                // Admissible: every class's prior mean is at or below its site level.
+                let TruthSource::Generated(g) = &a.file.truth_energy else { panic!("generated") };
+                for (c, level) in &g.levels {
+                    let bound = a.file.gp.prior(*c).mean;
+                    assert!(bound <= *level, "{family:?} {prior:?}: class {c} bound {bound} above level {level}");
+                }
+            }
+        }
+    }
+}

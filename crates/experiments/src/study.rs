@@ -1,0 +1,281 @@
+//! Studies: methods × generated environments, with statistics (docs/studies.md).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::Method;
+use crate::families::{EnvironmentSpec, Family, Prior, generate};
+use crate::stats::{bootstrap_mean_ci, mean, median, wilcoxon};
+
+/// A named study configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Preset {
+    /// Name on the command line.
+    pub name: &'static str,
+    /// Layout family.
+    pub family: Family,
+    /// Prior knowledge.
+    pub prior: Prior,
+    /// Map side, cells.
+    pub size: usize,
+    /// Replan interval `m`.
+    pub replan_every: usize,
+}
+
+/// Every preset: `informative` and `uninformative` on the default (Voronoi) family, and the
+/// same two on the farm and blob families.
+pub const PRESETS: [Preset; 6] = [
+    Preset { name: "informative", family: Family::Voronoi, prior: Prior::Informative, size: 48, replan_every: 10 },
+    Preset { name: "uninformative", family: Family::Voronoi, prior: Prior::Uninformative, size: 48, replan_every: 10 },
+    Preset { name: "informative-farm", family: Family::Farm, prior: Prior::Informative, size: 48, replan_every: 10 },
+    Preset {
+        name: "uninformative-farm",
+        family: Family::Farm,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+    },
+    Preset { name: "informative-blobs", family: Family::Blobs, prior: Prior::Informative, size: 48, replan_every: 10 },
+    Preset {
+        name: "uninformative-blobs",
+        family: Family::Blobs,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+    },
+];
+
+/// The preset called `name`.
+pub fn preset(name: &str) -> Option<Preset> {
+    PRESETS.iter().copied().find(|p| p.name == name)
+}
+
+/// One episode of a study (one row of `episodes.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRow {
+    /// Preset name.
+    pub preset: String,
+    /// Family name.
+    pub family: String,
+    /// Environment seed.
+    pub seed: u64,
+    /// Map side, cells.
+    pub size: usize,
+    /// Method name.
+    pub method: String,
+    /// Ground-truth energy of the driven trajectory, J.
+    pub energy_j: f64,
+    /// The optimum's energy on the same environment, J.
+    pub optimal_j: f64,
+    /// `energy_j / optimal_j`.
+    pub ratio: f64,
+    /// Driven length, m.
+    pub length_m: f64,
+    /// Plans made.
+    pub replans: usize,
+    /// Distinct cells measured.
+    pub measured_cells: usize,
+}
+
+/// Parses `A..B` (half-open).
+pub fn parse_seeds(text: &str) -> Result<std::ops::Range<u64>> {
+    let (a, b) = text.split_once("..").with_context(|| format!("--seeds must be A..B (half-open), got {text:?}"))?;
+    let (a, b): (u64, u64) = (
+        a.trim().parse().with_context(|| format!("--seeds: {a:?} is not a whole number"))?,
+        b.trim().parse().with_context(|| format!("--seeds: {b:?} is not a whole number"))?,
+    );
+    if a >= b {
+        bail!("--seeds {text}: the range is empty (A must be < B)");
+    }
+    Ok(a..b)
+}
+
+/// Parses `K/N` (1-based shard `K` of `N`).
+pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
+    let (k, n) = text.split_once('/').with_context(|| format!("--shard must be K/N, got {text:?}"))?;
+    let (k, n): (u64, u64) = (
+        k.trim().parse().with_context(|| format!("--shard: {k:?} is not a whole number"))?,
+        n.trim().parse().with_context(|| format!("--shard: {n:?} is not a whole number"))?,
+    );
+    if n == 0 || k == 0 || k > n {
+        bail!("--shard {text}: need 1 <= K <= N");
+    }
+    Ok((k, n))
+}
+
+/// The seeds of shard `K/N` of `seeds`: every `N`-th seed starting at the `K`-th.
+pub fn shard_seeds(seeds: std::ops::Range<u64>, shard: Option<(u64, u64)>) -> Vec<u64> {
+    match shard {
+        None => seeds.collect(),
+        Some((k, n)) => seeds.clone().filter(|s| (s - seeds.start) % n == k - 1).collect(),
+    }
+}
+
+/// Runs every method on the environment of every seed (in parallel; rows sorted by seed and
+/// method, so the output does not depend on the number of threads). `on_done` is called once
+/// per finished environment (for a progress bar).
+pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn() + Sync)) -> Result<Vec<EpisodeRow>> {
+    let per_seed: Vec<Result<Vec<EpisodeRow>>> = seeds
+        .par_iter()
+        .map(|&seed| {
+            let spec = EnvironmentSpec {
+                family: preset.family,
+                prior: preset.prior,
+                size,
+                seed,
+                replan_every: preset.replan_every,
+            };
+            let scenario = generate(&spec)?;
+            let episodes: Vec<_> = Method::ALL.iter().map(|&m| scenario.run(m, false)).collect::<Result<_>>()?;
+            let optimal_j = episodes[3].energy_j;
+            on_done();
+            Ok(Method::ALL
+                .iter()
+                .zip(episodes)
+                .map(|(m, e)| EpisodeRow {
+                    preset: preset.name.to_owned(),
+                    family: preset.family.name().to_owned(),
+                    seed,
+                    size,
+                    method: m.name().to_owned(),
+                    energy_j: e.energy_j,
+                    optimal_j,
+                    ratio: e.energy_j / optimal_j,
+                    length_m: e.length_m,
+                    replans: e.replans,
+                    measured_cells: e.measured_cells,
+                })
+                .collect())
+        })
+        .collect();
+    let mut rows = Vec::new();
+    for r in per_seed {
+        rows.extend(r?);
+    }
+    Ok(rows)
+}
+
+/// Reads an `episodes.csv`.
+pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeRow>> {
+    let mut rdr = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    rdr.deserialize().enumerate().map(|(i, r)| r.with_context(|| format!("{} row {}", path.display(), i + 2))).collect()
+}
+
+/// Sorts rows by seed and method (table order) and rejects duplicates and mixed studies.
+pub fn merge_rows(mut rows: Vec<EpisodeRow>) -> Result<Vec<EpisodeRow>> {
+    let order =
+        |m: &str| Method::parse(m).map_or(usize::MAX, |m| Method::ALL.iter().position(|x| *x == m).unwrap_or(0));
+    rows.sort_by_key(|r| (r.seed, order(&r.method)));
+    for w in rows.windows(2) {
+        if w[0].seed == w[1].seed && w[0].method == w[1].method {
+            bail!("seed {} method {} appears twice: overlapping shards?", w[0].seed, w[0].method);
+        }
+        if w[0].preset != w[1].preset || w[0].size != w[1].size {
+            bail!(
+                "rows of different studies ({} at {} vs {} at {}) cannot be merged",
+                w[0].preset,
+                w[0].size,
+                w[1].preset,
+                w[1].size
+            );
+        }
+    }
+    Ok(rows)
+}
+
+/// The summary: per method the mean, median and 95% bootstrap CI of the ratio to the optimum;
+/// paired comparisons of ours against each baseline (wins, losses, Wilcoxon signed-rank p).
+pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
+    let mut s = String::new();
+    let Some(first) = rows.first() else {
+        return "# Study\n\nNo episodes.\n".into();
+    };
+    let ratios = |m: Method| -> Vec<(u64, f64)> {
+        rows.iter().filter(|r| r.method == m.name()).map(|r| (r.seed, r.ratio)).collect()
+    };
+    let ours = ratios(Method::Ours);
+    let (lo, hi) = (rows.iter().map(|r| r.seed).min().unwrap_or(0), rows.iter().map(|r| r.seed).max().unwrap_or(0));
+    let _ = writeln!(
+        s,
+        "# Study `{}`\n\nFamily {}, {}×{} cells of 1 m; {} environments (seeds {}..{}). Ratios are energy / optimal energy on the same environment.\n",
+        first.preset,
+        first.family,
+        first.size,
+        first.size,
+        ours.len(),
+        lo,
+        hi + 1
+    );
+    s.push_str(
+        "| method | mean ratio | median | 95% CI of the mean (bootstrap, 2000 resamples) |\n|---|---|---|---|\n",
+    );
+    for m in Method::ALL {
+        let v: Vec<f64> = ratios(m).into_iter().map(|(_, r)| r).collect();
+        let (a, b) = bootstrap_mean_ci(&v, 0.95, 2000, 20_261_213);
+        let _ = writeln!(s, "| {} | {:.4} | {:.4} | [{:.4}, {:.4}] |", m.name(), mean(&v), median(&v), a, b);
+    }
+    s.push_str("\nPaired comparisons (same environments): difference = ratio of ours − ratio of the baseline.\n\n");
+    s.push_str("| ours vs | wins | losses | ties | mean difference | Wilcoxon signed-rank p (two-sided) |\n|---|---|---|---|---|---|\n");
+    for m in [Method::Shortest, Method::Local] {
+        let other: std::collections::BTreeMap<u64, f64> = ratios(m).into_iter().collect();
+        let d: Vec<f64> = ours.iter().filter_map(|(seed, r)| other.get(seed).map(|o| r - o)).collect();
+        let wins = d.iter().filter(|v| **v < -1e-12).count();
+        let losses = d.iter().filter(|v| **v > 1e-12).count();
+        let w = wilcoxon(&d);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:+.4} | {:.3e} |",
+            m.name(),
+            wins,
+            losses,
+            d.len() - wins - losses,
+            mean(&d),
+            w.p_value
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parsing() {
+        assert_eq!(parse_seeds("0..200").unwrap(), 0..200);
+        assert!(parse_seeds("5..5").is_err() && parse_seeds("a..b").is_err() && parse_seeds("3").is_err());
+        assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
+        assert!(parse_shard("0/4").is_err() && parse_shard("5/4").is_err() && parse_shard("1/0").is_err());
+        assert_eq!(shard_seeds(10..20, Some((2, 3))), vec![11, 14, 17]);
+        let mut all: Vec<u64> = (1..=3).flat_map(|k| shard_seeds(10..20, Some((k, 3)))).collect();
+        all.sort_unstable();
+        assert_eq!(all, (10..20).collect::<Vec<_>>(), "shards partition the seeds");
+    }
+
+    #[test]
+    fn shards_merge_into_the_single_run() {
+        let p = preset("informative").unwrap();
+        let size = 20;
+        let seeds: Vec<u64> = (0..6).collect();
+        let whole = merge_rows(run_study(&p, &seeds, size, &|| {}).unwrap()).unwrap();
+        let mut parts = Vec::new();
+        for k in 1..=3 {
+            parts.extend(run_study(&p, &shard_seeds(0..6, Some((k, 3))), size, &|| {}).unwrap());
+        }
+        let merged = merge_rows(parts).unwrap();
+        assert_eq!(whole, merged);
+        assert_eq!(summary_markdown(&whole), summary_markdown(&merged));
+        let mut dup = merged.clone();
+        dup.push(merged[0].clone());
+        assert!(merge_rows(dup).is_err());
+        // Pools of different sizes give the same rows.
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let single = pool.install(|| merge_rows(run_study(&p, &seeds, size, &|| {}).unwrap()).unwrap());
+        assert_eq!(single, whole);
+        assert!(summary_markdown(&whole).contains("| ours vs | wins | losses |"));
+    }
+}
