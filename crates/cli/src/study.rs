@@ -74,9 +74,10 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     bar.finish_and_clear();
     write_outputs(&args.out, &rows)?;
     eprintln!(
-        "study {}: {} environments × 4 methods in {:.1} s; wrote {}",
+        "study {}: {} environments × {} methods in {:.1} s; wrote {}",
         p.name,
         seeds.len(),
+        4 + p.variants.len(),
         t0.elapsed().as_secs_f64(),
         args.out.display()
     );

@@ -165,6 +165,27 @@ fn corner_cell(map: &TerrainMap, from_x: bool, from_y: bool, rng: &mut ChaCha8Rn
     None
 }
 
+/// The "honest" prior of the extended method for a prior kind: mean = the typical cost of past
+/// sites, class-offset std = their spread (informative: `typical · 0.4/√12`, the std of
+/// `U(0.8, 1.2)·typical`; uninformative: 60 J/m and `60/√12`, the mean and std of `U(30, 90)`),
+/// signal std = 5% of the mean (the within-class variation), length scale 4 m.
+pub fn honest_config(prior: Prior, classes: &[u16], noise_std: f64) -> GpConfig {
+    let p = |mean: f64, offset_std: f64| ClassPrior { mean, signal_std: 0.05 * mean, length_scale_m: 4.0, offset_std };
+    let per_class: BTreeMap<u16, ClassPrior> = classes
+        .iter()
+        .map(|&c| {
+            let typical = TYPICAL_J_PER_M[usize::from(c)];
+            let prior = match prior {
+                Prior::Informative => p(typical, typical * 0.4 / 12f64.sqrt()),
+                Prior::Uninformative => p(60.0, 60.0 / 12f64.sqrt()),
+            };
+            (c, prior)
+        })
+        .collect();
+    let default = per_class.values().next().copied().unwrap_or(p(60.0, 60.0 / 12f64.sqrt()));
+    GpConfig { kernel: KernelKind::PerClass, noise_std, default, classes: per_class }
+}
+
 /// Generates the environment of `spec` as a scenario ready to run.
 pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
     if spec.size < 8 {
@@ -222,6 +243,7 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
             impassable,
             local_gp: None,
             init: Init::Admissible,
+            optimism_kappa: 0.0,
         };
         let world = World::new(map, truth)?;
         if let Ok(s) = Scenario::in_memory(file, world) {

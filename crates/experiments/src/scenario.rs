@@ -58,6 +58,9 @@ pub struct ScenarioFile {
     /// Initialisation (optional, default `Admissible`).
     #[serde(default)]
     pub init: Init,
+    /// "Ours" plans on `mean − κ·std` (optional, default 0: the paper's method).
+    #[serde(default)]
+    pub optimism_kappa: f64,
 }
 
 /// Where the ground truth comes from.
@@ -219,7 +222,10 @@ impl Scenario {
     pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
         let map = &self.world.map;
         let mut estimator: Box<dyn CostEstimator> = match method {
-            Method::Ours => Box::new(GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
+            Method::Ours => Box::new(
+                GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
+                    .with_optimism(self.file.optimism_kappa)?,
+            ),
             Method::Local => Box::new(baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
             Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(map)?),
             Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),

@@ -8,8 +8,26 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::Method;
-use crate::families::{EnvironmentSpec, Family, Prior, generate};
+use crate::families::{EnvironmentSpec, Family, Prior, generate, honest_config};
 use crate::stats::{bootstrap_mean_ci, mean, median, wilcoxon};
+
+/// A variant of "ours" that a study runs beside the four methods.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variant {
+    /// Name in `episodes.csv`.
+    pub name: &'static str,
+    /// Use the honest prior ([`crate::families::honest_config`]) instead of the admissible one.
+    pub honest_prior: bool,
+    /// Plan on `mean − κ·std`.
+    pub kappa: f64,
+}
+
+/// The extended-method variants the default presets run.
+pub const EXTENDED: [Variant; 3] = [
+    Variant { name: "ours-honest", honest_prior: true, kappa: 0.0 },
+    Variant { name: "ours-honest-k0.5", honest_prior: true, kappa: 0.5 },
+    Variant { name: "ours-honest-k1", honest_prior: true, kappa: 1.0 },
+];
 
 /// A named study configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,28 +42,60 @@ pub struct Preset {
     pub size: usize,
     /// Replan interval `m`.
     pub replan_every: usize,
+    /// Variants of "ours" run beside the four methods.
+    pub variants: &'static [Variant],
 }
 
 /// Every preset: `informative` and `uninformative` on the default (Voronoi) family, and the
 /// same two on the farm and blob families.
 pub const PRESETS: [Preset; 6] = [
-    Preset { name: "informative", family: Family::Voronoi, prior: Prior::Informative, size: 48, replan_every: 10 },
-    Preset { name: "uninformative", family: Family::Voronoi, prior: Prior::Uninformative, size: 48, replan_every: 10 },
-    Preset { name: "informative-farm", family: Family::Farm, prior: Prior::Informative, size: 48, replan_every: 10 },
+    Preset {
+        name: "informative",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &EXTENDED,
+    },
+    Preset {
+        name: "uninformative",
+        family: Family::Voronoi,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+        variants: &EXTENDED,
+    },
+    Preset {
+        name: "informative-farm",
+        family: Family::Farm,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &EXTENDED,
+    },
     Preset {
         name: "uninformative-farm",
         family: Family::Farm,
         prior: Prior::Uninformative,
         size: 48,
         replan_every: 10,
+        variants: &EXTENDED,
     },
-    Preset { name: "informative-blobs", family: Family::Blobs, prior: Prior::Informative, size: 48, replan_every: 10 },
+    Preset {
+        name: "informative-blobs",
+        family: Family::Blobs,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &EXTENDED,
+    },
     Preset {
         name: "uninformative-blobs",
         family: Family::Blobs,
         prior: Prior::Uninformative,
         size: 48,
         replan_every: 10,
+        variants: &EXTENDED,
     },
 ];
 
@@ -130,18 +180,30 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 replan_every: preset.replan_every,
             };
             let scenario = generate(&spec)?;
-            let episodes: Vec<_> = Method::ALL.iter().map(|&m| scenario.run(m, false)).collect::<Result<_>>()?;
-            let optimal_j = episodes[3].energy_j;
+            let mut runs: Vec<(String, nav::Episode)> = Vec::new();
+            for m in Method::ALL {
+                runs.push((m.name().to_owned(), scenario.run(m, false)?));
+            }
+            for v in preset.variants {
+                let mut file = scenario.file.clone();
+                if v.honest_prior {
+                    let classes: Vec<u16> = scenario.world.map.classes_present().iter().map(|c| c.0).collect();
+                    file.gp = honest_config(preset.prior, &classes, file.gp.noise_std);
+                }
+                file.optimism_kappa = v.kappa;
+                let variant = crate::Scenario::in_memory(file, scenario.world.clone())?;
+                runs.push((v.name.to_owned(), variant.run(Method::Ours, false)?));
+            }
+            let optimal_j = runs[3].1.energy_j;
             on_done();
-            Ok(Method::ALL
-                .iter()
-                .zip(episodes)
-                .map(|(m, e)| EpisodeRow {
+            Ok(runs
+                .into_iter()
+                .map(|(name, e)| EpisodeRow {
                     preset: preset.name.to_owned(),
                     family: preset.family.name().to_owned(),
                     seed,
                     size,
-                    method: m.name().to_owned(),
+                    method: name,
                     energy_j: e.energy_j,
                     optimal_j,
                     ratio: e.energy_j / optimal_j,
@@ -169,7 +231,7 @@ pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeRow>> {
 pub fn merge_rows(mut rows: Vec<EpisodeRow>) -> Result<Vec<EpisodeRow>> {
     let order =
         |m: &str| Method::parse(m).map_or(usize::MAX, |m| Method::ALL.iter().position(|x| *x == m).unwrap_or(0));
-    rows.sort_by_key(|r| (r.seed, order(&r.method)));
+    rows.sort_by(|a, b| (a.seed, order(&a.method), &a.method).cmp(&(b.seed, order(&b.method), &b.method)));
     for w in rows.windows(2) {
         if w[0].seed == w[1].seed && w[0].method == w[1].method {
             bail!("seed {} method {} appears twice: overlapping shards?", w[0].seed, w[0].method);
@@ -194,10 +256,16 @@ pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
     let Some(first) = rows.first() else {
         return "# Study\n\nNo episodes.\n".into();
     };
-    let ratios = |m: Method| -> Vec<(u64, f64)> {
-        rows.iter().filter(|r| r.method == m.name()).map(|r| (r.seed, r.ratio)).collect()
+    let mut methods: Vec<&str> = Vec::new();
+    for r in rows {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    let ratios = |m: &str| -> std::collections::BTreeMap<u64, f64> {
+        rows.iter().filter(|r| r.method == m).map(|r| (r.seed, r.ratio)).collect()
     };
-    let ours = ratios(Method::Ours);
+    let n_env = ratios(Method::Ours.name()).len();
     let (lo, hi) = (rows.iter().map(|r| r.seed).min().unwrap_or(0), rows.iter().map(|r| r.seed).max().unwrap_or(0));
     let _ = writeln!(
         s,
@@ -206,32 +274,39 @@ pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
         first.family,
         first.size,
         first.size,
-        ours.len(),
+        n_env,
         lo,
         hi + 1
     );
     s.push_str(
         "| method | mean ratio | median | 95% CI of the mean (bootstrap, 2000 resamples) |\n|---|---|---|---|\n",
     );
-    for m in Method::ALL {
-        let v: Vec<f64> = ratios(m).into_iter().map(|(_, r)| r).collect();
+    for m in &methods {
+        let v: Vec<f64> = ratios(m).into_values().collect();
         let (a, b) = bootstrap_mean_ci(&v, 0.95, 2000, 20_261_213);
-        let _ = writeln!(s, "| {} | {:.4} | {:.4} | [{:.4}, {:.4}] |", m.name(), mean(&v), median(&v), a, b);
+        let _ = writeln!(s, "| {m} | {:.4} | {:.4} | [{:.4}, {:.4}] |", mean(&v), median(&v), a, b);
     }
-    s.push_str("\nPaired comparisons (same environments): difference = ratio of ours − ratio of the baseline.\n\n");
-    s.push_str("| ours vs | wins | losses | ties | mean difference | Wilcoxon signed-rank p (two-sided) |\n|---|---|---|---|---|---|\n");
-    for m in [Method::Shortest, Method::Local] {
-        let other: std::collections::BTreeMap<u64, f64> = ratios(m).into_iter().collect();
-        let d: Vec<f64> = ours.iter().filter_map(|(seed, r)| other.get(seed).map(|o| r - o)).collect();
+    s.push_str("\nPaired comparisons (same environments): difference = ratio of the first − ratio of the second; a win is a lower ratio.\n\n");
+    s.push_str("| comparison | wins | losses | ties | mean difference | Wilcoxon signed-rank p (two-sided) |\n|---|---|---|---|---|---|\n");
+    let ours_like: Vec<&str> = methods.iter().copied().filter(|m| m.starts_with("ours")).collect();
+    let mut pairs: Vec<(&str, &str)> = Vec::new();
+    for o in &ours_like {
+        for b in ["shortest", "local"] {
+            pairs.push((o, b));
+        }
+        if *o != "ours" {
+            pairs.push((o, "ours"));
+        }
+    }
+    for (a, b) in pairs {
+        let (ra, rb) = (ratios(a), ratios(b));
+        let d: Vec<f64> = ra.iter().filter_map(|(seed, r)| rb.get(seed).map(|o| r - o)).collect();
         let wins = d.iter().filter(|v| **v < -1e-12).count();
         let losses = d.iter().filter(|v| **v > 1e-12).count();
         let w = wilcoxon(&d);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:+.4} | {:.3e} |",
-            m.name(),
-            wins,
-            losses,
+            "| {a} vs {b} | {wins} | {losses} | {} | {:+.4} | {:.3e} |",
             d.len() - wins - losses,
             mean(&d),
             w.p_value
@@ -276,6 +351,6 @@ mod tests {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let single = pool.install(|| merge_rows(run_study(&p, &seeds, size, &|| {}).unwrap()).unwrap());
         assert_eq!(single, whole);
-        assert!(summary_markdown(&whole).contains("| ours vs | wins | losses |"));
+        assert!(summary_markdown(&whole).contains("| ours vs shortest |"));
     }
 }

@@ -183,6 +183,7 @@ pub struct GpCostEstimator {
     estimator: MapEstimator,
     impassable: Vec<bool>,
     floor_j_per_m: f64,
+    optimism_kappa: f64,
 }
 
 /// The default floor of the planning map (method.md §4: "clamped below at a small positive
@@ -197,7 +198,19 @@ impl GpCostEstimator {
             return Err(NavError::Config(format!("the cost floor must be > 0, got {floor_j_per_m}")));
         }
         let impassable = map.classes().as_slice().iter().map(|c| map.impassable_classes().contains(c)).collect();
-        Ok(Self { estimator: MapEstimator::new(map, config)?, impassable, floor_j_per_m })
+        Ok(Self { estimator: MapEstimator::new(map, config)?, impassable, floor_j_per_m, optimism_kappa: 0.0 })
+    }
+
+    /// Plans on `mean − κ·std` of the posterior instead of the mean (optimism in the face of
+    /// uncertainty: a generalisation of the admissible initialisation; κ = 0 is the paper's
+    /// method). κ must be finite and `>= 0`. With κ > 0 every replan computes the posterior
+    /// variance (O(n²) per cell).
+    pub fn with_optimism(mut self, kappa: f64) -> Result<Self, NavError> {
+        if !(kappa.is_finite() && kappa >= 0.0) {
+            return Err(NavError::Config(format!("optimism κ must be finite and >= 0, got {kappa}")));
+        }
+        self.optimism_kappa = kappa;
+        Ok(self)
     }
 
     /// The underlying map estimator.
@@ -208,7 +221,16 @@ impl GpCostEstimator {
 
 impl CostEstimator for GpCostEstimator {
     fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
-        let mut mean = self.estimator.mean()?;
+        let mut mean = if self.optimism_kappa > 0.0 {
+            let p = self.estimator.posterior()?;
+            let mut m = p.mean;
+            for (v, var) in m.as_mut_slice().iter_mut().zip(p.variance.as_slice()) {
+                *v -= self.optimism_kappa * var.sqrt();
+            }
+            m
+        } else {
+            self.estimator.mean()?
+        };
         for (m, &blocked) in mean.as_mut_slice().iter_mut().zip(&self.impassable) {
             *m = if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
         }
