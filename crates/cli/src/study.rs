@@ -47,6 +47,17 @@ fn write_outputs(out: &Path, rows: &[EpisodeRow]) -> Result<()> {
     output::write_csv(&out.join("episodes.csv"), rows.iter())?;
     let summary = summary_markdown(rows);
     output::write_atomically(&out.join("summary.md"), |w| Ok(w.write_all(summary.as_bytes())?))?;
+    if let Some(first) = rows.first() {
+        let title = format!(
+            "study {} ({}, {}×{}), {} environments",
+            first.preset,
+            first.family,
+            first.size,
+            first.size,
+            rows.iter().filter(|r| r.method == "ours").count()
+        );
+        experiments::figures::study_plot(&out.join("plot.png"), &title, &experiments::study::method_stats(rows))?;
+    }
     Ok(())
 }
 

@@ -126,11 +126,7 @@ fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    let image = image::RgbImage::from_raw(width, height, buf).context("figure buffer has the wrong size")?;
-    let tmp = path.with_extension("png.tmp");
-    image.save_with_format(&tmp, image::ImageFormat::Png).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    save_png(path, width, height, buf)
 }
 
 /// The scenario figure: ground truth with every method's trajectory.
@@ -148,4 +144,73 @@ pub fn init_figure(path: &Path, cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Resu
         .map(|((title, costs, _), t)| Panel { title: (*title).to_owned(), costs, traces: t })
         .collect();
     draw(path, &panels)
+}
+
+/// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
+/// and the optimum (1.0) as a line.
+pub fn study_plot(path: &Path, title: &str, stats: &[crate::study::MethodStats]) -> Result<()> {
+    font();
+    let (width, height) = (120 + 90 * stats.len() as u32, 420u32);
+    let lo = stats.iter().map(|s| s.ci.0.min(s.mean)).fold(1.0f64, f64::min);
+    let hi = stats.iter().map(|s| s.ci.1.max(s.mean)).fold(1.0f64, f64::max);
+    let pad = (hi - lo).max(0.01) * 0.1;
+    let mut buf = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let names: Vec<String> = stats.iter().map(|s| s.method.clone()).collect();
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 15))
+            .margin(12)
+            .x_label_area_size(60)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5f64..(stats.len() as f64 - 0.5), (lo - pad)..(hi + pad))
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(stats.len())
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 {
+                    names.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("energy / optimal energy (mean, 95% CI)")
+            .label_style(("sans-serif", 11))
+            .draw()
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(-0.5, 1.0), (stats.len() as f64 - 0.5, 1.0)],
+                RGBColor(0, 150, 200).stroke_width(1),
+            )))
+            .map_err(|e| err(&e))?;
+        for (i, st) in stats.iter().enumerate() {
+            let x = i as f64;
+            let colour = if st.method.starts_with("ours") { RGBColor(210, 30, 30) } else { RGBColor(60, 60, 60) };
+            chart
+                .draw_series([
+                    PathElement::new(vec![(x, st.ci.0), (x, st.ci.1)], colour.stroke_width(2)),
+                    PathElement::new(vec![(x - 0.12, st.ci.0), (x + 0.12, st.ci.0)], colour.stroke_width(2)),
+                    PathElement::new(vec![(x - 0.12, st.ci.1), (x + 0.12, st.ci.1)], colour.stroke_width(2)),
+                ])
+                .map_err(|e| err(&e))?;
+            chart.draw_series(std::iter::once(Circle::new((x, st.mean), 4, colour.filled()))).map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+    }
+    save_png(path, width, height, buf)
+}
+
+/// Encodes an RGB buffer as PNG, written to a temporary file and renamed into place.
+fn save_png(path: &Path, width: u32, height: u32, buf: Vec<u8>) -> Result<()> {
+    let image = image::RgbImage::from_raw(width, height, buf).context("figure buffer has the wrong size")?;
+    let tmp = path.with_extension("png.tmp");
+    image.save_with_format(&tmp, image::ImageFormat::Png).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }

@@ -20,13 +20,46 @@ pub struct Variant {
     pub honest_prior: bool,
     /// Plan on `mean − κ·std`.
     pub kappa: f64,
+    /// Replan interval instead of the preset's.
+    pub replan_every: Option<usize>,
+    /// Initial cost of every class instead of the admissible bounds (`Init::High`).
+    pub high_init_j_per_m: Option<f64>,
+    /// Measurement noise std instead of 1 J/m.
+    pub noise_std: Option<f64>,
+}
+
+impl Variant {
+    /// The paper-faithful "ours" under another name (fields are then overridden).
+    pub const fn faithful(name: &'static str) -> Self {
+        Self { name, honest_prior: false, kappa: 0.0, replan_every: None, high_init_j_per_m: None, noise_std: None }
+    }
 }
 
 /// The extended-method variants the default presets run.
 pub const EXTENDED: [Variant; 3] = [
-    Variant { name: "ours-honest", honest_prior: true, kappa: 0.0 },
-    Variant { name: "ours-honest-k0.5", honest_prior: true, kappa: 0.5 },
-    Variant { name: "ours-honest-k1", honest_prior: true, kappa: 1.0 },
+    Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
+    Variant { honest_prior: true, kappa: 0.5, ..Variant::faithful("ours-honest-k0.5") },
+    Variant { honest_prior: true, kappa: 1.0, ..Variant::faithful("ours-honest-k1") },
+];
+
+/// Ablation of the replanning interval `m` (the paper's is 10, the plain `ours`).
+pub const ABLATION_M: [Variant; 4] = [
+    Variant { replan_every: Some(1), ..Variant::faithful("ours-m1") },
+    Variant { replan_every: Some(5), ..Variant::faithful("ours-m5") },
+    Variant { replan_every: Some(20), ..Variant::faithful("ours-m20") },
+    Variant { replan_every: Some(50), ..Variant::faithful("ours-m50") },
+];
+
+/// Ablation of the initialisation: a high initial cost (200 J/m, above every true level).
+pub const ABLATION_INIT: [Variant; 1] =
+    [Variant { high_init_j_per_m: Some(200.0), ..Variant::faithful("ours-high-init") }];
+
+/// Ablation of the measurement noise (the plain `ours` has 1 J/m).
+pub const ABLATION_NOISE: [Variant; 4] = [
+    Variant { noise_std: Some(0.0), ..Variant::faithful("ours-noise0") },
+    Variant { noise_std: Some(3.0), ..Variant::faithful("ours-noise3") },
+    Variant { noise_std: Some(10.0), ..Variant::faithful("ours-noise10") },
+    Variant { noise_std: Some(30.0), ..Variant::faithful("ours-noise30") },
 ];
 
 /// A named study configuration.
@@ -46,9 +79,10 @@ pub struct Preset {
     pub variants: &'static [Variant],
 }
 
-/// Every preset: `informative` and `uninformative` on the default (Voronoi) family, and the
-/// same two on the farm and blob families.
-pub const PRESETS: [Preset; 6] = [
+/// Every preset: `informative` and `uninformative` on the default (Voronoi) family, the same two
+/// on the farm and blob families (all with the extended-method variants), and the ablations of
+/// `m`, the initialisation and the measurement noise (informative Voronoi).
+pub const PRESETS: [Preset; 9] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -96,6 +130,30 @@ pub const PRESETS: [Preset; 6] = [
         size: 48,
         replan_every: 10,
         variants: &EXTENDED,
+    },
+    Preset {
+        name: "ablation-m",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_M,
+    },
+    Preset {
+        name: "ablation-init",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_INIT,
+    },
+    Preset {
+        name: "ablation-noise",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_NOISE,
     },
 ];
 
@@ -191,6 +249,15 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                     file.gp = honest_config(preset.prior, &classes, file.gp.noise_std);
                 }
                 file.optimism_kappa = v.kappa;
+                if let Some(m) = v.replan_every {
+                    file.replan_every = m;
+                }
+                if let Some(h) = v.high_init_j_per_m {
+                    file.init = crate::Init::High(h);
+                }
+                if let Some(n) = v.noise_std {
+                    file.measurement_noise_std = n;
+                }
                 let variant = crate::Scenario::in_memory(file, scenario.world.clone())?;
                 runs.push((v.name.to_owned(), variant.run(Method::Ours, false)?));
             }
@@ -229,8 +296,16 @@ pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeRow>> {
 
 /// Sorts rows by seed and method (table order) and rejects duplicates and mixed studies.
 pub fn merge_rows(mut rows: Vec<EpisodeRow>) -> Result<Vec<EpisodeRow>> {
-    let order =
-        |m: &str| Method::parse(m).map_or(usize::MAX, |m| Method::ALL.iter().position(|x| *x == m).unwrap_or(0));
+    // Table methods first, then the preset's variants in the preset's order.
+    let variants: Vec<&str> = rows
+        .first()
+        .and_then(|r| preset(&r.preset))
+        .map(|p| p.variants.iter().map(|v| v.name).collect())
+        .unwrap_or_default();
+    let order = |m: &str| match Method::parse(m) {
+        Some(m) => Method::ALL.iter().position(|x| *x == m).unwrap_or(0),
+        None => 4 + variants.iter().position(|v| *v == m).unwrap_or(usize::MAX - 4),
+    };
     rows.sort_by(|a, b| (a.seed, order(&a.method), &a.method).cmp(&(b.seed, order(&b.method), &b.method)));
     for w in rows.windows(2) {
         if w[0].seed == w[1].seed && w[0].method == w[1].method {
@@ -249,6 +324,46 @@ pub fn merge_rows(mut rows: Vec<EpisodeRow>) -> Result<Vec<EpisodeRow>> {
     Ok(rows)
 }
 
+/// Mean, median and 95% bootstrap CI of one method's ratios.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodStats {
+    /// Method name.
+    pub method: String,
+    /// Mean ratio.
+    pub mean: f64,
+    /// Median ratio.
+    pub median: f64,
+    /// 95% percentile-bootstrap CI of the mean (2000 resamples, fixed seed).
+    pub ci: (f64, f64),
+}
+
+/// The methods present in `rows`, in row order.
+fn methods_of(rows: &[EpisodeRow]) -> Vec<&str> {
+    let mut methods: Vec<&str> = Vec::new();
+    for r in rows {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    methods
+}
+
+/// Per-method statistics of the ratio to the optimum.
+pub fn method_stats(rows: &[EpisodeRow]) -> Vec<MethodStats> {
+    methods_of(rows)
+        .into_iter()
+        .map(|m| {
+            let v: Vec<f64> = rows.iter().filter(|r| r.method == m).map(|r| r.ratio).collect();
+            MethodStats {
+                method: m.to_owned(),
+                mean: mean(&v),
+                median: median(&v),
+                ci: bootstrap_mean_ci(&v, 0.95, 2000, 20_261_213),
+            }
+        })
+        .collect()
+}
+
 /// The summary: per method the mean, median and 95% bootstrap CI of the ratio to the optimum;
 /// paired comparisons of ours against each baseline (wins, losses, Wilcoxon signed-rank p).
 pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
@@ -256,12 +371,7 @@ pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
     let Some(first) = rows.first() else {
         return "# Study\n\nNo episodes.\n".into();
     };
-    let mut methods: Vec<&str> = Vec::new();
-    for r in rows {
-        if !methods.contains(&r.method.as_str()) {
-            methods.push(&r.method);
-        }
-    }
+    let methods = methods_of(rows);
     let ratios = |m: &str| -> std::collections::BTreeMap<u64, f64> {
         rows.iter().filter(|r| r.method == m).map(|r| (r.seed, r.ratio)).collect()
     };
@@ -281,10 +391,8 @@ pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
     s.push_str(
         "| method | mean ratio | median | 95% CI of the mean (bootstrap, 2000 resamples) |\n|---|---|---|---|\n",
     );
-    for m in &methods {
-        let v: Vec<f64> = ratios(m).into_values().collect();
-        let (a, b) = bootstrap_mean_ci(&v, 0.95, 2000, 20_261_213);
-        let _ = writeln!(s, "| {m} | {:.4} | {:.4} | [{:.4}, {:.4}] |", mean(&v), median(&v), a, b);
+    for st in method_stats(rows) {
+        let _ = writeln!(s, "| {} | {:.4} | {:.4} | [{:.4}, {:.4}] |", st.method, st.mean, st.median, st.ci.0, st.ci.1);
     }
     s.push_str("\nPaired comparisons (same environments): difference = ratio of the first − ratio of the second; a win is a lower ratio.\n\n");
     s.push_str("| comparison | wins | losses | ties | mean difference | Wilcoxon signed-rank p (two-sided) |\n|---|---|---|---|---|---|\n");
