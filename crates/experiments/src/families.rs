@@ -165,6 +165,57 @@ fn corner_cell(map: &TerrainMap, from_x: bool, from_y: bool, rng: &mut ChaCha8Rn
     None
 }
 
+/// A segmentation with errors: about `fraction` of the cells relabelled, in the two ways a
+/// segmentation network errs — boundary shifts (a cell on a class boundary takes its
+/// neighbour's class) and spurious patches (a disc of radius 1–3 cells takes a random other
+/// class present in the map) — chosen half and half, seeded. Returns the wrong labels and the
+/// fraction actually changed.
+pub fn mislabel(classes: &Grid<ClassId>, fraction: f64, seed: u64) -> (Grid<ClassId>, f64) {
+    let (w, h) = classes.shape();
+    let mut out = classes.clone();
+    let present: Vec<ClassId> = {
+        let mut v: Vec<ClassId> = classes.as_slice().to_vec();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "counts")]
+    let target = (fraction.clamp(0.0, 1.0) * (w * h) as f64).round() as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let changed = |out: &Grid<ClassId>| out.as_slice().iter().zip(classes.as_slice()).filter(|(a, b)| a != b).count();
+    let mut guard = 0;
+    while changed(&out) < target && present.len() > 1 && guard < 100 * (w * h) {
+        guard += 1;
+        let (x, y) = (rng.random_range(0..w), rng.random_range(0..h));
+        if rng.random_bool(0.5) {
+            // Boundary shift: copy a 4-neighbour's label if it differs.
+            let (dx, dy) = [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)][rng.random_range(0..4)];
+            let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+            if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                let n = out[Cell::new(nx as usize, ny as usize)];
+                if let Some(c) = out.get_mut(Cell::new(x, y)) {
+                    *c = n;
+                }
+            }
+        } else {
+            let r: i64 = rng.random_range(1..4);
+            let c = present[rng.random_range(0..present.len())];
+            for yy in (y as i64 - r).max(0)..=(y as i64 + r).min(h as i64 - 1) {
+                for xx in (x as i64 - r).max(0)..=(x as i64 + r).min(w as i64 - 1) {
+                    if (xx - x as i64).pow(2) + (yy - y as i64).pow(2) <= r * r
+                        && let Some(cell) = out.get_mut(Cell::new(xx as usize, yy as usize))
+                    {
+                        *cell = c;
+                    }
+                }
+            }
+        }
+    }
+    #[allow(clippy::cast_precision_loss, reason = "counts")]
+    let actual = changed(&out) as f64 / (w * h) as f64;
+    (out, actual)
+}
+
 /// The "honest" prior of the extended method for a prior kind: mean = the typical cost of past
 /// sites, class-offset std = their spread (informative: `typical · 0.4/√12`, the std of
 /// `U(0.8, 1.2)·typical`; uninformative: 60 J/m and `60/√12`, the mean and std of `U(30, 90)`),
@@ -256,6 +307,19 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mislabelling_changes_about_the_asked_fraction() {
+        let spec =
+            EnvironmentSpec { family: Family::Voronoi, prior: Prior::Informative, size: 40, seed: 2, replan_every: 10 };
+        let s = generate(&spec).unwrap();
+        for f in [0.0, 0.05, 0.1, 0.3] {
+            let (wrong, actual) = mislabel(s.world.map.classes(), f, 7);
+            assert!(actual >= f && actual < f + 0.03, "asked {f}, got {actual}");
+            assert_eq!(wrong.shape(), s.world.map.classes().shape());
+            assert_eq!(mislabel(s.world.map.classes(), f, 7).0, wrong, "seeded");
+        }
+    }
 
     #[test]
     fn environments_are_seeded_and_valid() {

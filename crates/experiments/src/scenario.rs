@@ -115,6 +115,9 @@ pub struct Scenario {
     pub file: ScenarioFile,
     /// The world.
     pub world: World,
+    /// The class map the robot plans with, when it differs from the truth's (segmentation
+    /// errors); `None`: the robot's map is the true one.
+    pub robot_map: Option<TerrainMap>,
 }
 
 impl Scenario {
@@ -179,7 +182,7 @@ impl Scenario {
         let graph = world.truth_graph().with_context(|| ctx("cell_size_m"))?;
         let (start, goal) = (Cell::new(file.start.0, file.start.1), Cell::new(file.goal.0, file.goal.1));
         nav_plan(&graph, start, goal).with_context(|| format!("scenario {}: start and goal", path.display()))?;
-        Ok(Self { path: path.to_owned(), file, world })
+        Ok(Self { path: path.to_owned(), file, world, robot_map: None })
     }
 
     /// A scenario over a world built in memory (a generated environment). `file` gives the run
@@ -190,7 +193,7 @@ impl Scenario {
         let graph = world.truth_graph()?;
         planners::dijkstra(&graph, Cell::new(file.start.0, file.start.1), Cell::new(file.goal.0, file.goal.1))
             .with_context(|| format!("environment {}: start and goal", file.name))?;
-        Ok(Self { path: PathBuf::from(&file.name), file, world })
+        Ok(Self { path: PathBuf::from(&file.name), file, world, robot_map: None })
     }
 
     /// Start cell.
@@ -220,7 +223,8 @@ impl Scenario {
 
     /// Runs one method through the online loop.
     pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
-        let map = &self.world.map;
+        // The estimators see the robot's (possibly mislabelled) map; the truth keeps the right one.
+        let map = self.robot_map.as_ref().unwrap_or(&self.world.map);
         let mut estimator: Box<dyn CostEstimator> = match method {
             Method::Ours => Box::new(
                 GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?

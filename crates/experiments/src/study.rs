@@ -26,12 +26,22 @@ pub struct Variant {
     pub high_init_j_per_m: Option<f64>,
     /// Measurement noise std instead of 1 J/m.
     pub noise_std: Option<f64>,
+    /// Fraction of cells the robot's segmentation gets wrong ([`crate::families::mislabel`]).
+    pub mislabel_fraction: Option<f64>,
 }
 
 impl Variant {
     /// The paper-faithful "ours" under another name (fields are then overridden).
     pub const fn faithful(name: &'static str) -> Self {
-        Self { name, honest_prior: false, kappa: 0.0, replan_every: None, high_init_j_per_m: None, noise_std: None }
+        Self {
+            name,
+            honest_prior: false,
+            kappa: 0.0,
+            replan_every: None,
+            high_init_j_per_m: None,
+            noise_std: None,
+            mislabel_fraction: None,
+        }
     }
 }
 
@@ -53,6 +63,15 @@ pub const ABLATION_M: [Variant; 4] = [
 /// Ablation of the initialisation: a high initial cost (200 J/m, above every true level).
 pub const ABLATION_INIT: [Variant; 1] =
     [Variant { high_init_j_per_m: Some(200.0), ..Variant::faithful("ours-high-init") }];
+
+/// Ablation of segmentation errors: the robot plans with a class map of which 5–30% of the cells
+/// are wrong, the truth keeps the right labels.
+pub const ABLATION_SEGMENTATION: [Variant; 4] = [
+    Variant { mislabel_fraction: Some(0.05), ..Variant::faithful("ours-seg5") },
+    Variant { mislabel_fraction: Some(0.10), ..Variant::faithful("ours-seg10") },
+    Variant { mislabel_fraction: Some(0.20), ..Variant::faithful("ours-seg20") },
+    Variant { mislabel_fraction: Some(0.30), ..Variant::faithful("ours-seg30") },
+];
 
 /// Ablation of the measurement noise (the plain `ours` has 1 J/m).
 pub const ABLATION_NOISE: [Variant; 4] = [
@@ -81,8 +100,8 @@ pub struct Preset {
 
 /// Every preset: `informative` and `uninformative` on the default (Voronoi) family, the same two
 /// on the farm and blob families (all with the extended-method variants), and the ablations of
-/// `m`, the initialisation and the measurement noise (informative Voronoi).
-pub const PRESETS: [Preset; 9] = [
+/// `m`, the initialisation, segmentation errors and the measurement noise (informative Voronoi).
+pub const PRESETS: [Preset; 10] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -146,6 +165,14 @@ pub const PRESETS: [Preset; 9] = [
         size: 48,
         replan_every: 10,
         variants: &ABLATION_INIT,
+    },
+    Preset {
+        name: "ablation-segmentation",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_SEGMENTATION,
     },
     Preset {
         name: "ablation-noise",
@@ -258,7 +285,13 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 if let Some(n) = v.noise_std {
                     file.measurement_noise_std = n;
                 }
-                let variant = crate::Scenario::in_memory(file, scenario.world.clone())?;
+                let mut variant = crate::Scenario::in_memory(file, scenario.world.clone())?;
+                if let Some(f) = v.mislabel_fraction {
+                    let (wrong, _) = crate::families::mislabel(scenario.world.map.classes(), f, seed ^ 0x5E6);
+                    let robot = terrain::TerrainMap::new(wrong, scenario.world.map.cell_size_m())?
+                        .with_impassable(scenario.world.map.impassable_classes().iter().copied());
+                    variant.robot_map = Some(robot);
+                }
                 runs.push((v.name.to_owned(), variant.run(Method::Ours, false)?));
             }
             let optimal_j = runs[3].1.energy_j;
