@@ -295,6 +295,7 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
             local_gp: None,
             init: Init::Admissible,
             optimism_kappa: 0.0,
+            fit_hyperparameters: false,
         };
         let world = World::new(map, truth)?;
         if let Ok(s) = Scenario::in_memory(file, world) {

@@ -61,6 +61,10 @@ pub struct ScenarioFile {
     /// "Ours" plans on `mean − κ·std` (optional, default 0: the paper's method).
     #[serde(default)]
     pub optimism_kappa: f64,
+    /// "Ours" fits each class's hyperparameters by maximum likelihood as measurements arrive
+    /// (optional, default false).
+    #[serde(default)]
+    pub fit_hyperparameters: bool,
 }
 
 /// Where the ground truth comes from.
@@ -226,10 +230,16 @@ impl Scenario {
         // The estimators see the robot's (possibly mislabelled) map; the truth keeps the right one.
         let map = self.robot_map.as_ref().unwrap_or(&self.world.map);
         let mut estimator: Box<dyn CostEstimator> = match method {
-            Method::Ours => Box::new(
-                GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
-                    .with_optimism(self.file.optimism_kappa)?,
-            ),
+            Method::Ours => {
+                let mut e = GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
+                    .with_optimism(self.file.optimism_kappa)?;
+                if self.file.fit_hyperparameters {
+                    #[allow(clippy::cast_precision_loss, reason = "map sizes are small")]
+                    let span_m = map.width().max(map.height()) as f64 * map.cell_size_m();
+                    e = e.with_hyperparameter_fitting(gp::FitGrid::default_for(span_m));
+                }
+                Box::new(e)
+            }
             Method::Local => Box::new(baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
             Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(map)?),
             Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),

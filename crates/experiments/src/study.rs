@@ -28,6 +28,8 @@ pub struct Variant {
     pub noise_std: Option<f64>,
     /// Fraction of cells the robot's segmentation gets wrong ([`crate::families::mislabel`]).
     pub mislabel_fraction: Option<f64>,
+    /// Fit each class's hyperparameters by maximum likelihood during the run.
+    pub fit_hyperparameters: bool,
 }
 
 impl Variant {
@@ -41,15 +43,18 @@ impl Variant {
             high_init_j_per_m: None,
             noise_std: None,
             mislabel_fraction: None,
+            fit_hyperparameters: false,
         }
     }
 }
 
 /// The extended-method variants the default presets run.
-pub const EXTENDED: [Variant; 3] = [
+pub const EXTENDED: [Variant; 5] = [
     Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
     Variant { honest_prior: true, kappa: 0.5, ..Variant::faithful("ours-honest-k0.5") },
     Variant { honest_prior: true, kappa: 1.0, ..Variant::faithful("ours-honest-k1") },
+    Variant { fit_hyperparameters: true, ..Variant::faithful("ours-fit") },
+    Variant { honest_prior: true, fit_hyperparameters: true, ..Variant::faithful("ours-honest-fit") },
 ];
 
 /// Ablation of the replanning interval `m` (the paper's is 10, the plain `ours`).
@@ -276,6 +281,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                     file.gp = honest_config(preset.prior, &classes, file.gp.noise_std);
                 }
                 file.optimism_kappa = v.kappa;
+                file.fit_hyperparameters = v.fit_hyperparameters;
                 if let Some(m) = v.replan_every {
                     file.replan_every = m;
                 }

@@ -158,6 +158,30 @@ impl ClassBlockGp {
             .collect())
     }
 
+    /// Replaces a class's hyperparameters and refactorises its measurements with them (the
+    /// one place a factor is recomputed from scratch: the kernel itself changed).
+    pub fn set_hyperparameters(&mut self, label: u32, hyper: Hyperparameters) -> Result<(), GpError> {
+        let mut gp = Gp::new(hyper, self.noise_std)?;
+        if let Some(old) = self.classes.get(&label) {
+            gp.add(old.points(), old.values())?;
+        }
+        self.overrides.insert(label, hyper);
+        if !gp.is_empty() {
+            self.classes.insert(label, gp);
+        }
+        Ok(())
+    }
+
+    /// The labels that have measurements.
+    pub fn labels(&self) -> impl Iterator<Item = u32> + '_ {
+        self.classes.keys().copied()
+    }
+
+    /// The shared noise std.
+    pub fn noise_std(&self) -> f64 {
+        self.noise_std
+    }
+
     /// Sum of the classes' log marginal likelihoods (the block-diagonal model's).
     pub fn log_marginal_likelihood(&self) -> f64 {
         self.classes.values().map(Gp::log_marginal_likelihood).sum()

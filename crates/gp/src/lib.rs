@@ -14,6 +14,9 @@
 //!   one shared noise; classes are updated and predicted in parallel with rayon, with results
 //!   bit-identical at any thread count.
 //!
+//! - [`fit_hyperparameters`]: coordinate ascent of the log marginal likelihood over a grid of
+//!   signal std, length scale and offset std (prior mean and noise fixed).
+//!
 //! Numerical policy: a factorisation that fails is retried with jitter added to the diagonal of
 //! the new block, `10⁻¹⁰ · mean(diag)`, ×10 per try up to `10⁻⁴ · mean(diag)` (the approach of
 //! GPy's `jitchol`); the jitter used is recorded ([`Gp::jitter_added`]). If that still fails the
@@ -21,11 +24,13 @@
 
 mod block;
 mod error;
+mod fit;
 mod kernel;
 mod single;
 
 pub use block::ClassBlockGp;
 pub use error::GpError;
+pub use fit::{FitGrid, fit_hyperparameters};
 pub use kernel::Hyperparameters;
 pub use single::{Gp, Posterior};
 

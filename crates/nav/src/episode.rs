@@ -184,6 +184,7 @@ pub struct GpCostEstimator {
     impassable: Vec<bool>,
     floor_j_per_m: f64,
     optimism_kappa: f64,
+    fitting: Option<(gp::FitGrid, std::collections::BTreeMap<u32, usize>)>,
 }
 
 /// The default floor of the planning map (method.md §4: "clamped below at a small positive
@@ -198,7 +199,13 @@ impl GpCostEstimator {
             return Err(NavError::Config(format!("the cost floor must be > 0, got {floor_j_per_m}")));
         }
         let impassable = map.classes().as_slice().iter().map(|c| map.impassable_classes().contains(c)).collect();
-        Ok(Self { estimator: MapEstimator::new(map, config)?, impassable, floor_j_per_m, optimism_kappa: 0.0 })
+        Ok(Self {
+            estimator: MapEstimator::new(map, config)?,
+            impassable,
+            floor_j_per_m,
+            optimism_kappa: 0.0,
+            fitting: None,
+        })
     }
 
     /// Plans on `mean − κ·std` of the posterior instead of the mean (optimism in the face of
@@ -211,6 +218,15 @@ impl GpCostEstimator {
         }
         self.optimism_kappa = kappa;
         Ok(self)
+    }
+
+    /// Fits each class's signal std, length scale and offset std to its measurements by
+    /// maximising the log marginal likelihood over `grid`, whenever the class has at least 8
+    /// measurements and twice as many as at its last fit (so O(log n) fits per class).
+    #[must_use]
+    pub fn with_hyperparameter_fitting(mut self, grid: gp::FitGrid) -> Self {
+        self.fitting = Some((grid, Default::default()));
+        self
     }
 
     /// The underlying map estimator.
@@ -238,6 +254,10 @@ impl CostEstimator for GpCostEstimator {
     }
 
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {
-        self.estimator.add(batch)
+        self.estimator.add(batch)?;
+        if let Some((grid, fitted_at)) = &mut self.fitting {
+            self.estimator.refit(grid, 8, fitted_at)?;
+        }
+        Ok(())
     }
 }

@@ -102,6 +102,38 @@ impl MapEstimator {
         Ok(())
     }
 
+    /// Refits the hyperparameters of every class whose measurement count reached `min_points`
+    /// and at least doubled since its last fit (so a class is refitted O(log n) times), by
+    /// coordinate ascent of its log marginal likelihood over `grid` ([`gp::fit_hyperparameters`]).
+    /// `fitted_at` remembers the counts at the last fits.
+    pub fn refit(
+        &mut self,
+        grid: &gp::FitGrid,
+        min_points: usize,
+        fitted_at: &mut std::collections::BTreeMap<u32, usize>,
+    ) -> Result<(), NavError> {
+        let labels: Vec<u32> = self.model.labels().collect();
+        for label in labels {
+            let Some(class) = self.model.class(label) else { continue };
+            let n = class.len();
+            let last = fitted_at.get(&label).copied().unwrap_or(0);
+            if n < min_points || n < 2 * last {
+                continue;
+            }
+            let (hyper, _) = gp::fit_hyperparameters(
+                class.points(),
+                class.values(),
+                *class.hyperparameters(),
+                self.model.noise_std(),
+                grid,
+                3,
+            )?;
+            self.model.set_hyperparameters(label, hyper)?;
+            fitted_at.insert(label, n);
+        }
+        Ok(())
+    }
+
     fn centre(&self, cell: Cell) -> Point {
         let (x, y) = cell_centre_m(cell, self.cell_size_m);
         [x, y]
