@@ -165,6 +165,26 @@ fn corner_cell(map: &TerrainMap, from_x: bool, from_y: bool, rng: &mut ChaCha8Rn
     None
 }
 
+/// `k` robots' (start, goal) pairs on a generated scenario: the scenario's own pair first, then
+/// starts near the bottom-left and goals near the top-right corner drawn from `seed`, each pair
+/// connected on the truth.
+pub fn fleet_endpoints(scenario: &Scenario, k: usize, seed: u64) -> Vec<(Cell, Cell)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xF1EE7);
+    let map = &scenario.world.map;
+    let mut out = vec![(scenario.start(), scenario.goal())];
+    let Ok(graph) = scenario.world.truth_graph() else { return out };
+    let mut tries = 0;
+    while out.len() < k && tries < 1000 {
+        tries += 1;
+        if let (Some(s), Some(g)) = (corner_cell(map, true, false, &mut rng), corner_cell(map, false, true, &mut rng))
+            && planners::dijkstra(&graph, s, g).is_ok()
+        {
+            out.push((s, g));
+        }
+    }
+    out
+}
+
 /// A segmentation with errors: about `fraction` of the cells relabelled, in the two ways a
 /// segmentation network errs — boundary shifts (a cell on a class boundary takes its
 /// neighbour's class) and spurious patches (a disc of radius 1–3 cells takes a random other

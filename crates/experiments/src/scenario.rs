@@ -225,6 +225,40 @@ impl Scenario {
         apply_init(&base, self.file.init)
     }
 
+    /// The loop parameters of this scenario.
+    pub fn loop_params(&self, record_snapshots: bool) -> LoopParams {
+        LoopParams {
+            replan_every: self.file.replan_every,
+            measurement_noise_std: self.file.measurement_noise_std,
+            seed: self.file.seed,
+            max_steps: None,
+            record_snapshots,
+        }
+    }
+
+    /// Runs "ours" for several robots with their own (start, goal), either sharing one GP
+    /// ([`nav::run_fleet`]) or each with its own (independent runs). Returns one episode per robot.
+    pub fn run_robots(&self, robots: &[(Cell, Cell)], shared: bool) -> Result<Vec<Episode>> {
+        let map = self.robot_map.as_ref().unwrap_or(&self.world.map);
+        let ours = || -> Result<GpCostEstimator> {
+            Ok(GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
+                .with_optimism(self.file.optimism_kappa)?)
+        };
+        let params = self.loop_params(false);
+        if shared {
+            Ok(nav::run_fleet(&self.world, robots, &mut ours()?, &params)?)
+        } else {
+            robots
+                .iter()
+                .enumerate()
+                .map(|(i, &(s, g))| {
+                    let p = LoopParams { seed: params.seed.wrapping_add(i as u64), ..params };
+                    Ok(nav::run_episode(&self.world, s, g, &mut ours()?, &p)?)
+                })
+                .collect()
+        }
+    }
+
     /// Runs one method through the online loop.
     pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
         // The estimators see the robot's (possibly mislabelled) map; the truth keeps the right one.
@@ -244,13 +278,7 @@ impl Scenario {
             Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(map)?),
             Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),
         };
-        let params = LoopParams {
-            replan_every: self.file.replan_every,
-            measurement_noise_std: self.file.measurement_noise_std,
-            seed: self.file.seed,
-            max_steps: None,
-            record_snapshots,
-        };
+        let params = self.loop_params(record_snapshots);
         nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
             .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
     }

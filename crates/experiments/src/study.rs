@@ -30,6 +30,9 @@ pub struct Variant {
     pub mislabel_fraction: Option<f64>,
     /// Fit each class's hyperparameters by maximum likelihood during the run.
     pub fit_hyperparameters: bool,
+    /// Run `k` robots ([`crate::families::fleet_endpoints`]), sharing one GP (`true`) or each
+    /// with its own (`false`); the row's energies are the fleet's sums.
+    pub fleet: Option<(usize, bool)>,
 }
 
 impl Variant {
@@ -44,6 +47,7 @@ impl Variant {
             noise_std: None,
             mislabel_fraction: None,
             fit_hyperparameters: false,
+            fleet: None,
         }
     }
 }
@@ -78,6 +82,14 @@ pub const ABLATION_SEGMENTATION: [Variant; 4] = [
     Variant { mislabel_fraction: Some(0.30), ..Variant::faithful("ours-seg30") },
 ];
 
+/// Several robots: 3 and 6 robots sharing one GP, against the same robots each with its own.
+pub const FLEET: [Variant; 4] = [
+    Variant { fleet: Some((3, true)), ..Variant::faithful("ours-fleet3-shared") },
+    Variant { fleet: Some((3, false)), ..Variant::faithful("ours-fleet3-independent") },
+    Variant { fleet: Some((6, true)), ..Variant::faithful("ours-fleet6-shared") },
+    Variant { fleet: Some((6, false)), ..Variant::faithful("ours-fleet6-independent") },
+];
+
 /// Ablation of the measurement noise (the plain `ours` has 1 J/m).
 pub const ABLATION_NOISE: [Variant; 4] = [
     Variant { noise_std: Some(0.0), ..Variant::faithful("ours-noise0") },
@@ -105,8 +117,9 @@ pub struct Preset {
 
 /// Every preset: `informative` and `uninformative` on the default (Voronoi) family, the same two
 /// on the farm and blob families (all with the extended-method variants), and the ablations of
-/// `m`, the initialisation, segmentation errors and the measurement noise (informative Voronoi).
-pub const PRESETS: [Preset; 10] = [
+/// `m`, the initialisation, segmentation errors and the measurement noise (informative Voronoi),
+/// and `fleet` (several robots sharing one GP, uninformative Voronoi).
+pub const PRESETS: [Preset; 11] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -178,6 +191,14 @@ pub const PRESETS: [Preset; 10] = [
         size: 48,
         replan_every: 10,
         variants: &ABLATION_SEGMENTATION,
+    },
+    Preset {
+        name: "fleet",
+        family: Family::Voronoi,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+        variants: &FLEET,
     },
     Preset {
         name: "ablation-noise",
@@ -271,6 +292,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
             };
             let scenario = generate(&spec)?;
             let mut runs: Vec<(String, nav::Episode)> = Vec::new();
+            let mut fleet_rows: Vec<(String, f64, f64, f64, usize, usize)> = Vec::new();
             for m in Method::ALL {
                 runs.push((m.name().to_owned(), scenario.run(m, false)?));
             }
@@ -298,10 +320,44 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                         .with_impassable(scenario.world.map.impassable_classes().iter().copied());
                     variant.robot_map = Some(robot);
                 }
+                if let Some((k, shared)) = v.fleet {
+                    let robots = crate::families::fleet_endpoints(&variant, k, seed);
+                    let eps = variant.run_robots(&robots, shared)?;
+                    let graph = scenario.world.truth_graph()?;
+                    let mut optimal = 0.0;
+                    for &(s, g) in &robots {
+                        optimal += planners::dijkstra(&graph, s, g)?.cost_j;
+                    }
+                    let sum = |f: fn(&nav::Episode) -> f64| eps.iter().map(f).sum::<f64>();
+                    fleet_rows.push((
+                        v.name.to_owned(),
+                        sum(|e| e.energy_j),
+                        optimal,
+                        sum(|e| e.length_m),
+                        eps.iter().map(|e| e.replans).sum(),
+                        eps.iter().map(|e| e.measured_cells).sum(),
+                    ));
+                    continue;
+                }
                 runs.push((v.name.to_owned(), variant.run(Method::Ours, false)?));
             }
             let optimal_j = runs[3].1.energy_j;
             on_done();
+            let fleet = fleet_rows.into_iter().map(|(name, energy_j, optimal_j, length_m, replans, measured_cells)| {
+                EpisodeRow {
+                    preset: preset.name.to_owned(),
+                    family: preset.family.name().to_owned(),
+                    seed,
+                    size,
+                    method: name,
+                    energy_j,
+                    optimal_j,
+                    ratio: energy_j / optimal_j,
+                    length_m,
+                    replans,
+                    measured_cells,
+                }
+            });
             Ok(runs
                 .into_iter()
                 .map(|(name, e)| EpisodeRow {
@@ -317,6 +373,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                     replans: e.replans,
                     measured_cells: e.measured_cells,
                 })
+                .chain(fleet)
                 .collect())
         })
         .collect();
@@ -438,6 +495,16 @@ pub fn summary_markdown(rows: &[EpisodeRow]) -> String {
     let ours_like: Vec<&str> = methods.iter().copied().filter(|m| m.starts_with("ours")).collect();
     let mut pairs: Vec<(&str, &str)> = Vec::new();
     for o in &ours_like {
+        if let Some(base) = o.strip_suffix("-shared") {
+            // A fleet is compared with the same robots, each with its own GP.
+            if let Some(ind) = methods.iter().find(|m| m.strip_suffix("-independent") == Some(base)) {
+                pairs.push((o, ind));
+            }
+            continue;
+        }
+        if o.ends_with("-independent") {
+            continue;
+        }
         for b in ["shortest", "local"] {
             pairs.push((o, b));
         }

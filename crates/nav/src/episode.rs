@@ -261,3 +261,77 @@ impl CostEstimator for GpCostEstimator {
         Ok(())
     }
 }
+
+/// Runs `robots` (start, goal) pairs at once, all sharing one estimator (method.md's "several
+/// robots sharing measurements"): in every round each robot still driving plans on the shared
+/// estimate and drives until it has entered `replan_every` cells that no robot had measured, or
+/// its goal; then all the round's measurements update the estimator together. Returns one
+/// episode per robot (energy on the truth, as [`run_episode`]). The noise is seeded once for the
+/// fleet.
+pub fn run_fleet(
+    world: &World,
+    robots: &[(Cell, Cell)],
+    estimator: &mut dyn CostEstimator,
+    params: &LoopParams,
+) -> Result<Vec<Episode>, NavError> {
+    if params.replan_every == 0 {
+        return Err(NavError::Config("replan_every must be >= 1".into()));
+    }
+    let truth = world.truth_graph()?;
+    let noise = Normal::new(0.0, params.measurement_noise_std).map_err(|e| NavError::Config(e.to_string()))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let (width, height) = (world.map.width(), world.map.height());
+    let max_steps = params.max_steps.unwrap_or(20 * width * height);
+    let mut measured = vec![false; width * height];
+    let mut state: Vec<(Cell, Vec<Cell>, usize, usize)> = robots.iter().map(|&(s, _)| (s, vec![s], 0, 0)).collect();
+    for &(s, g) in robots {
+        planners::dijkstra(&truth, s, g)?;
+    }
+    loop {
+        let active: Vec<usize> = (0..robots.len()).filter(|&i| state[i].0 != robots[i].1).collect();
+        if active.is_empty() {
+            break;
+        }
+        let costs = estimator.plan_costs()?;
+        let graph = GridGraph::new(&costs, world.map.cell_size_m())?;
+        let mut batch = Vec::new();
+        for i in active {
+            let goal = robots[i].1;
+            let plan = planners::dijkstra(&graph, state[i].0, goal)?;
+            state[i].2 += 1;
+            let mut new_cells = 0usize;
+            for &next in &plan.cells[1..] {
+                if !truth.is_passable(next) {
+                    break;
+                }
+                state[i].1.push(next);
+                state[i].0 = next;
+                if state[i].1.len() > max_steps {
+                    return Err(NavError::StepBound { steps: max_steps });
+                }
+                let k = next.y * width + next.x;
+                let e = truth.cost_j_per_m(next).unwrap_or(f64::INFINITY) + noise.sample(&mut rng);
+                batch.push(Measurement { cell: next, energy_j_per_m: e });
+                if !measured[k] {
+                    measured[k] = true;
+                    state[i].3 += 1;
+                    new_cells += 1;
+                }
+                if !estimator.is_static() && new_cells >= params.replan_every {
+                    break;
+                }
+            }
+        }
+        if batch.is_empty() {
+            return Err(NavError::Stuck { cell: state.iter().map(|s| s.0).next().unwrap_or(Cell::new(0, 0)) });
+        }
+        estimator.observe(&batch)?;
+    }
+    state
+        .into_iter()
+        .map(|(_, cells, replans, measured_cells)| {
+            let (energy_j, length_m) = truth.path_energy_j(&cells)?;
+            Ok(Episode { cells, energy_j, length_m, replans, measured_cells, snapshots: Vec::new() })
+        })
+        .collect()
+}

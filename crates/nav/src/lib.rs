@@ -17,5 +17,6 @@ mod estimator;
 pub use config::{ClassPrior, GpConfig, KernelKind};
 pub use episode::{
     CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpCostEstimator, LoopParams, Snapshot, World, run_episode,
+    run_fleet,
 };
 pub use estimator::{MapEstimate, MapEstimator, NavError};
