@@ -90,6 +90,7 @@ pub struct Episode {
 /// Runs the online loop: plan on the estimate from the current cell (Dijkstra), follow the plan
 /// measuring every entered cell (truth + seeded Gaussian noise) until `replan_every`
 /// never-measured cells have been entered or the goal is reached, update the estimate, replan.
+/// This is [`run_fleet`] with one robot.
 pub fn run_episode(
     world: &World,
     start: Cell,
@@ -97,83 +98,8 @@ pub fn run_episode(
     estimator: &mut dyn CostEstimator,
     params: &LoopParams,
 ) -> Result<Episode, NavError> {
-    if params.replan_every == 0 {
-        return Err(NavError::Config("replan_every must be >= 1".into()));
-    }
-    if !(params.measurement_noise_std.is_finite() && params.measurement_noise_std >= 0.0) {
-        return Err(NavError::Config(format!(
-            "measurement_noise_std must be finite and >= 0, got {}",
-            params.measurement_noise_std
-        )));
-    }
-    let truth = world.truth_graph()?;
-    // Validate the endpoints on the truth (impassable, outside) before driving.
-    for (cell, which) in [(start, planners::Endpoint::Start), (goal, planners::Endpoint::Goal)] {
-        if truth.index_of(cell).is_none() {
-            return Err(PlanError::OutOfBounds { which, cell, width: truth.width(), height: truth.height() }.into());
-        }
-        if !truth.is_passable(cell) {
-            return Err(PlanError::Impassable { which, cell }.into());
-        }
-    }
-    let noise = Normal::new(0.0, params.measurement_noise_std).map_err(|e| NavError::Config(e.to_string()))?;
-    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-    let (width, height) = (world.map.width(), world.map.height());
-    let max_steps = params.max_steps.unwrap_or(20 * width * height);
-    let mut measured = vec![false; width * height];
-    let mut measured_cells = 0usize;
-    let mut cells = vec![start];
-    let mut replans = 0usize;
-    let mut snapshots = Vec::new();
-    let mut current = start;
-    while current != goal {
-        let costs = estimator.plan_costs()?;
-        let graph = GridGraph::new(&costs, world.map.cell_size_m())?;
-        let plan = planners::dijkstra(&graph, current, goal)?;
-        replans += 1;
-        if params.record_snapshots {
-            snapshots.push(Snapshot {
-                at_step: cells.len() - 1,
-                costs: costs.grid().clone(),
-                plan: plan.cells.clone(),
-            });
-        }
-        let mut batch = Vec::new();
-        let mut new_cells = 0usize;
-        for &next in &plan.cells[1..] {
-            if !truth.is_passable(next) {
-                // The estimate thought this cell passable; the truth does not. Stop here and
-                // replan (the estimator is told nothing: impassability is known from the map).
-                break;
-            }
-            cells.push(next);
-            current = next;
-            if cells.len() > max_steps {
-                return Err(NavError::StepBound { steps: max_steps });
-            }
-            let i = next.y * width + next.x;
-            let e = truth.cost_j_per_m(next).unwrap_or(f64::INFINITY) + noise.sample(&mut rng);
-            batch.push(Measurement { cell: next, energy_j_per_m: e });
-            if !measured[i] {
-                measured[i] = true;
-                measured_cells += 1;
-                new_cells += 1;
-            }
-            if !estimator.is_static() && new_cells >= params.replan_every {
-                break;
-            }
-        }
-        if batch.is_empty() && current != goal {
-            return Err(NavError::Stuck { cell: current });
-        }
-        estimator.observe(&batch)?;
-    }
-    if params.record_snapshots {
-        let costs = estimator.plan_costs()?;
-        snapshots.push(Snapshot { at_step: cells.len() - 1, costs: costs.grid().clone(), plan: vec![goal] });
-    }
-    let (energy_j, length_m) = truth.path_energy_j(&cells)?;
-    Ok(Episode { cells, energy_j, length_m, replans, measured_cells, snapshots })
+    let mut episodes = run_fleet(world, &[(start, goal)], estimator, params)?;
+    episodes.pop().ok_or_else(|| NavError::Config("no robot".into()))
 }
 
 /// "Ours" (and, with a distance-only config, the local planner): the GP posterior mean,
@@ -264,10 +190,12 @@ impl CostEstimator for GpCostEstimator {
 
 /// Runs `robots` (start, goal) pairs at once, all sharing one estimator (method.md's "several
 /// robots sharing measurements"): in every round each robot still driving plans on the shared
-/// estimate and drives until it has entered `replan_every` cells that no robot had measured, or
-/// its goal; then all the round's measurements update the estimator together. Returns one
-/// episode per robot (energy on the truth, as [`run_episode`]). The noise is seeded once for the
-/// fleet.
+/// estimate (Dijkstra from its current cell) and follows the plan, measuring every entered cell
+/// (truth + seeded Gaussian noise), until it has entered `replan_every` cells that no robot had
+/// measured, or its goal; then all the round's measurements update the estimator together.
+/// Static estimators plan once per robot and follow the plan to the goal. Returns one episode
+/// per robot, its energy summed on the truth move by move. The noise is seeded once for the
+/// fleet; a step bound (default 20 × cells per robot) and unreachable goals end with an error.
 pub fn run_fleet(
     world: &World,
     robots: &[(Cell, Cell)],
@@ -277,18 +205,42 @@ pub fn run_fleet(
     if params.replan_every == 0 {
         return Err(NavError::Config("replan_every must be >= 1".into()));
     }
+    if !(params.measurement_noise_std.is_finite() && params.measurement_noise_std >= 0.0) {
+        return Err(NavError::Config(format!(
+            "measurement_noise_std must be finite and >= 0, got {}",
+            params.measurement_noise_std
+        )));
+    }
     let truth = world.truth_graph()?;
+    for &(start, goal) in robots {
+        for (cell, which) in [(start, planners::Endpoint::Start), (goal, planners::Endpoint::Goal)] {
+            if truth.index_of(cell).is_none() {
+                return Err(PlanError::OutOfBounds { which, cell, width: truth.width(), height: truth.height() }.into());
+            }
+            if !truth.is_passable(cell) {
+                return Err(PlanError::Impassable { which, cell }.into());
+            }
+        }
+    }
     let noise = Normal::new(0.0, params.measurement_noise_std).map_err(|e| NavError::Config(e.to_string()))?;
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let (width, height) = (world.map.width(), world.map.height());
     let max_steps = params.max_steps.unwrap_or(20 * width * height);
     let mut measured = vec![false; width * height];
-    let mut state: Vec<(Cell, Vec<Cell>, usize, usize)> = robots.iter().map(|&(s, _)| (s, vec![s], 0, 0)).collect();
-    for &(s, g) in robots {
-        planners::dijkstra(&truth, s, g)?;
-    }
+    let mut episodes: Vec<Episode> = robots
+        .iter()
+        .map(|&(s, _)| Episode {
+            cells: vec![s],
+            energy_j: 0.0,
+            length_m: 0.0,
+            replans: 0,
+            measured_cells: 0,
+            snapshots: Vec::new(),
+        })
+        .collect();
     loop {
-        let active: Vec<usize> = (0..robots.len()).filter(|&i| state[i].0 != robots[i].1).collect();
+        let active: Vec<usize> =
+            (0..robots.len()).filter(|&i| episodes[i].cells.last() != Some(&robots[i].1)).collect();
         if active.is_empty() {
             break;
         }
@@ -296,17 +248,25 @@ pub fn run_fleet(
         let graph = GridGraph::new(&costs, world.map.cell_size_m())?;
         let mut batch = Vec::new();
         for i in active {
-            let goal = robots[i].1;
-            let plan = planners::dijkstra(&graph, state[i].0, goal)?;
-            state[i].2 += 1;
+            let ep = &mut episodes[i];
+            let current = *ep.cells.last().unwrap_or(&robots[i].0);
+            let plan = planners::dijkstra(&graph, current, robots[i].1)?;
+            ep.replans += 1;
+            if params.record_snapshots {
+                ep.snapshots.push(Snapshot {
+                    at_step: ep.cells.len() - 1,
+                    costs: costs.grid().clone(),
+                    plan: plan.cells.clone(),
+                });
+            }
             let mut new_cells = 0usize;
             for &next in &plan.cells[1..] {
                 if !truth.is_passable(next) {
+                    // The estimate thought this cell passable; the truth does not. Stop and replan.
                     break;
                 }
-                state[i].1.push(next);
-                state[i].0 = next;
-                if state[i].1.len() > max_steps {
+                ep.cells.push(next);
+                if ep.cells.len() > max_steps {
                     return Err(NavError::StepBound { steps: max_steps });
                 }
                 let k = next.y * width + next.x;
@@ -314,7 +274,7 @@ pub fn run_fleet(
                 batch.push(Measurement { cell: next, energy_j_per_m: e });
                 if !measured[k] {
                     measured[k] = true;
-                    state[i].3 += 1;
+                    ep.measured_cells += 1;
                     new_cells += 1;
                 }
                 if !estimator.is_static() && new_cells >= params.replan_every {
@@ -323,15 +283,21 @@ pub fn run_fleet(
             }
         }
         if batch.is_empty() {
-            return Err(NavError::Stuck { cell: state.iter().map(|s| s.0).next().unwrap_or(Cell::new(0, 0)) });
+            let stuck = episodes.iter().zip(robots).find(|(e, r)| e.cells.last() != Some(&r.1));
+            return Err(NavError::Stuck {
+                cell: stuck.and_then(|(e, _)| e.cells.last().copied()).unwrap_or(Cell::new(0, 0)),
+            });
         }
         estimator.observe(&batch)?;
     }
-    state
-        .into_iter()
-        .map(|(_, cells, replans, measured_cells)| {
-            let (energy_j, length_m) = truth.path_energy_j(&cells)?;
-            Ok(Episode { cells, energy_j, length_m, replans, measured_cells, snapshots: Vec::new() })
-        })
-        .collect()
+    if params.record_snapshots {
+        let costs = estimator.plan_costs()?;
+        for (ep, &(_, goal)) in episodes.iter_mut().zip(robots) {
+            ep.snapshots.push(Snapshot { at_step: ep.cells.len() - 1, costs: costs.grid().clone(), plan: vec![goal] });
+        }
+    }
+    for ep in &mut episodes {
+        (ep.energy_j, ep.length_m) = truth.path_energy_j(&ep.cells)?;
+    }
+    Ok(episodes)
 }
