@@ -8,6 +8,7 @@
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
 
 mod estimate;
+mod measure;
 mod output;
 mod plan;
 mod simulate;
@@ -31,6 +32,8 @@ enum Command {
     Plan(plan::PlanArgs),
     /// GP posterior (mean, variance) of the energy per metre at every cell from measurements.
     Estimate(estimate::EstimateArgs),
+    /// One unit-distance measurement per cell visit from a robot log (t_s,x_m,y_m,voltage_v,current_a).
+    Measure(measure::MeasureArgs),
     /// Runs a scenario's episode(s); prints a JSON array, one object per method.
     Simulate(simulate::SimulateArgs),
     /// Runs a study over generated environments; writes episodes.csv and summary.md.
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan::run(&args),
         Command::Estimate(args) => estimate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Measure(args) => measure::run(&args),
         Command::Study(args) => study::run(&args),
         Command::StudyMerge(args) => study::merge(&args),
     };

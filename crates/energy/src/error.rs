@@ -42,6 +42,16 @@ pub enum EnergyError {
         /// What is wrong.
         message: String,
     },
+    /// A row of a robot log is malformed.
+    #[error("robot log {} line {line}: {message}", path.display())]
+    BadTelemetry {
+        /// The file.
+        path: std::path::PathBuf,
+        /// 1-based line number (0 if the whole file is at fault).
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
     /// The model has no rolling resistance for a class that occurs in the map.
     #[error("robot model has no rolling resistance for class {0}, which occurs in the map")]
     UnknownClass(ClassId),

@@ -9,6 +9,8 @@
 //!   `m·g·(μ_T cos θ + sin θ)·ℓ/η` on a slope.
 //! - [`EnergyGrid`]: J/m per cell, `inf` = impassable; negative and NaN costs are rejected.
 //! - [`Measurement`] and [`read_measurements_csv`]: measured J/m per cell (the input of the GP).
+//! - [`telemetry`]: robot logs (`t_s,x_m,y_m,voltage_v,current_a`) to one measurement per cell
+//!   visit, with gravity removed given an elevation grid.
 //!
 //! This crate does no search and no estimation; it reads energy grids through the terrain
 //! crate's CSV reader so errors name file, line and column.
@@ -18,6 +20,8 @@ mod grid;
 mod measurements;
 mod model;
 pub mod move_energy;
+pub mod telemetry;
+pub mod telemetry_sim;
 
 pub use error::EnergyError;
 pub use grid::{EnergyGrid, parse_energy};

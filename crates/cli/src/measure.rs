@@ -1,0 +1,97 @@
+//! `terrawatt measure`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use energy::telemetry::{TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
+use serde::Serialize;
+use terrain::Palette;
+
+use crate::output;
+
+/// Arguments of `terrawatt measure`.
+#[derive(Debug, Args)]
+pub struct MeasureArgs {
+    /// Robot log CSV with at least t_s,x_m,y_m,voltage_v,current_a (map frame, metres).
+    #[arg(long, value_name = "LOG.csv")]
+    telemetry: PathBuf,
+    /// Class map (CSV grid or PNG mask): gives the map's cells.
+    #[arg(long, value_name = "C.(csv|png)")]
+    classes: PathBuf,
+    /// Palette for an RGB class PNG.
+    #[arg(long, value_name = "P.csv")]
+    palette: Option<PathBuf>,
+    /// Elevation grid (CSV, metres): the gravity work is removed from the measurements.
+    #[arg(long, value_name = "H.csv", requires = "mass_kg")]
+    elevation: Option<PathBuf>,
+    /// Robot mass, kg (with --elevation).
+    #[arg(long, value_name = "M", requires = "elevation", allow_negative_numbers = true)]
+    mass_kg: Option<f64>,
+    /// Side of a cell in metres.
+    #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
+    cell_size: f64,
+    /// Samples further apart in time than this are a gap (not integrated), s.
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    max_gap_s: f64,
+    /// A visit of a cell shorter than this gives no measurement, m (default: 10% of a cell).
+    #[arg(long, value_name = "M")]
+    min_distance_m: Option<f64>,
+    /// Output measurements CSV (x,y,energy).
+    #[arg(long, value_name = "MEAS.csv")]
+    out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct Row {
+    x: usize,
+    y: usize,
+    energy: f64,
+}
+
+/// Runs `terrawatt measure`.
+pub fn run(args: &MeasureArgs) -> Result<()> {
+    if !(args.cell_size.is_finite() && args.cell_size > 0.0) {
+        bail!("--cell-size must be a positive number of metres, got {}", args.cell_size);
+    }
+    if !(args.max_gap_s.is_finite() && args.max_gap_s > 0.0) {
+        bail!("--max-gap-s must be a positive number of seconds, got {}", args.max_gap_s);
+    }
+    let palette = args.palette.as_deref().map(Palette::read).transpose().context("reading the palette (--palette)")?;
+    let classes =
+        terrain::read_class_map(&args.classes, palette.as_ref()).context("reading the class map (--classes)")?;
+    let gravity = match (&args.elevation, args.mass_kg) {
+        (Some(path), Some(mass)) => {
+            if !(mass.is_finite() && mass > 0.0) {
+                bail!("--mass-kg must be a positive number, got {mass}");
+            }
+            let h = terrain::read_elevation_csv(path).context("reading the elevation grid (--elevation)")?;
+            classes.check_same_shape(&h, "elevation").with_context(|| format!("--elevation {}", path.display()))?;
+            Some((h, mass))
+        }
+        _ => None,
+    };
+    let samples = read_telemetry_csv(&args.telemetry).context("reading the robot log (--telemetry)")?;
+    let opts = TelemetryOptions {
+        cell_size_m: args.cell_size,
+        width: classes.width(),
+        height: classes.height(),
+        max_gap_s: args.max_gap_s,
+        min_distance_m: args.min_distance_m.unwrap_or(0.1 * args.cell_size),
+        gravity,
+    };
+    let m = measurements_from_telemetry(&samples, &opts)?;
+    output::write_csv(
+        &args.out,
+        m.measurements.iter().map(|me| Row { x: me.cell.x, y: me.cell.y, energy: me.energy_j_per_m }),
+    )
+    .with_context(|| format!("writing --out {}", args.out.display()))?;
+    eprintln!(
+        "{} measurements from {} samples; {:.1} J idle (stationary), {:.1} J outside the map",
+        m.measurements.len(),
+        samples.len(),
+        m.idle_energy_j,
+        m.outside_energy_j
+    );
+    Ok(())
+}

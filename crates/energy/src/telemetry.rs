@@ -1,0 +1,300 @@
+//! Robot telemetry to energy measurements (method.md §3): integrate `V·I` over time and divide
+//! by the distance driven, one measurement per visit of a cell.
+//!
+//! Rules (documented in docs/formats.md):
+//! - Between two consecutive samples the robot moves in a straight line at constant speed and
+//!   the power is the mean of the two samples' `V·I` (trapezoidal rule), so the segment's energy
+//!   is split along it in proportion to distance; where the segment crosses cell borders it is
+//!   cut there.
+//! - A segment with (almost) no displacement (< 1e-9 m) is stationary: its energy is idling, not
+//!   a per-metre cost, and is attributed to no cell (reported as `idle_energy_j`).
+//! - A segment longer in time than `max_gap_s` is a gap in the log: it is skipped (the power in
+//!   between is unknown) and ends the current visit.
+//! - The parts of segments outside the map are dropped with their energy.
+//! - A visit is a maximal run of consecutive sub-segments inside the same cell; each visit with a
+//!   driven distance of at least `min_distance_m` gives one measurement `energy / distance`.
+//! - With an elevation grid (bilinear between cell centres) the gravity work `m·g·Δh` of each
+//!   sub-segment is subtracted before dividing, so the measurement is the flat-ground cost.
+
+use std::path::Path;
+
+use terrain::{Cell, Grid};
+
+use crate::{EnergyError, Measurement, STANDARD_GRAVITY_M_PER_S2};
+
+/// One telemetry sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time, s (strictly increasing along a log).
+    pub t_s: f64,
+    /// Position in the map frame, m.
+    pub x_m: f64,
+    /// Position in the map frame, m.
+    pub y_m: f64,
+    /// Battery voltage, V.
+    pub voltage_v: f64,
+    /// Current drawn, A.
+    pub current_a: f64,
+}
+
+/// How to turn samples into measurements.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetryOptions {
+    /// Side of a cell, m.
+    pub cell_size_m: f64,
+    /// Map columns.
+    pub width: usize,
+    /// Map rows.
+    pub height: usize,
+    /// Segments longer than this are gaps, s.
+    pub max_gap_s: f64,
+    /// Visits shorter than this give no measurement, m.
+    pub min_distance_m: f64,
+    /// Elevation per cell (m) and robot mass (kg), to remove the gravity term.
+    pub gravity: Option<(Grid<f64>, f64)>,
+}
+
+/// Measurements and what was not attributed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetryMeasurements {
+    /// One measurement per visit of a cell, in time order.
+    pub measurements: Vec<Measurement>,
+    /// Energy spent while stationary, J.
+    pub idle_energy_j: f64,
+    /// Energy of segments (parts) outside the map or across gaps, J (gaps: not integrated, 0).
+    pub outside_energy_j: f64,
+}
+
+/// Reads a robot log CSV: a header with at least `t_s,x_m,y_m,voltage_v,current_a` (other
+/// columns ignored), one row per sample, finite values, time strictly increasing.
+pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
+    let bad = |line: u64, message: String| EnergyError::BadTelemetry { path: path.to_owned(), line, message };
+    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| match e.into_kind() {
+        csv::ErrorKind::Io(source) => EnergyError::Terrain(terrain::TerrainError::Io { path: path.to_owned(), source }),
+        other => bad(0, format!("{other:?}")),
+    })?;
+    let headers = rdr.headers().map_err(|e| bad(1, e.to_string()))?.clone();
+    let mut cols = [0usize; 5];
+    for (k, name) in ["t_s", "x_m", "y_m", "voltage_v", "current_a"].iter().enumerate() {
+        cols[k] = headers.iter().position(|h| h == *name).ok_or_else(|| {
+            bad(1, format!("the header must name t_s,x_m,y_m,voltage_v,current_a; `{name}` is missing"))
+        })?;
+    }
+    let mut out: Vec<Sample> = Vec::new();
+    for record in rdr.records() {
+        let record = record.map_err(|e| bad(e.position().map_or(0, csv::Position::line), e.to_string()))?;
+        let line = record.position().map_or(0, csv::Position::line);
+        let mut v = [0.0f64; 5];
+        for (k, name) in ["t_s", "x_m", "y_m", "voltage_v", "current_a"].iter().enumerate() {
+            let text = record.get(cols[k]).unwrap_or("");
+            v[k] = text.parse().map_err(|_| bad(line, format!("{name} = {text:?} is not a number")))?;
+            if !v[k].is_finite() {
+                return Err(bad(line, format!("{name} = {text} is not finite")));
+            }
+        }
+        let s = Sample { t_s: v[0], x_m: v[1], y_m: v[2], voltage_v: v[3], current_a: v[4] };
+        if let Some(prev) = out.last()
+            && s.t_s <= prev.t_s
+        {
+            return Err(bad(line, format!("t_s = {} does not increase (previous sample at {})", s.t_s, prev.t_s)));
+        }
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// Elevation at a map-frame point: bilinear between cell centres, clamped at the border.
+fn elevation_at(h: &Grid<f64>, s: f64, x_m: f64, y_m: f64) -> f64 {
+    let (w, hh) = h.shape();
+    #[allow(clippy::cast_precision_loss, reason = "small")]
+    let (fx, fy) = ((x_m / s - 0.5).clamp(0.0, (w - 1) as f64), (y_m / s - 0.5).clamp(0.0, (hh - 1) as f64));
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "clamped above")]
+    let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(hh - 1));
+    #[allow(clippy::cast_precision_loss, reason = "small")]
+    let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
+    let g = |x, y| h[Cell::new(x, y)];
+    (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0)) + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
+}
+
+/// Turns samples into one measurement per visit of a cell (rules in the module docs).
+pub fn measurements_from_telemetry(
+    samples: &[Sample],
+    opts: &TelemetryOptions,
+) -> Result<TelemetryMeasurements, EnergyError> {
+    let s = opts.cell_size_m;
+    if !(s.is_finite() && s > 0.0) {
+        return Err(EnergyError::BadParameter { field: "cell_size_m", what: "positive and finite", value: s });
+    }
+    let mut out = TelemetryMeasurements { measurements: Vec::new(), idle_energy_j: 0.0, outside_energy_j: 0.0 };
+    // The visit in progress: cell, energy (J), distance (m).
+    let mut visit: Option<(Cell, f64, f64)> = None;
+    let flush = |visit: &mut Option<(Cell, f64, f64)>, out: &mut TelemetryMeasurements| {
+        if let Some((cell, e, d)) = visit.take()
+            && d >= opts.min_distance_m
+            && d > 0.0
+        {
+            out.measurements.push(Measurement { cell, energy_j_per_m: e / d });
+        }
+    };
+    for pair in samples.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let dt = b.t_s - a.t_s;
+        if dt > opts.max_gap_s {
+            flush(&mut visit, &mut out);
+            continue;
+        }
+        let energy = 0.5 * (a.voltage_v * a.current_a + b.voltage_v * b.current_a) * dt;
+        let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
+        let length = dx.hypot(dy);
+        if length < 1e-9 {
+            out.idle_energy_j += energy;
+            continue;
+        }
+        // Parameters where the segment crosses a cell border.
+        let mut cuts = vec![0.0, 1.0];
+        for (p0, d) in [(a.x_m, dx), (a.y_m, dy)] {
+            if d.abs() > 0.0 {
+                let (lo, hi) = if d > 0.0 { (p0, p0 + d) } else { (p0 + d, p0) };
+                let mut k = (lo / s).floor() + 1.0;
+                while k * s < hi {
+                    cuts.push((k * s - p0) / d);
+                    k += 1.0;
+                }
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        for w in cuts.windows(2) {
+            let (u0, u1) = (w[0], w[1]);
+            if u1 - u0 <= 0.0 {
+                continue;
+            }
+            let um = 0.5 * (u0 + u1);
+            let (mx, my) = (a.x_m + um * dx, a.y_m + um * dy);
+            let part_d = (u1 - u0) * length;
+            let mut part_e = (u1 - u0) * energy;
+            let cell = if mx >= 0.0 && my >= 0.0 {
+                #[allow(
+                    clippy::cast_possible_truncation,
+                    clippy::cast_sign_loss,
+                    reason = "non-negative, checked below"
+                )]
+                let c = Cell::new((mx / s).floor() as usize, (my / s).floor() as usize);
+                (c.x < opts.width && c.y < opts.height).then_some(c)
+            } else {
+                None
+            };
+            let Some(cell) = cell else {
+                out.outside_energy_j += part_e;
+                flush(&mut visit, &mut out);
+                continue;
+            };
+            if let Some((h, mass)) = &opts.gravity {
+                let (x0, y0, x1, y1) = (a.x_m + u0 * dx, a.y_m + u0 * dy, a.x_m + u1 * dx, a.y_m + u1 * dy);
+                part_e -= mass * STANDARD_GRAVITY_M_PER_S2 * (elevation_at(h, s, x1, y1) - elevation_at(h, s, x0, y0));
+            }
+            match &mut visit {
+                Some((c, e, d)) if *c == cell => {
+                    *e += part_e;
+                    *d += part_d;
+                }
+                _ => {
+                    flush(&mut visit, &mut out);
+                    visit = Some((cell, part_e, part_d));
+                }
+            }
+        }
+    }
+    flush(&mut visit, &mut out);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opts(w: usize, h: usize) -> TelemetryOptions {
+        TelemetryOptions { cell_size_m: 1.0, width: w, height: h, max_gap_s: 5.0, min_distance_m: 1e-6, gravity: None }
+    }
+
+    fn sample(t: f64, x: f64, y: f64, p: f64) -> Sample {
+        Sample { t_s: t, x_m: x, y_m: y, voltage_v: 20.0, current_a: p / 20.0 }
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-9 * (1.0 + b.abs())
+    }
+
+    #[test]
+    fn constant_power_straight_through_three_cells() {
+        // 40 W at 1 m/s along y = 0.5 from x = 0 to 3: 40 J/m in each of three cells.
+        let s: Vec<Sample> = (0..=6).map(|i| sample(f64::from(i) * 0.5, f64::from(i) * 0.5, 0.5, 40.0)).collect();
+        let m = measurements_from_telemetry(&s, &opts(3, 1)).unwrap();
+        assert_eq!(m.measurements.len(), 3);
+        for (k, me) in m.measurements.iter().enumerate() {
+            assert_eq!(me.cell, Cell::new(k, 0));
+            assert!(close(me.energy_j_per_m, 40.0), "{me:?}");
+        }
+    }
+
+    #[test]
+    fn a_diagonal_through_a_cell_corner() {
+        // From (0.5, 0.5) to (1.5, 1.5) in 2 s at 30 W: half the length in cell (0,0), half in
+        // (1,1), none in the corner-sharing cells; 30 J over √2 m = 21.2 J/m each.
+        let s = [sample(0.0, 0.5, 0.5, 30.0), sample(2.0, 1.5, 1.5, 30.0)];
+        let m = measurements_from_telemetry(&s, &opts(2, 2)).unwrap();
+        let cells: Vec<Cell> = m.measurements.iter().map(|m| m.cell).collect();
+        assert_eq!(cells, vec![Cell::new(0, 0), Cell::new(1, 1)]);
+        for me in &m.measurements {
+            // 30 J over √2/2 m.
+            assert!(close(me.energy_j_per_m, 60.0 / 2f64.sqrt()), "{me:?}");
+        }
+    }
+
+    #[test]
+    fn a_stop_in_the_middle_of_a_cell_is_idle_energy() {
+        // Drive 0 → 0.5 (1 s, 40 W), stand 10 s at 15 W, drive 0.5 → 1.5 (2 s, 40 W).
+        let s = [
+            sample(0.0, 0.0, 0.5, 40.0),
+            sample(1.0, 0.5, 0.5, 40.0),
+            sample(6.0, 0.5, 0.5, 15.0),
+            sample(11.0, 0.5, 0.5, 15.0),
+            sample(11.0 + 1e-9, 0.5, 0.5, 40.0),
+            sample(13.0, 1.5, 0.5, 40.0),
+        ];
+        let m = measurements_from_telemetry(&s, &opts(2, 1)).unwrap();
+        // Trapezoidal: 40 → 15 W over the first 5 s, 15 W for 5 s, then 15 → 40 W over 1 ns.
+        let idle = 0.5 * (40.0 + 15.0) * 5.0 + 15.0 * 5.0 + 0.5 * (15.0 + 40.0) * 1e-9;
+        assert!(close(m.idle_energy_j, idle), "{}", m.idle_energy_j);
+        // Cell 0: 40 J over its first 0.5 m and 40 J over the next 0.5 m (the stop between does not
+        // end the visit): 80 J/m; cell 1: 40 J over 0.5 m = 80 J/m.
+        assert_eq!(m.measurements.len(), 2);
+        assert!(close(m.measurements[0].energy_j_per_m, 80.0), "{:?}", m.measurements);
+        assert!(close(m.measurements[1].energy_j_per_m, 80.0), "{:?}", m.measurements);
+    }
+
+    #[test]
+    fn irregular_sampling_and_a_sample_outside_the_map() {
+        // Irregular times, same 1 m/s and 50 W: still 50 J/m. The path starts 0.5 m outside.
+        let ts = [0.0, 0.1, 0.35, 0.4, 1.3, 2.0, 2.9, 3.5];
+        let s: Vec<Sample> = ts.iter().map(|&t| sample(t, t - 0.5, 0.5, 50.0)).collect();
+        let m = measurements_from_telemetry(&s, &opts(3, 1)).unwrap();
+        assert!(close(m.outside_energy_j, 25.0), "{}", m.outside_energy_j);
+        assert_eq!(m.measurements.len(), 3);
+        for me in &m.measurements {
+            assert!(close(me.energy_j_per_m, 50.0), "{me:?}");
+        }
+    }
+
+    #[test]
+    fn gaps_are_skipped_and_heading_changes_stay_in_one_visit() {
+        // An L inside cell (0,0): (0.2,0.2)→(0.8,0.2)→(0.8,0.8), 1 s each at 12 W: 24 J / 1.2 m.
+        let s = [sample(0.0, 0.2, 0.2, 12.0), sample(1.0, 0.8, 0.2, 12.0), sample(2.0, 0.8, 0.8, 12.0)];
+        let m = measurements_from_telemetry(&s, &opts(1, 1)).unwrap();
+        assert_eq!(m.measurements.len(), 1);
+        assert!(close(m.measurements[0].energy_j_per_m, 20.0));
+        let gap = [sample(0.0, 0.2, 0.5, 10.0), sample(100.0, 2.5, 0.5, 10.0)];
+        let m = measurements_from_telemetry(&gap, &opts(3, 1)).unwrap();
+        assert!(m.measurements.is_empty());
+    }
+}

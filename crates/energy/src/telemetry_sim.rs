@@ -1,0 +1,214 @@
+//! A telemetry simulator from the field-robot physics model (method.md §3): drives a path of
+//! cells at constant speed and writes what the robot's logger would record.
+//!
+//! Power at time `t`: `max(0, m·g·(μ_T·v + dh/dt))/η` for the class `T` under the robot (and the
+//! map's elevation, bilinear between cell centres, if it has one), plus the turning cost of a
+//! skid-steer robot: `turn_energy_j_per_rad · |Δθ|` at every vertex of the path, spread evenly
+//! over the `turn_duration_s` centred on the vertex. Samples every `1/rate_hz` s, voltage
+//! `voltage_v + N(0, σ_V²)`, current `P/voltage_v + N(0, σ_I²)`, seeded.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use terrain::{Cell, TerrainMap, cell_centre_m};
+
+use crate::telemetry::Sample;
+use crate::{EnergyError, RobotModel, STANDARD_GRAVITY_M_PER_S2};
+
+/// The simulator's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetrySimulator {
+    /// The robot's physics.
+    pub model: RobotModel,
+    /// Driving speed, m/s.
+    pub speed_m_per_s: f64,
+    /// Extra energy per radian of heading change, J/rad.
+    pub turn_energy_j_per_rad: f64,
+    /// Time over which a turn's energy is spent, s.
+    pub turn_duration_s: f64,
+    /// Sampling rate, Hz.
+    pub rate_hz: f64,
+    /// Nominal battery voltage, V.
+    pub voltage_v: f64,
+    /// Voltage sensor noise std, V.
+    pub voltage_noise_std: f64,
+    /// Current sensor noise std, A.
+    pub current_noise_std: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+}
+
+impl TelemetrySimulator {
+    /// The log of driving `path` (consecutive cells) on `map`, from the first cell's centre to
+    /// the last's.
+    pub fn simulate(&self, map: &TerrainMap, path: &[Cell]) -> Result<Vec<Sample>, EnergyError> {
+        for (field, v) in
+            [("speed_m_per_s", self.speed_m_per_s), ("rate_hz", self.rate_hz), ("voltage_v", self.voltage_v)]
+        {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(EnergyError::BadParameter { field, what: "positive and finite", value: v });
+            }
+        }
+        let s = map.cell_size_m();
+        let points: Vec<(f64, f64)> = path.iter().map(|&c| cell_centre_m(c, s)).collect();
+        // Cumulative distance at each vertex.
+        let mut along = vec![0.0];
+        for w in points.windows(2) {
+            along.push(along.last().copied().unwrap_or(0.0) + (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1));
+        }
+        let total_m = along.last().copied().unwrap_or(0.0);
+        let v = self.speed_m_per_s;
+        let duration_s = total_m / v;
+        let heading = |i: usize| (points[i + 1].1 - points[i].1).atan2(points[i + 1].0 - points[i].0);
+        let turns: Vec<(f64, f64)> = (1..points.len().saturating_sub(1))
+            .map(|i| {
+                let mut d = heading(i) - heading(i - 1);
+                while d > std::f64::consts::PI {
+                    d -= 2.0 * std::f64::consts::PI;
+                }
+                while d < -std::f64::consts::PI {
+                    d += 2.0 * std::f64::consts::PI;
+                }
+                (along[i] / v, self.turn_energy_j_per_rad * d.abs())
+            })
+            .collect();
+        let position = |t: f64| -> (f64, f64) {
+            let d = (t * v).clamp(0.0, total_m);
+            let k = along.partition_point(|&a| a <= d).clamp(1, points.len().max(2) - 1);
+            let seg = along[k] - along[k - 1];
+            let u = if seg > 0.0 { (d - along[k - 1]) / seg } else { 0.0 };
+            (
+                points[k - 1].0 + u * (points[k].0 - points[k - 1].0),
+                points[k - 1].1 + u * (points[k].1 - points[k - 1].1),
+            )
+        };
+        let m = self.model.mass_kg();
+        let eta = self.model.drivetrain_efficiency();
+        let elevation = |x: f64, y: f64| -> f64 {
+            map.elevation_m().map_or(0.0, |h| map.cell_containing_m(x, y).map_or(0.0, |c| h[c]))
+        };
+        let power = |t: f64| -> Result<f64, EnergyError> {
+            let (x, y) = position(t);
+            let cell = map.cell_containing_m(x, y).unwrap_or(path[0]);
+            let class = map.class_at(cell).unwrap_or(terrain::ClassId(0));
+            let mu = self.model.rolling_resistance(class).ok_or(EnergyError::UnknownClass(class))?;
+            let dt = 1e-3;
+            let (x2, y2) = position(t + dt);
+            let climb = (elevation(x2, y2) - elevation(x, y)) / dt;
+            let moving = if t < duration_s { v } else { 0.0 };
+            let drive = (m * STANDARD_GRAVITY_M_PER_S2 * (mu * moving + if t < duration_s { climb } else { 0.0 })
+                / eta)
+                .max(0.0);
+            let turn: f64 = turns
+                .iter()
+                .filter(|(tv, _)| (t - tv).abs() <= 0.5 * self.turn_duration_s)
+                .map(|(_, e)| e / self.turn_duration_s.max(1e-9))
+                .sum();
+            Ok(drive + turn)
+        };
+        let noise_v = Normal::new(0.0, self.voltage_noise_std).map_err(|_| EnergyError::BadParameter {
+            field: "voltage_noise_std",
+            what: "finite and >= 0",
+            value: self.voltage_noise_std,
+        })?;
+        let noise_i = Normal::new(0.0, self.current_noise_std).map_err(|_| EnergyError::BadParameter {
+            field: "current_noise_std",
+            what: "finite and >= 0",
+            value: self.current_noise_std,
+        })?;
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a sample count")]
+        let n = (duration_s * self.rate_hz).ceil() as usize + 1;
+        let mut out = Vec::with_capacity(n);
+        for k in 0..n {
+            #[allow(clippy::cast_precision_loss, reason = "sample counts are small")]
+            let t = (k as f64 / self.rate_hz).min(duration_s);
+            if out.last().is_some_and(|p: &Sample| p.t_s >= t) {
+                break;
+            }
+            let (x, y) = position(t);
+            let p = power(t)?;
+            out.push(Sample {
+                t_s: t,
+                x_m: x,
+                y_m: y,
+                voltage_v: self.voltage_v + noise_v.sample(&mut rng),
+                current_a: p / self.voltage_v + noise_i.sample(&mut rng),
+            });
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::telemetry::{TelemetryOptions, measurements_from_telemetry};
+    use terrain::{ClassId, Grid};
+
+    fn rover() -> RobotModel {
+        RobotModel::new(20.0, 0.7, [(ClassId(0), 0.1428), (ClassId(1), 0.2142), (ClassId(2), 0.30)]).unwrap()
+    }
+
+    fn sim(turn: f64, noise: f64) -> TelemetrySimulator {
+        TelemetrySimulator {
+            model: rover(),
+            speed_m_per_s: 0.8,
+            turn_energy_j_per_rad: turn,
+            turn_duration_s: 1.0,
+            rate_hz: 20.0,
+            voltage_v: 24.0,
+            voltage_noise_std: noise * 0.05,
+            current_noise_std: noise * 0.05,
+            seed: 3,
+        }
+    }
+
+    #[test]
+    fn round_trip_recovers_the_model_cost_per_cell() {
+        // 9 × 1 strip, 2 m cells, classes 0,0,0,1,1,1,2,2,2, straight: no turns.
+        let classes = Grid::from_vec(9, 1, (0..9).map(|i| ClassId(i / 3)).collect()).unwrap();
+        let map = TerrainMap::new(classes, 2.0).unwrap();
+        let path: Vec<Cell> = (0..9).map(|x| Cell::new(x, 0)).collect();
+        let log = sim(0.0, 1.0).simulate(&map, &path).unwrap();
+        let opts = TelemetryOptions {
+            cell_size_m: 2.0,
+            width: 9,
+            height: 1,
+            max_gap_s: 1.0,
+            min_distance_m: 0.5,
+            gravity: None,
+        };
+        let m = measurements_from_telemetry(&log, &opts).unwrap();
+        assert_eq!(m.measurements.len(), 9, "one per cell (the end cells are driven half)");
+        for me in &m.measurements {
+            let want = rover().flat_cost_j_per_m(ClassId(u16::try_from(me.cell.x / 3).unwrap())).unwrap();
+            // Within the sensor noise and the half-sample smearing at class borders.
+            assert!((me.energy_j_per_m - want).abs() < 0.03 * want, "{:?}: {} vs {want}", me.cell, me.energy_j_per_m);
+        }
+    }
+
+    #[test]
+    fn turns_show_up_as_peaks() {
+        // An L: 5 cells right, then 4 down; 40 J/rad at the corner cell (4, 0).
+        let classes = Grid::filled(5, 5, ClassId(1)).unwrap();
+        let map = TerrainMap::new(classes, 1.0).unwrap();
+        let mut path: Vec<Cell> = (0..5).map(|x| Cell::new(x, 0)).collect();
+        path.extend((1..5).map(|y| Cell::new(4, y)));
+        let log = sim(40.0, 0.0).simulate(&map, &path).unwrap();
+        let opts = TelemetryOptions {
+            cell_size_m: 1.0,
+            width: 5,
+            height: 5,
+            max_gap_s: 1.0,
+            min_distance_m: 0.2,
+            gravity: None,
+        };
+        let m = measurements_from_telemetry(&log, &opts).unwrap();
+        let flat = rover().flat_cost_j_per_m(ClassId(1)).unwrap();
+        let corner = m.measurements.iter().find(|me| me.cell == Cell::new(4, 0)).unwrap();
+        let straight = m.measurements.iter().find(|me| me.cell == Cell::new(2, 0)).unwrap();
+        assert!((straight.energy_j_per_m - flat).abs() < 0.01 * flat, "{straight:?} vs {flat}");
+        assert!(corner.energy_j_per_m > flat + 20.0, "the turn's 40·π/2 J must show: {corner:?}");
+    }
+}
