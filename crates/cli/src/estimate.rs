@@ -31,6 +31,12 @@ pub struct EstimateArgs {
     /// Output CSV: x,y,class,mean,variance, one row per cell, row-major.
     #[arg(long, value_name = "OUT.csv")]
     out: PathBuf,
+    /// Also render the mean map (viridis, colour bar in J/m) as PNG.
+    #[arg(long, value_name = "MEAN.png")]
+    png: Option<PathBuf>,
+    /// Also render the posterior standard deviation map as PNG.
+    #[arg(long, value_name = "STD.png")]
+    std_png: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -66,5 +72,14 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         variance: posterior.variance[cell],
     });
     output::write_csv(&args.out, rows).with_context(|| format!("writing --out {}", args.out.display()))?;
+    if let Some(png) = &args.png {
+        experiments::figures::scenario_figure(png, "posterior mean energy per metre", &posterior.mean, &[])
+            .with_context(|| format!("writing --png {}", png.display()))?;
+    }
+    if let Some(png) = &args.std_png {
+        let std = posterior.variance.map(|v| v.sqrt());
+        experiments::figures::scenario_figure(png, "posterior standard deviation", &std, &[])
+            .with_context(|| format!("writing --std-png {}", png.display()))?;
+    }
     Ok(())
 }

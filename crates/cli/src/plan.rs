@@ -29,6 +29,9 @@ pub struct PlanArgs {
     /// Also write the path as CSV with header `x,y`.
     #[arg(long, value_name = "path.csv")]
     out: Option<PathBuf>,
+    /// Also write the path as GeoJSON: a LineString of cell centres in the map frame, metres.
+    #[arg(long, value_name = "path.geojson")]
+    geojson: Option<PathBuf>,
     /// Elevation grid (headerless CSV, metres) for the gravity term; moves become directed.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
@@ -91,6 +94,30 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         }
         output::write_csv(out, path.cells.iter().map(|c| Row { x: c.x, y: c.y }))
             .with_context(|| format!("writing the path (--out {})", out.display()))?;
+    }
+    if let Some(out) = &args.geojson {
+        let coordinates: Vec<[f64; 2]> = path
+            .cells
+            .iter()
+            .map(|&c| {
+                let (x, y) = terrain::cell_centre_m(c, args.cell_size);
+                [x, y]
+            })
+            .collect();
+        let feature = serde_json::json!({
+            "type": "FeatureCollection",
+            "features": [{
+                "type": "Feature",
+                "geometry": { "type": "LineString", "coordinates": coordinates },
+                "properties": {
+                    "cost_j": path.cost_j,
+                    "length_m": path.length_m,
+                    "frame": "map: origin at the top-left corner of cell (0, 0), x along columns, y along rows, metres",
+                },
+            }],
+        });
+        output::write_atomically(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))
+            .with_context(|| format!("writing the path (--geojson {})", out.display()))?;
     }
     let json = PlanJson { cost_j: path.cost_j, length_m: path.length_m, cells: path.cells };
     println!("{}", serde_json::to_string(&json)?);

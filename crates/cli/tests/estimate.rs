@@ -73,6 +73,31 @@ fn one_measurement_by_hand() {
     assert!((r[1].4 - (k0 - k * k / (k0 + s2))).abs() < 1e-9, "{:?}", r[1]);
     // Class 1 has no data: its prior.
     assert!((r[2].3 - 60.0).abs() < 1e-12 && (r[2].4 - 16.0).abs() < 1e-12, "{:?}", r[2]);
+
+    // The same run with the mean and std rendered as PNG.
+    let (mean_png, std_png) = (d.join("mean.png"), d.join("std.png"));
+    let o = terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--cell-size",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--png",
+        mean_png.to_str().unwrap(),
+        "--std-png",
+        std_png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for p in [mean_png, std_png] {
+        let img = image::open(&p).unwrap();
+        assert!(img.width() > 100 && img.height() > 50, "{}", p.display());
+    }
 }
 
 #[test]

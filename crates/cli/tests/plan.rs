@@ -274,3 +274,38 @@ fn unwritable_output_is_an_error() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent-dir"));
 }
+
+#[test]
+fn writes_the_path_as_geojson_in_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = write(dir.path(), "e.csv", "1,1,1\n1,inf,1\n1,1,1\n");
+    let gj = dir.path().join("p.geojson");
+    let out = terrawatt(&[
+        "plan",
+        "--energy",
+        &e,
+        "--from",
+        "0,0",
+        "--to",
+        "2,2",
+        "--cell-size",
+        "2",
+        "--geojson",
+        gj.to_str().unwrap(),
+    ]);
+    let v = json(&out);
+    let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&gj).unwrap()).unwrap();
+    assert_eq!(g["type"], "FeatureCollection");
+    let f = &g["features"][0];
+    assert_eq!(f["geometry"]["type"], "LineString");
+    let coords = f["geometry"]["coordinates"].as_array().unwrap();
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(coords.len(), cells.len());
+    for (c, cell) in coords.iter().zip(cells) {
+        for k in 0..2 {
+            let centre = (cell[k].as_f64().unwrap() + 0.5) * 2.0;
+            assert!((c[k].as_f64().unwrap() - centre).abs() < 1e-12, "{c} vs {cell}");
+        }
+    }
+    assert!((f["properties"]["cost_j"].as_f64().unwrap() - v["cost_j"].as_f64().unwrap()).abs() < 1e-12);
+}
