@@ -22,7 +22,7 @@ pub struct MeasureArgs {
     /// Palette for an RGB class PNG.
     #[arg(long, value_name = "P.csv")]
     palette: Option<PathBuf>,
-    /// Elevation grid (CSV, metres): the gravity work is removed from the measurements.
+    /// Elevation grid (CSV grid or GeoTIFF, metres): the gravity work is removed from the measurements.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
     /// Robot mass, kg (with --elevation).
@@ -65,7 +65,7 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
             if !(mass.is_finite() && mass > 0.0) {
                 bail!("--mass-kg must be a positive number, got {mass}");
             }
-            let h = terrain::read_elevation_csv(path).context("reading the elevation grid (--elevation)")?;
+            let h = crate::elevation(path, args.cell_size)?;
             classes.check_same_shape(&h, "elevation").with_context(|| format!("--elevation {}", path.display()))?;
             Some((h, mass))
         }

@@ -32,7 +32,7 @@ pub struct PlanArgs {
     /// Also write the path as GeoJSON: a LineString of cell centres in the map frame, metres.
     #[arg(long, value_name = "path.geojson")]
     geojson: Option<PathBuf>,
-    /// Elevation grid (headerless CSV, metres) for the gravity term; moves become directed.
+    /// Elevation grid (CSV grid or GeoTIFF, metres) for the gravity term; moves become directed.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
     /// Robot mass in kg for the gravity term (with --elevation).
@@ -76,7 +76,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let energy = EnergyGrid::read_csv(&args.energy).context("reading the energy grid (--energy)")?;
     let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
     if let (Some(path), Some(mass_kg)) = (&args.elevation, args.mass_kg) {
-        let elevation = terrain::read_elevation_csv(path).context("reading the elevation grid (--elevation)")?;
+        let elevation = crate::elevation(path, args.cell_size)?;
         graph = graph
             .with_elevation(&elevation, mass_kg)
             .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;

@@ -309,3 +309,52 @@ fn writes_the_path_as_geojson_in_metres() {
     }
     assert!((f["properties"]["cost_j"].as_f64().unwrap() - v["cost_j"].as_f64().unwrap()).abs() < 1e-12);
 }
+
+#[test]
+fn elevation_from_a_geotiff_with_its_pixel_size() {
+    use tiff::encoder::{TiffEncoder, colortype};
+    let dir = tempfile::tempdir().unwrap();
+    let e = write(dir.path(), "e.csv", "10,10,10\n");
+    let dem = dir.path().join("h.tif");
+    {
+        let mut enc = TiffEncoder::new(std::fs::File::create(&dem).unwrap()).unwrap();
+        let mut img = enc.new_image::<colortype::Gray32Float>(3, 1).unwrap();
+        img.encoder().write_tag(tiff::tags::Tag::ModelPixelScaleTag, &[4.0f64, 4.0, 0.0][..]).unwrap();
+        img.write_data(&[0.0f32, 3.0, 0.0]).unwrap();
+    }
+    let d = dem.to_str().unwrap();
+    let v = json(&terrawatt(&[
+        "plan",
+        "--energy",
+        &e,
+        "--from",
+        "0,0",
+        "--to",
+        "2,0",
+        "--cell-size",
+        "4",
+        "--elevation",
+        d,
+        "--mass-kg",
+        "2",
+    ]));
+    let want = 50.0 + 2.0 * energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
+    assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
+    let out = terrawatt(&[
+        "plan",
+        "--energy",
+        &e,
+        "--from",
+        "0,0",
+        "--to",
+        "2,0",
+        "--cell-size",
+        "1",
+        "--elevation",
+        d,
+        "--mass-kg",
+        "2",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pixels are 4 × 4 m but --cell-size is 1 m"));
+}

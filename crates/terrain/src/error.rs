@@ -96,6 +96,14 @@ pub enum TerrainError {
         /// What the decoder said.
         message: String,
     },
+    /// A TIFF could not be decoded or is not a one-band elevation image.
+    #[error("{} is not a readable elevation GeoTIFF: {message}", path.display())]
+    Tiff {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// An RGB PNG was given without a palette, or its colour type is not supported.
     #[error("{}: {message}", path.display())]
     PngColour {
