@@ -2,11 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use nav::{GpConfig, MapEstimator};
 use serde::Serialize;
-use terrain::{Palette, TerrainMap};
+use terrain::TerrainMap;
 
 use crate::output;
 
@@ -50,14 +50,10 @@ struct Row {
 
 /// Runs `terrawatt estimate`.
 pub fn run(args: &EstimateArgs) -> Result<()> {
-    if !(args.cell_size.is_finite() && args.cell_size > 0.0) {
-        bail!("--cell-size must be a positive number of metres, got {}", args.cell_size);
-    }
+    crate::inputs::check_cell_size(args.cell_size)?;
     let text = std::fs::read_to_string(&args.gp).with_context(|| format!("cannot read --gp {}", args.gp.display()))?;
     let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", args.gp.display()))?;
-    let palette = args.palette.as_deref().map(Palette::read).transpose().context("reading the palette (--palette)")?;
-    let classes =
-        terrain::read_class_map(&args.classes, palette.as_ref()).context("reading the class map (--classes)")?;
+    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref())?;
     let map = TerrainMap::new(classes, args.cell_size)?;
     let measurements = energy::read_measurements_csv(&args.measurements, map.width(), map.height())
         .context("reading the measurements (--measurements)")?;

@@ -8,6 +8,7 @@
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
 
 mod estimate;
+mod inputs;
 mod measure;
 mod output;
 mod plan;
@@ -40,22 +41,6 @@ enum Command {
     Study(study::StudyArgs),
     /// Joins study shards into the summary a single run gives.
     StudyMerge(study::MergeArgs),
-}
-
-/// Reads `--elevation` (CSV grid or GeoTIFF); a GeoTIFF's pixel size must equal the cell size.
-fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrain::Grid<f64>> {
-    use anyhow::Context as _;
-    let e = terrain::read_elevation(path).context("reading the elevation grid (--elevation)")?;
-    if let Some((sx, sy)) = e.pixel_size_m {
-        let off = |v: f64| (v - cell_size_m).abs() > 1e-6 * cell_size_m;
-        if off(sx) || off(sy) {
-            anyhow::bail!(
-                "--elevation {}: the GeoTIFF's pixels are {sx} × {sy} m but --cell-size is {cell_size_m} m; resample the DEM to the class map's grid or pass --cell-size {sx}",
-                path.display()
-            );
-        }
-    }
-    Ok(e.grid)
 }
 
 fn main() -> ExitCode {

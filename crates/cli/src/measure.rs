@@ -6,7 +6,6 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use energy::telemetry::{TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
 use serde::Serialize;
-use terrain::Palette;
 
 use crate::output;
 
@@ -51,21 +50,17 @@ struct Row {
 
 /// Runs `terrawatt measure`.
 pub fn run(args: &MeasureArgs) -> Result<()> {
-    if !(args.cell_size.is_finite() && args.cell_size > 0.0) {
-        bail!("--cell-size must be a positive number of metres, got {}", args.cell_size);
-    }
+    crate::inputs::check_cell_size(args.cell_size)?;
     if !(args.max_gap_s.is_finite() && args.max_gap_s > 0.0) {
         bail!("--max-gap-s must be a positive number of seconds, got {}", args.max_gap_s);
     }
-    let palette = args.palette.as_deref().map(Palette::read).transpose().context("reading the palette (--palette)")?;
-    let classes =
-        terrain::read_class_map(&args.classes, palette.as_ref()).context("reading the class map (--classes)")?;
+    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref())?;
     let gravity = match (&args.elevation, args.mass_kg) {
         (Some(path), Some(mass)) => {
             if !(mass.is_finite() && mass > 0.0) {
                 bail!("--mass-kg must be a positive number, got {mass}");
             }
-            let h = crate::elevation(path, args.cell_size)?;
+            let h = crate::inputs::elevation(path, args.cell_size)?;
             classes.check_same_shape(&h, "elevation").with_context(|| format!("--elevation {}", path.display()))?;
             Some((h, mass))
         }

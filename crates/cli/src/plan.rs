@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use energy::EnergyGrid;
 use planners::GridGraph;
@@ -70,13 +70,11 @@ struct PlanJson {
 
 /// Runs `terrawatt plan`.
 pub fn run(args: &PlanArgs) -> Result<()> {
-    if !(args.cell_size.is_finite() && args.cell_size > 0.0) {
-        bail!("--cell-size must be a positive number of metres, got {}", args.cell_size);
-    }
+    crate::inputs::check_cell_size(args.cell_size)?;
     let energy = EnergyGrid::read_csv(&args.energy).context("reading the energy grid (--energy)")?;
     let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
     if let (Some(path), Some(mass_kg)) = (&args.elevation, args.mass_kg) {
-        let elevation = crate::elevation(path, args.cell_size)?;
+        let elevation = crate::inputs::elevation(path, args.cell_size)?;
         graph = graph
             .with_elevation(&elevation, mass_kg)
             .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;

@@ -155,45 +155,36 @@ fn writes_the_path_csv() {
     assert!(close(v["length_m"].as_f64().unwrap(), 4.0), "{v}");
 }
 
+/// `terrawatt plan` with the gravity term of a 2 kg robot.
+fn slope_plan(energy: &str, from: &str, to: &str, cell_size: &str, elevation: &str) -> Output {
+    terrawatt(&[
+        "plan",
+        "--energy",
+        energy,
+        "--from",
+        from,
+        "--to",
+        to,
+        "--cell-size",
+        cell_size,
+        "--elevation",
+        elevation,
+        "--mass-kg",
+        "2",
+    ])
+}
+
 #[test]
 fn slope_term_from_an_elevation_grid() {
     let dir = tempfile::tempdir().unwrap();
     // 3×1, 4 m cells, 10 J/m; heights 0, 3, 0; 2 kg: up costs 50 + 2·g·3, down is clamped at 0.
     let e = write(dir.path(), "e.csv", "10,10,10\n");
     let h = write(dir.path(), "h.csv", "0,3,0\n");
-    let out = terrawatt(&[
-        "plan",
-        "--energy",
-        &e,
-        "--from",
-        "0,0",
-        "--to",
-        "2,0",
-        "--cell-size",
-        "4",
-        "--elevation",
-        &h,
-        "--mass-kg",
-        "2",
-    ]);
+    let out = slope_plan(&e, "0,0", "2,0", "4", &h);
     let v = json(&out);
     let want = 50.0 + 2.0 * energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
     assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
-    let back = json(&terrawatt(&[
-        "plan",
-        "--energy",
-        &e,
-        "--from",
-        "1,0",
-        "--to",
-        "0,0",
-        "--cell-size",
-        "4",
-        "--elevation",
-        &h,
-        "--mass-kg",
-        "2",
-    ]));
+    let back = json(&slope_plan(&e, "1,0", "0,0", "4", &h));
     assert!(close(back["cost_j"].as_f64().unwrap(), 0.0), "{back}");
 }
 
@@ -323,38 +314,10 @@ fn elevation_from_a_geotiff_with_its_pixel_size() {
         img.write_data(&[0.0f32, 3.0, 0.0]).unwrap();
     }
     let d = dem.to_str().unwrap();
-    let v = json(&terrawatt(&[
-        "plan",
-        "--energy",
-        &e,
-        "--from",
-        "0,0",
-        "--to",
-        "2,0",
-        "--cell-size",
-        "4",
-        "--elevation",
-        d,
-        "--mass-kg",
-        "2",
-    ]));
+    let v = json(&slope_plan(&e, "0,0", "2,0", "4", d));
     let want = 50.0 + 2.0 * energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
     assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
-    let out = terrawatt(&[
-        "plan",
-        "--energy",
-        &e,
-        "--from",
-        "0,0",
-        "--to",
-        "2,0",
-        "--cell-size",
-        "1",
-        "--elevation",
-        d,
-        "--mass-kg",
-        "2",
-    ]);
+    let out = slope_plan(&e, "0,0", "2,0", "1", d);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("pixels are 4 × 4 m but --cell-size is 1 m"));
 }

@@ -26,28 +26,40 @@ fn parse_coordinate(text: &str) -> Option<usize> {
     (v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v < 9.0e15).then_some(v as usize)
 }
 
-/// Reads a measurements CSV (header naming `x`, `y`, `energy`; other columns ignored) for a
-/// `width × height` map. Rejects a missing column, coordinates that are not whole numbers or lie
-/// outside the map, and non-finite energies, naming the line.
-pub fn read_measurements_csv(path: &Path, width: usize, height: usize) -> Result<Vec<Measurement>, EnergyError> {
-    let bad = |line: u64, message: String| EnergyError::BadMeasurement { path: path.to_owned(), line, message };
+/// Opens a CSV file with a header and finds the `required` columns (any order, other columns
+/// ignored). `bad(line, message)` builds the caller's error; a missing column names all of them.
+pub(crate) fn open_headed_csv<const N: usize>(
+    path: &Path,
+    required: [&str; N],
+    bad: impl Fn(u64, String) -> EnergyError,
+) -> Result<(csv::Reader<std::fs::File>, [usize; N]), EnergyError> {
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| match e.into_kind() {
         csv::ErrorKind::Io(source) => EnergyError::Terrain(terrain::TerrainError::Io { path: path.to_owned(), source }),
         other => bad(0, format!("{other:?}")),
     })?;
     let headers = rdr.headers().map_err(|e| bad(1, e.to_string()))?.clone();
-    let column = |name: &str| {
-        headers.iter().position(|h| h == name).ok_or_else(|| {
+    let mut cols = [0usize; N];
+    for (col, name) in cols.iter_mut().zip(required) {
+        *col = headers.iter().position(|h| h == name).ok_or_else(|| {
             bad(
                 1,
                 format!(
-                    "the header must name the columns x,y,energy; `{name}` is missing (found {:?})",
+                    "the header must name the columns {}; `{name}` is missing (found {:?})",
+                    required.join(","),
                     headers.iter().collect::<Vec<_>>()
                 ),
             )
-        })
-    };
-    let (cx, cy, ce) = (column("x")?, column("y")?, column("energy")?);
+        })?;
+    }
+    Ok((rdr, cols))
+}
+
+/// Reads a measurements CSV (header naming `x`, `y`, `energy`; other columns ignored) for a
+/// `width × height` map. Rejects a missing column, coordinates that are not whole numbers or lie
+/// outside the map, and non-finite energies, naming the line.
+pub fn read_measurements_csv(path: &Path, width: usize, height: usize) -> Result<Vec<Measurement>, EnergyError> {
+    let bad = |line: u64, message: String| EnergyError::BadMeasurement { path: path.to_owned(), line, message };
+    let (mut rdr, [cx, cy, ce]) = open_headed_csv(path, ["x", "y", "energy"], bad)?;
     let mut out = Vec::new();
     for record in rdr.records() {
         let record = record.map_err(|e| bad(e.position().map_or(0, csv::Position::line), e.to_string()))?;

@@ -69,23 +69,14 @@ pub struct TelemetryMeasurements {
 /// columns ignored), one row per sample, finite values, time strictly increasing.
 pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
     let bad = |line: u64, message: String| EnergyError::BadTelemetry { path: path.to_owned(), line, message };
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| match e.into_kind() {
-        csv::ErrorKind::Io(source) => EnergyError::Terrain(terrain::TerrainError::Io { path: path.to_owned(), source }),
-        other => bad(0, format!("{other:?}")),
-    })?;
-    let headers = rdr.headers().map_err(|e| bad(1, e.to_string()))?.clone();
-    let mut cols = [0usize; 5];
-    for (k, name) in ["t_s", "x_m", "y_m", "voltage_v", "current_a"].iter().enumerate() {
-        cols[k] = headers.iter().position(|h| h == *name).ok_or_else(|| {
-            bad(1, format!("the header must name t_s,x_m,y_m,voltage_v,current_a; `{name}` is missing"))
-        })?;
-    }
+    const COLUMNS: [&str; 5] = ["t_s", "x_m", "y_m", "voltage_v", "current_a"];
+    let (mut rdr, cols) = crate::measurements::open_headed_csv(path, COLUMNS, bad)?;
     let mut out: Vec<Sample> = Vec::new();
     for record in rdr.records() {
         let record = record.map_err(|e| bad(e.position().map_or(0, csv::Position::line), e.to_string()))?;
         let line = record.position().map_or(0, csv::Position::line);
         let mut v = [0.0f64; 5];
-        for (k, name) in ["t_s", "x_m", "y_m", "voltage_v", "current_a"].iter().enumerate() {
+        for (k, name) in COLUMNS.iter().enumerate() {
             let text = record.get(cols[k]).unwrap_or("");
             v[k] = text.parse().map_err(|_| bad(line, format!("{name} = {text:?} is not a number")))?;
             if !v[k].is_finite() {

@@ -51,7 +51,10 @@ const BAR: u32 = 90;
 /// Draws panels side by side, with one shared colour bar on the right, into a PNG.
 fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
     font();
-    let (w, h) = panels[0].costs.shape();
+    let Some(first) = panels.first() else {
+        anyhow::bail!("a figure needs at least one panel ({})", path.display());
+    };
+    let (w, h) = first.costs.shape();
     let (pw, ph) = (w as u32 * SCALE, h as u32 * SCALE);
     let width = MARGIN + panels.len() as u32 * (pw + MARGIN) + BAR;
     let height = MARGIN + ph + 70;

@@ -1,0 +1,36 @@
+//! Reading the inputs that several commands share (`--cell-size`, `--classes`/`--palette`,
+//! `--elevation`), with errors that name the option.
+
+use anyhow::Context as _;
+
+/// Checks `--cell-size`.
+pub fn check_cell_size(cell_size_m: f64) -> anyhow::Result<()> {
+    if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
+        anyhow::bail!("--cell-size must be a positive number of metres, got {cell_size_m}");
+    }
+    Ok(())
+}
+
+/// Reads `--classes` (CSV grid or PNG mask), through `--palette` if given.
+pub fn read_classes(
+    classes: &std::path::Path,
+    palette: Option<&std::path::Path>,
+) -> anyhow::Result<terrain::Grid<terrain::ClassId>> {
+    let palette = palette.map(terrain::Palette::read).transpose().context("reading the palette (--palette)")?;
+    terrain::read_class_map(classes, palette.as_ref()).context("reading the class map (--classes)")
+}
+
+/// Reads `--elevation` (CSV grid or GeoTIFF); a GeoTIFF's pixel size must equal the cell size.
+pub fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrain::Grid<f64>> {
+    let e = terrain::read_elevation(path).context("reading the elevation grid (--elevation)")?;
+    if let Some((sx, sy)) = e.pixel_size_m {
+        let off = |v: f64| (v - cell_size_m).abs() > 1e-6 * cell_size_m;
+        if off(sx) || off(sy) {
+            anyhow::bail!(
+                "--elevation {}: the GeoTIFF's pixels are {sx} × {sy} m but --cell-size is {cell_size_m} m; resample the DEM to the class map's grid or pass --cell-size {sx}",
+                path.display()
+            );
+        }
+    }
+    Ok(e.grid)
+}
