@@ -59,6 +59,8 @@ pub struct TelemetryOptions {
 pub struct TelemetryMeasurements {
     /// One measurement per visit of a cell, in time order.
     pub measurements: Vec<Measurement>,
+    /// The distance driven in each measurement's visit, m (parallel to `measurements`).
+    pub visit_distances_m: Vec<f64>,
     /// Energy spent while stationary, J.
     pub idle_energy_j: f64,
     /// Energy of segments (parts) outside the map or across gaps, J (gaps: not integrated, 0).
@@ -94,8 +96,17 @@ pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
     Ok(out)
 }
 
+/// The energy a log records, `∫ V·I dt` by the trapezoidal rule over every segment (gaps
+/// included: this is what a battery monitor would count), J.
+pub fn log_energy_j(samples: &[Sample]) -> f64 {
+    samples
+        .windows(2)
+        .map(|w| 0.5 * (w[0].voltage_v * w[0].current_a + w[1].voltage_v * w[1].current_a) * (w[1].t_s - w[0].t_s))
+        .sum()
+}
+
 /// Elevation at a map-frame point: bilinear between cell centres, clamped at the border.
-fn elevation_at(h: &Grid<f64>, s: f64, x_m: f64, y_m: f64) -> f64 {
+pub fn elevation_at(h: &Grid<f64>, s: f64, x_m: f64, y_m: f64) -> f64 {
     let (w, hh) = h.shape();
     #[allow(clippy::cast_precision_loss, reason = "small")]
     let (fx, fy) = ((x_m / s - 0.5).clamp(0.0, (w - 1) as f64), (y_m / s - 0.5).clamp(0.0, (hh - 1) as f64));
@@ -117,7 +128,12 @@ pub fn measurements_from_telemetry(
     if !(s.is_finite() && s > 0.0) {
         return Err(EnergyError::BadParameter { field: "cell_size_m", what: "positive and finite", value: s });
     }
-    let mut out = TelemetryMeasurements { measurements: Vec::new(), idle_energy_j: 0.0, outside_energy_j: 0.0 };
+    let mut out = TelemetryMeasurements {
+        measurements: Vec::new(),
+        visit_distances_m: Vec::new(),
+        idle_energy_j: 0.0,
+        outside_energy_j: 0.0,
+    };
     // The visit in progress: cell, energy (J), distance (m).
     let mut visit: Option<(Cell, f64, f64)> = None;
     let flush = |visit: &mut Option<(Cell, f64, f64)>, out: &mut TelemetryMeasurements| {
@@ -126,6 +142,7 @@ pub fn measurements_from_telemetry(
             && d > 0.0
         {
             out.measurements.push(Measurement { cell, energy_j_per_m: e / d });
+            out.visit_distances_m.push(d);
         }
     };
     for pair in samples.windows(2) {

@@ -84,9 +84,8 @@ impl TelemetrySimulator {
         };
         let m = self.model.mass_kg();
         let eta = self.model.drivetrain_efficiency();
-        let elevation = |x: f64, y: f64| -> f64 {
-            map.elevation_m().map_or(0.0, |h| map.cell_containing_m(x, y).map_or(0.0, |c| h[c]))
-        };
+        let elevation =
+            |x: f64, y: f64| -> f64 { map.elevation_m().map_or(0.0, |h| crate::telemetry::elevation_at(h, s, x, y)) };
         let power = |t: f64| -> Result<f64, EnergyError> {
             let (x, y) = position(t);
             let cell = map.cell_containing_m(x, y).unwrap_or(path[0]);

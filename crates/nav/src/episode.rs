@@ -102,6 +102,59 @@ pub fn run_episode(
     episodes.pop().ok_or_else(|| NavError::Config("no robot".into()))
 }
 
+/// Turns the cells a robot drove into measurements.
+pub trait Sensor {
+    /// Robot `robot` has driven `trajectory` (its whole trajectory so far, start first), of which
+    /// `trajectory[first_new..]` in the leg just finished; `finished` says it is at its goal.
+    /// Returns the measurements that became available with this leg.
+    fn measure(
+        &mut self,
+        world: &World,
+        robot: usize,
+        trajectory: &[Cell],
+        first_new: usize,
+        finished: bool,
+    ) -> Result<Vec<Measurement>, NavError>;
+}
+
+/// The simulation sensor of method.md §3: one measurement per entered cell, its ground-truth
+/// J/m plus seeded Gaussian noise, drawn in driving order.
+#[derive(Debug, Clone)]
+pub struct NoisyTruth {
+    noise: Normal<f64>,
+    rng: ChaCha8Rng,
+}
+
+impl NoisyTruth {
+    /// A sensor with noise std `noise_std` (finite, `>= 0`) J/m, seeded.
+    pub fn new(noise_std: f64, seed: u64) -> Result<Self, NavError> {
+        if !(noise_std.is_finite() && noise_std >= 0.0) {
+            return Err(NavError::Config(format!("measurement_noise_std must be finite and >= 0, got {noise_std}")));
+        }
+        let noise = Normal::new(0.0, noise_std).map_err(|e| NavError::Config(e.to_string()))?;
+        Ok(Self { noise, rng: ChaCha8Rng::seed_from_u64(seed) })
+    }
+}
+
+impl Sensor for NoisyTruth {
+    fn measure(
+        &mut self,
+        world: &World,
+        _robot: usize,
+        trajectory: &[Cell],
+        first_new: usize,
+        _finished: bool,
+    ) -> Result<Vec<Measurement>, NavError> {
+        Ok(trajectory[first_new.min(trajectory.len())..]
+            .iter()
+            .map(|&cell| {
+                let truth = world.truth.grid().get(cell).copied().unwrap_or(f64::INFINITY);
+                Measurement { cell, energy_j_per_m: truth + self.noise.sample(&mut self.rng) }
+            })
+            .collect())
+    }
+}
+
 /// "Ours" (and, with a distance-only config, the local planner): the GP posterior mean,
 /// clamped below at a floor, with `inf` on impassable classes.
 #[derive(Debug, Clone)]
@@ -196,20 +249,30 @@ impl CostEstimator for GpCostEstimator {
 /// Static estimators plan once per robot and follow the plan to the goal. Returns one episode
 /// per robot, its energy summed on the truth move by move. The noise is seeded once for the
 /// fleet; a step bound (default 20 × cells per robot) and unreachable goals end with an error.
+///
+/// This is [`run_fleet_with`] and the sensor [`NoisyTruth`] seeded with `params.seed`.
 pub fn run_fleet(
     world: &World,
     robots: &[(Cell, Cell)],
     estimator: &mut dyn CostEstimator,
     params: &LoopParams,
 ) -> Result<Vec<Episode>, NavError> {
+    let mut sensor = NoisyTruth::new(params.measurement_noise_std, params.seed)?;
+    run_fleet_with(world, robots, estimator, &mut sensor, params)
+}
+
+/// [`run_fleet`] with any [`Sensor`]: after each leg a robot drives, the sensor turns the leg
+/// into measurements (`params.measurement_noise_std` and `params.seed` are the default sensor's
+/// and unused here). The replanning rule still counts entered never-measured cells.
+pub fn run_fleet_with(
+    world: &World,
+    robots: &[(Cell, Cell)],
+    estimator: &mut dyn CostEstimator,
+    sensor: &mut dyn Sensor,
+    params: &LoopParams,
+) -> Result<Vec<Episode>, NavError> {
     if params.replan_every == 0 {
         return Err(NavError::Config("replan_every must be >= 1".into()));
-    }
-    if !(params.measurement_noise_std.is_finite() && params.measurement_noise_std >= 0.0) {
-        return Err(NavError::Config(format!(
-            "measurement_noise_std must be finite and >= 0, got {}",
-            params.measurement_noise_std
-        )));
     }
     let truth = world.truth_graph()?;
     for &(start, goal) in robots {
@@ -222,8 +285,6 @@ pub fn run_fleet(
             }
         }
     }
-    let noise = Normal::new(0.0, params.measurement_noise_std).map_err(|e| NavError::Config(e.to_string()))?;
-    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let (width, height) = (world.map.width(), world.map.height());
     let max_steps = params.max_steps.unwrap_or(20 * width * height);
     let mut measured = vec![false; width * height];
@@ -247,6 +308,7 @@ pub fn run_fleet(
         let costs = estimator.plan_costs()?;
         let graph = GridGraph::new(&costs, world.map.cell_size_m())?;
         let mut batch = Vec::new();
+        let mut moved = false;
         for i in active {
             let ep = &mut episodes[i];
             let current = *ep.cells.last().unwrap_or(&robots[i].0);
@@ -260,6 +322,7 @@ pub fn run_fleet(
                 });
             }
             let mut new_cells = 0usize;
+            let first_new = ep.cells.len();
             for &next in &plan.cells[1..] {
                 if !truth.is_passable(next) {
                     // The estimate thought this cell passable; the truth does not. Stop and replan.
@@ -270,8 +333,6 @@ pub fn run_fleet(
                     return Err(NavError::StepBound { steps: max_steps });
                 }
                 let k = next.y * width + next.x;
-                let e = truth.cost_j_per_m(next).unwrap_or(f64::INFINITY) + noise.sample(&mut rng);
-                batch.push(Measurement { cell: next, energy_j_per_m: e });
                 if !measured[k] {
                     measured[k] = true;
                     ep.measured_cells += 1;
@@ -281,8 +342,13 @@ pub fn run_fleet(
                     break;
                 }
             }
+            if ep.cells.len() > first_new {
+                moved = true;
+                let finished = ep.cells.last() == Some(&robots[i].1);
+                batch.extend(sensor.measure(world, i, &ep.cells, first_new, finished)?);
+            }
         }
-        if batch.is_empty() {
+        if !moved {
             let stuck = episodes.iter().zip(robots).find(|(e, r)| e.cells.last() != Some(&r.1));
             return Err(NavError::Stuck {
                 cell: stuck.and_then(|(e, _)| e.cells.last().copied()).unwrap_or(Cell::new(0, 0)),

@@ -13,10 +13,12 @@
 mod config;
 mod episode;
 mod estimator;
+mod telemetry_sensor;
 
 pub use config::{ClassPrior, GpConfig, KernelKind};
 pub use episode::{
-    CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpCostEstimator, LoopParams, Snapshot, World, run_episode,
-    run_fleet,
+    CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpCostEstimator, LoopParams, NoisyTruth, Sensor, Snapshot,
+    World, run_episode, run_fleet, run_fleet_with,
 };
 pub use estimator::{MapEstimate, MapEstimator, NavError};
+pub use telemetry_sensor::TelemetrySensor;

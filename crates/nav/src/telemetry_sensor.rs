@@ -1,0 +1,89 @@
+//! A sensor that measures like the field robot: it simulates the robot's telemetry along the
+//! driven trajectory (physics, turning cost, sensor noise: [`energy::telemetry_sim`]) and turns
+//! the log into measurements exactly as `terrawatt measure` does ([`energy::telemetry`]).
+
+use energy::Measurement;
+use energy::telemetry::{Sample, TelemetryOptions, measurements_from_telemetry};
+use energy::telemetry_sim::TelemetrySimulator;
+use terrain::Cell;
+
+use crate::{NavError, Sensor, World};
+
+/// Measures from simulated telemetry. A cell's visit is reported once the robot has left the
+/// cell (its energy, turn included, is complete then), and the last visit when the robot is at
+/// its goal; so the cell the robot stands in at a replan is measured in the next leg.
+///
+/// Each robot's log is simulated from its start over its whole trajectory so far at every leg
+/// (seed `sim.seed + robot`, noise per sample index), so earlier samples never change and the
+/// final log is the log of one continuous drive.
+#[derive(Debug, Clone)]
+pub struct TelemetrySensor {
+    sim: TelemetrySimulator,
+    max_gap_s: f64,
+    min_distance_m: f64,
+    reported: Vec<usize>,
+}
+
+impl TelemetrySensor {
+    /// A sensor from a simulator; `measure` rules: visits shorter than `min_distance_m` give no
+    /// measurement, sample gaps longer than `max_gap_s` are skipped (see [`energy::telemetry`]).
+    pub fn new(sim: TelemetrySimulator, max_gap_s: f64, min_distance_m: f64) -> Result<Self, NavError> {
+        if !(max_gap_s.is_finite() && max_gap_s > 0.0) {
+            return Err(NavError::Config(format!("max_gap_s must be positive and finite, got {max_gap_s}")));
+        }
+        if !(min_distance_m.is_finite() && min_distance_m >= 0.0) {
+            return Err(NavError::Config(format!("min_distance_m must be finite and >= 0, got {min_distance_m}")));
+        }
+        Ok(Self { sim, max_gap_s, min_distance_m, reported: Vec::new() })
+    }
+
+    /// The simulator.
+    pub fn simulator(&self) -> &TelemetrySimulator {
+        &self.sim
+    }
+
+    /// The log of robot `robot` driving `trajectory` from its start.
+    pub fn log(&self, world: &World, robot: usize, trajectory: &[Cell]) -> Result<Vec<Sample>, NavError> {
+        let mut sim = self.sim.clone();
+        sim.seed = sim.seed.wrapping_add(robot as u64);
+        sim.simulate(&world.map, trajectory).map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))
+    }
+
+    /// The options `measure` uses on `world`'s map (gravity removed if it has an elevation grid).
+    pub fn options(&self, world: &World) -> TelemetryOptions {
+        TelemetryOptions {
+            cell_size_m: world.map.cell_size_m(),
+            width: world.map.width(),
+            height: world.map.height(),
+            max_gap_s: self.max_gap_s,
+            min_distance_m: self.min_distance_m,
+            gravity: world.map.elevation_m().map(|h| (h.clone(), self.sim.model.mass_kg())),
+        }
+    }
+}
+
+impl Sensor for TelemetrySensor {
+    fn measure(
+        &mut self,
+        world: &World,
+        robot: usize,
+        trajectory: &[Cell],
+        _first_new: usize,
+        finished: bool,
+    ) -> Result<Vec<Measurement>, NavError> {
+        if self.reported.len() <= robot {
+            self.reported.resize(robot + 1, 0);
+        }
+        let log = self.log(world, robot, trajectory)?;
+        let measured = measurements_from_telemetry(&log, &self.options(world))
+            .map_err(|e| NavError::Config(format!("telemetry: {e}")))?;
+        let mut visits = measured.measurements;
+        // The visit of the cell the robot stands in is still going on.
+        if !finished && visits.last().map(|m| m.cell) == trajectory.last().copied() {
+            visits.pop();
+        }
+        let from = self.reported[robot].min(visits.len());
+        self.reported[robot] = visits.len();
+        Ok(visits.split_off(from))
+    }
+}

@@ -1,0 +1,131 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, reason = "tests")]
+//! The loop's sensors: the default noisy-truth sensor keeps the loop's old behaviour, and the
+//! telemetry sensor reports, leg by leg, exactly what `measure` makes of the final log.
+
+use std::collections::BTreeMap;
+
+use energy::telemetry::measurements_from_telemetry;
+use energy::telemetry_sim::TelemetrySimulator;
+use energy::{Measurement, RobotModel};
+use nav::{
+    ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, NoisyTruth, Sensor, TelemetrySensor, World,
+    run_fleet, run_fleet_with,
+};
+use terrain::{Cell, ClassId, Grid, TerrainMap};
+
+/// Records what a sensor reports.
+struct Recording<S> {
+    inner: S,
+    got: Vec<Measurement>,
+}
+
+impl<S: Sensor> Sensor for Recording<S> {
+    fn measure(
+        &mut self,
+        world: &World,
+        robot: usize,
+        trajectory: &[Cell],
+        first_new: usize,
+        finished: bool,
+    ) -> Result<Vec<Measurement>, nav::NavError> {
+        let m = self.inner.measure(world, robot, trajectory, first_new, finished)?;
+        self.got.extend_from_slice(&m);
+        Ok(m)
+    }
+}
+
+/// 24 × 12 cells of 0.5 m: grass (1) with a dirt band (0) along the bottom rows.
+fn world() -> (World, RobotModel) {
+    let classes = Grid::from_vec(24, 12, (0..24 * 12).map(|i| ClassId(u16::from(i / 24 < 9))).collect()).unwrap();
+    let map = TerrainMap::new(classes, 0.5).unwrap();
+    let model = RobotModel::new(25.0, 0.7, [(ClassId(0), 0.12), (ClassId(1), 0.18)]).unwrap();
+    let truth = model.energy_grid(&map).unwrap();
+    (World::new(map, truth).unwrap(), model)
+}
+
+fn config() -> GpConfig {
+    GpConfig {
+        kernel: KernelKind::PerClass,
+        noise_std: 1.0,
+        default: ClassPrior { mean: 30.0, signal_std: 10.0, length_scale_m: 20.0, offset_std: 0.0 },
+        classes: BTreeMap::new(),
+    }
+}
+
+fn simulator(model: RobotModel, turn: f64) -> TelemetrySimulator {
+    TelemetrySimulator {
+        model,
+        speed_m_per_s: 0.5,
+        turn_energy_j_per_rad: turn,
+        turn_duration_s: 0.4,
+        rate_hz: 10.0,
+        voltage_v: 25.0,
+        voltage_noise_std: 0.05,
+        current_noise_std: 0.05,
+        seed: 11,
+    }
+}
+
+fn params() -> LoopParams {
+    LoopParams { replan_every: 3, measurement_noise_std: 0.0, seed: 1, max_steps: None, record_snapshots: false }
+}
+
+#[test]
+fn noisy_truth_is_the_default_sensor() {
+    let (world, _) = world();
+    let robots = [(Cell::new(1, 1), Cell::new(22, 2))];
+    let p = LoopParams { measurement_noise_std: 2.0, seed: 5, ..params() };
+    let mut a = GpCostEstimator::new(&world.map, &config(), 1e-3).unwrap();
+    let mut b = a.clone();
+    let default = run_fleet(&world, &robots, &mut a, &p).unwrap();
+    let mut sensor = NoisyTruth::new(2.0, 5).unwrap();
+    let explicit = run_fleet_with(&world, &robots, &mut b, &mut sensor, &p).unwrap();
+    assert_eq!(default, explicit);
+    assert!(NoisyTruth::new(-1.0, 0).is_err());
+    assert!(NoisyTruth::new(f64::NAN, 0).is_err());
+}
+
+#[test]
+fn telemetry_sensor_reports_what_measure_makes_of_the_final_log() {
+    let (world, model) = world();
+    let robots = [(Cell::new(1, 1), Cell::new(22, 2))];
+    for turn in [0.0, 8.0] {
+        let sensor = TelemetrySensor::new(simulator(model.clone(), turn), 1.0, 0.05).unwrap();
+        let mut rec = Recording { inner: sensor, got: Vec::new() };
+        let mut est = GpCostEstimator::new(&world.map, &config(), 1e-3).unwrap();
+        let ep = run_fleet_with(&world, &robots, &mut est, &mut rec, &params()).unwrap().remove(0);
+        assert!(ep.replans > 2, "the loop replanned: {}", ep.replans);
+        let log = rec.inner.log(&world, 0, &ep.cells).unwrap();
+        let whole = measurements_from_telemetry(&log, &rec.inner.options(&world)).unwrap().measurements;
+        let cells = |m: &[Measurement]| m.iter().map(|m| m.cell).collect::<Vec<_>>();
+        assert_eq!(cells(&rec.got), cells(&whole), "turn {turn}: one report per visit, in order");
+        for (a, b) in rec.got.iter().zip(&whole) {
+            if turn == 0.0 {
+                assert_eq!(a, b, "no turns: the leg-by-leg reports are the final log's, bit for bit");
+            } else {
+                // A turn decided at a replan changes the power sampled just before it.
+                assert!((a.energy_j_per_m - b.energy_j_per_m).abs() < 0.05 * b.energy_j_per_m, "{a:?} vs {b:?}");
+            }
+        }
+        // Every cell of the trajectory was visited and measured once (no revisits here).
+        assert_eq!(cells(&whole), ep.cells, "turn {turn}");
+    }
+}
+
+#[test]
+fn telemetry_sensor_recovers_the_physics() {
+    let (world, model) = world();
+    let (start, goal) = (Cell::new(1, 1), Cell::new(22, 2));
+    let sensor = TelemetrySensor::new(simulator(model.clone(), 0.0), 1.0, 0.05).unwrap();
+    let mut rec = Recording { inner: sensor, got: Vec::new() };
+    let mut est = GpCostEstimator::new(&world.map, &config(), 1e-3).unwrap();
+    let ep = run_fleet_with(&world, &[(start, goal)], &mut est, &mut rec, &params()).unwrap().remove(0);
+    for m in &rec.got {
+        let want = model.flat_cost_j_per_m(world.map.class_at(m.cell).unwrap()).unwrap();
+        // Sensor noise and the trapezoid's smearing across class borders.
+        assert!((m.energy_j_per_m - want).abs() < 0.08 * want, "{m:?} vs {want}");
+    }
+    assert_eq!(rec.got.len(), ep.cells.len(), "one measurement per cell driven");
+    assert!(TelemetrySensor::new(simulator(model.clone(), 0.0), 0.0, 0.05).is_err());
+    assert!(TelemetrySensor::new(simulator(model, 0.0), 1.0, f64::NAN).is_err());
+}
