@@ -5,7 +5,12 @@
 //!   table (or, with `--json`, the JSON of interfaces.md), writes `results/table.{md,csv,json}`;
 //!   `--check` fails if a ratio moved more than 0.1 percentage point from
 //!   `fixtures/expected/table.ron` or a claim of the paper broke; `--bless` rewrites the
-//!   expectation. `--expected FILE` and `--results DIR` point elsewhere (for tests).
+//!   expectation. Then the second table, the simulated field test of `fixtures/field/field.ron`
+//!   (lengths and logged energies of ours and the shortest path beside the paper's), written to
+//!   `results/field/` with one figure per pair; `--check` also fails if a field saving moved more
+//!   than 0.1 pp from `fixtures/expected/field.ron` or ours stopped being longer and cheaper than
+//!   the shortest path. `--expected FILE`, `--field-expected FILE` and `--results DIR` point
+//!   elsewhere (for tests).
 //! - `gen-grid --size N [--seed S] --out FILE`: writes the seeded random energy grid the search
 //!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid, so that
 //!   `scripts/bench_scipy_dijkstra.py` times SciPy on exactly the same graph.
@@ -13,6 +18,10 @@
 //! - `gp-compare --dir DIR`: the terrawatt half of `scripts/bench_sklearn_gp.py`. Reads the
 //!   measurements the script wrote, times appending the last 10 to a GP holding the first 2000
 //!   and the posterior mean over the 500×500 lattice, and compares that mean with sklearn's.
+//!
+//! - `field-layout --out DIR`: writes the simulated farm of the field test (`fixtures/field/`):
+//!   `segmentation.png`, an RGB class mask like the U-Net output of the paper's pipeline, and its
+//!   `palette.csv` (see [`field_layout`] for the layout).
 //!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
 //! Argument parsing is by hand to keep xtask's dependencies few.
@@ -34,13 +43,14 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR";
+const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--field-expected FILE] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
         Some("reproduce-table") => reproduce_table(&args[1..]),
         Some("gen-grid") => gen_grid(&args[1..]),
         Some("gp-compare") => gp_compare(&args[1..]),
+        Some("field-layout") => field_layout(&args[1..]),
         Some("-h" | "--help") | None => {
             println!("{USAGE}");
             Ok(())
@@ -146,6 +156,50 @@ fn gp_compare(args: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// The simulated farm, 60 m × 40 m in 0.5 m cells (120 × 80), like the paper's field: grass
+/// all around; a block of corn (x 12–60 m, y 8–32 m) cut by three wide north–south dirt roads
+/// (x 22–25, 37–40, 50–53 m) between groups of rows; a dirt farm track along the block's north
+/// side (y 5–8 m, from x 10 m) and one south of it across 3 m of grass (y 35–37.5 m, from x 6 m).
+/// Classes: 0 dirt, 1 grass, 2 corn.
+fn field_layout(args: &[String]) -> Result<()> {
+    const CELL_M: f64 = 0.5;
+    let (w, h) = (120usize, 80usize);
+    let out = PathBuf::from(flag(args, "--out").context(USAGE)?);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "small non-negative metres")]
+    let c = |m: f64| (m / CELL_M).round() as usize;
+    let mut classes = vec![1u8; w * h];
+    let mut fill = |x: (f64, f64), y: (f64, f64), class: u8| {
+        for row in c(y.0)..c(y.1) {
+            for col in c(x.0)..c(x.1) {
+                classes[row * w + col] = class;
+            }
+        }
+    };
+    fill((12.0, 60.0), (8.0, 32.0), 2);
+    for x0 in [22.0, 37.0, 50.0] {
+        fill((x0, x0 + 3.0), (8.0, 32.0), 0);
+    }
+    fill((10.0, 60.0), (5.0, 8.0), 0);
+    fill((6.0, 60.0), (35.0, 37.5), 0);
+    let palette = [(0u8, [139u8, 99, 61], "dirt"), (1, [70, 160, 60], "grass"), (2, [235, 200, 50], "corn")];
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    for &k in &classes {
+        rgb.extend_from_slice(&palette[usize::from(k)].1);
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    #[allow(clippy::cast_possible_truncation, reason = "120 × 80")]
+    let image = image::RgbImage::from_raw(w as u32, h as u32, rgb).context("image buffer")?;
+    let png = out.join("segmentation.png");
+    image.save_with_format(&png, image::ImageFormat::Png).with_context(|| format!("writing {}", png.display()))?;
+    let mut text = String::from("class,r,g,b,name\n");
+    for (k, [r, g, b], name) in palette {
+        text.push_str(&format!("{k},{r},{g},{b},{name}\n"));
+    }
+    std::fs::write(out.join("palette.csv"), text)?;
+    println!("wrote {} and palette.csv ({w}×{h} cells of {CELL_M} m)", png.display());
+    Ok(())
+}
+
 /// The repository root (xtask's manifest is in `xtask/`).
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -157,7 +211,7 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     while i < args.len() {
         match args[i].as_str() {
             "--check" | "--bless" | "--json" => i += 1,
-            "--expected" | "--results" if i + 1 < args.len() => i += 2,
+            "--expected" | "--field-expected" | "--results" if i + 1 < args.len() => i += 2,
             bad => bail!("unknown option {bad:?}\n{USAGE}"),
         }
     }
@@ -210,6 +264,54 @@ fn reproduce_table(args: &[String]) -> Result<()> {
             bail!("reproduce-table --check failed:\n  {}", check.failures.join("\n  "));
         }
         eprintln!("check passed: every ratio within 0.1 pp of {}, the paper's claims hold", expected_path.display());
+    }
+    field_table(args, &root, &results)
+}
+
+/// The second table: the simulated field test of `fixtures/field/field.ron`, written to
+/// `results/field/`, checked against `fixtures/expected/field.ron` (`--field-expected`).
+fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
+    use experiments::field::{
+        Field, FieldExpectation, SAVED_TOLERANCE_PP, check_field, field_csv, field_expectation, field_figures,
+        field_json, field_markdown,
+    };
+    let has = |f: &str| args.iter().any(|a| a == f);
+    let t0 = std::time::Instant::now();
+    let field = Field::load(&root.join("fixtures/field/field.ron"))?;
+    let runs = field.run()?;
+    let elapsed = t0.elapsed();
+    let table = field_markdown(&field.file.name, &runs);
+    if !has("--json") {
+        print!("\n{table}");
+        eprintln!("field test: {} pairs × 3 methods in {:.2} s", runs.len(), elapsed.as_secs_f64());
+    }
+    let dir = results.join("field");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::write(dir.join("table.md"), &table)?;
+    std::fs::write(dir.join("table.csv"), field_csv(&runs))?;
+    std::fs::write(dir.join("table.json"), serde_json::to_string_pretty(&field_json(&runs))? + "\n")?;
+    field_figures(&field, &runs, &dir)?;
+    let expected_path =
+        flag(args, "--field-expected").map_or_else(|| root.join("fixtures/expected/field.ron"), PathBuf::from);
+    if has("--bless") {
+        let text = ron::ser::to_string_pretty(&field_expectation(&runs), ron::ser::PrettyConfig::default())?;
+        std::fs::write(&expected_path, text + "\n")?;
+        eprintln!("blessed {}", expected_path.display());
+    }
+    if has("--check") {
+        let text = std::fs::read_to_string(&expected_path).with_context(|| {
+            format!("reading the field expectation {} (run --bless to create it)", expected_path.display())
+        })?;
+        let expected: FieldExpectation =
+            ron::from_str(&text).with_context(|| format!("parsing {}", expected_path.display()))?;
+        let failures = check_field(&runs, &expected);
+        if !failures.is_empty() {
+            bail!("reproduce-table --check failed on the field test:\n  {}", failures.join("\n  "));
+        }
+        eprintln!(
+            "field check passed: savings within {SAVED_TOLERANCE_PP} pp of {}, ours longer and cheaper than the shortest path on every pair",
+            expected_path.display()
+        );
     }
     Ok(())
 }

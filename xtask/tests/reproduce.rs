@@ -46,3 +46,46 @@ fn check_passes_on_the_committed_expectation_and_fails_when_tampered() {
         assert!(rows[0]["energy_j"][m].as_f64().unwrap() > 0.0);
     }
 }
+
+#[test]
+fn the_field_table_is_written_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let table = std::fs::read_to_string(root.join("fixtures/expected/table.ron")).unwrap();
+    let field = std::fs::read_to_string(root.join("fixtures/expected/field.ron")).unwrap();
+    let (t, f) = (dir.path().join("table.ron"), dir.path().join("field.ron"));
+    std::fs::write(&t, &table).unwrap();
+    std::fs::write(&f, &field).unwrap();
+    let results = dir.path().join("results");
+    let r = results.to_str().unwrap();
+    let args = |f: &Path| {
+        vec![
+            "--check".to_owned(),
+            "--expected".into(),
+            t.to_str().unwrap().into(),
+            "--field-expected".into(),
+            f.to_str().unwrap().into(),
+            "--results".into(),
+            r.into(),
+        ]
+    };
+    let run =
+        |a: Vec<String>| Command::new(env!("CARGO_BIN_EXE_xtask")).arg("reproduce-table").args(a).output().unwrap();
+    let out = run(args(&f));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("| path 1 | ours |") && stdout.contains("| path 2 | shortest |"), "{stdout}");
+    for file in ["table.md", "table.csv", "table.json", "field-path-1.png", "field-path-2.png"] {
+        assert!(results.join("field").join(file).exists(), "field/{file} not written");
+    }
+    // Move path 1's saving by 0.2 pp: the check must fail and name it.
+    let start = field.find("saved_percent: ").unwrap() + "saved_percent: ".len();
+    let end = start + field[start..].find(',').unwrap();
+    let v: f64 = field[start..end].parse().unwrap();
+    let tampered = dir.path().join("tampered.ron");
+    std::fs::write(&tampered, format!("{}{}{}", &field[..start], v + 0.2, &field[end..])).unwrap();
+    let out = run(args(&tampered));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a tampered field expectation must fail the check");
+    assert!(stderr.contains("path 1: saved"), "{stderr}");
+}

@@ -217,3 +217,87 @@ fn save_png(path: &Path, width: u32, height: u32, buf: Vec<u8>) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
+
+/// The field figure of one start/goal pair, like the paper's: left, the segmented map (class
+/// colours from `class_colour`) with the trajectories; right, the measured J/m along each
+/// trajectory against the distance driven (the turning peaks show there).
+pub fn field_figure(
+    path: &Path,
+    title: &str,
+    classes: &Grid<terrain::ClassId>,
+    class_colour: &dyn Fn(terrain::ClassId) -> RGBColor,
+    traces: &[(Trace<'_>, &[(f64, f64)])],
+) -> Result<()> {
+    font();
+    let (w, h) = classes.shape();
+    let (pw, ph) = (w as u32 * SCALE, h as u32 * SCALE);
+    let chart_w = 560u32;
+    let (width, height) = (MARGIN + pw + MARGIN + chart_w + MARGIN, MARGIN + ph.max(300) + 60);
+    let mut buf = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        root.draw(&Text::new(title.to_owned(), (MARGIN as i32, 8), ("sans-serif", 15).into_font()))
+            .map_err(|e| err(&e))?;
+        let (x0, y0) = (MARGIN as i32, MARGIN as i32);
+        for (cell, &c) in classes.iter_cells() {
+            let (cx, cy) = (x0 + (cell.x as u32 * SCALE) as i32, y0 + (cell.y as u32 * SCALE) as i32);
+            root.draw(&Rectangle::new([(cx, cy), (cx + SCALE as i32, cy + SCALE as i32)], class_colour(c).filled()))
+                .map_err(|e| err(&e))?;
+        }
+        let centre =
+            |c: &Cell| (x0 + (c.x as u32 * SCALE + SCALE / 2) as i32, y0 + (c.y as u32 * SCALE + SCALE / 2) as i32);
+        for (i, (t, _)) in traces.iter().enumerate().rev() {
+            let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
+            root.draw(&PathElement::new(points, t.colour.stroke_width(2 + i as u32))).map_err(|e| err(&e))?;
+        }
+        if let Some((t, _)) = traces.first()
+            && let (Some(s), Some(g)) = (t.cells.first(), t.cells.last())
+        {
+            for (c, label) in [(s, "s"), (g, "g")] {
+                let (x, y) = centre(c);
+                root.draw(&Circle::new((x, y), 6, WHITE.filled())).map_err(|e| err(&e))?;
+                root.draw(&Text::new(label, (x - 3, y - 8), ("sans-serif", 13).into_font())).map_err(|e| err(&e))?;
+            }
+        }
+        let chart_area = root.margin(MARGIN, 10, (MARGIN + pw + MARGIN) as i32, 10);
+        let x_max = traces.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).fold(1.0f64, f64::max);
+        let ys: Vec<f64> = traces.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)).collect();
+        let (y_lo, y_hi) = (
+            ys.iter().copied().fold(f64::INFINITY, f64::min).min(0.0),
+            ys.iter().copied().fold(0.0f64, f64::max) * 1.05 + 1.0,
+        );
+        let mut chart = ChartBuilder::on(&chart_area)
+            .caption("measured energy along the trajectory", ("sans-serif", 14))
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max * 1.02, y_lo..y_hi)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("distance driven (m)")
+            .y_desc("J/m")
+            .label_style(("sans-serif", 11))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (t, profile) in traces {
+            let colour = t.colour;
+            chart
+                .draw_series(std::iter::once(PathElement::new(profile.to_vec(), colour.stroke_width(2))))
+                .map_err(|e| err(&e))?
+                .label(t.label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(3)));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    save_png(path, width, height, buf)
+}

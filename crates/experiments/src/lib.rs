@@ -6,6 +6,7 @@
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
 
 pub mod families;
+pub mod field;
 pub mod figures;
 mod generate;
 mod scenario;
