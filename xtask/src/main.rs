@@ -21,7 +21,7 @@
 //!
 //! - `field-layout --out DIR`: writes the simulated farm of the field test (`fixtures/field/`):
 //!   `segmentation.png`, an RGB class mask like the U-Net output of the paper's pipeline, and its
-//!   `palette.csv` (see [`field_layout`] for the layout).
+//!   `palette.csv` (see [`field_layout`] for the layout), and the same map as `classes.csv`.
 //!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
 //! Argument parsing is by hand to keep xtask's dependencies few.
@@ -196,7 +196,15 @@ fn field_layout(args: &[String]) -> Result<()> {
         text.push_str(&format!("{k},{r},{g},{b},{name}\n"));
     }
     std::fs::write(out.join("palette.csv"), text)?;
-    println!("wrote {} and palette.csv ({w}×{h} cells of {CELL_M} m)", png.display());
+    // The same map as a CSV grid of class ids (numpy-readable; scripts/field_pairs.py uses it).
+    let mut csv = String::new();
+    for row in classes.chunks(w) {
+        let line: Vec<String> = row.iter().map(u8::to_string).collect();
+        csv.push_str(&line.join(","));
+        csv.push('\n');
+    }
+    std::fs::write(out.join("classes.csv"), csv)?;
+    println!("wrote {}, palette.csv and classes.csv ({w}×{h} cells of {CELL_M} m)", png.display());
     Ok(())
 }
 

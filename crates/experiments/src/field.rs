@@ -370,6 +370,7 @@ pub fn field_json(runs: &[FieldRun]) -> serde_json::Value {
                                 "model_energy_j": t.episode.energy_j,
                                 "replans": t.episode.replans,
                                 "cells": t.episode.cells.iter().map(|c| [c.x, c.y]).collect::<Vec<_>>(),
+                                "profile_m_j_per_m": t.profile.iter().map(|&(d, e)| [d, e]).collect::<Vec<_>>(),
                             }),
                         )
                     })

@@ -119,3 +119,13 @@ fn bad_field_files_name_the_field() {
     let err = load_edited(|t| t.replacen("seed: 1", "seed: 1, surprise: 2", 1));
     assert!(err.contains("surprise"), "{err}");
 }
+
+#[test]
+fn the_segmentation_png_and_the_class_csv_are_the_same_map() {
+    let dir = fixture().parent().unwrap().to_owned();
+    let palette = terrain::Palette::read(&dir.join("palette.csv")).unwrap();
+    let png = terrain::read_class_map(&dir.join("segmentation.png"), Some(&palette)).unwrap();
+    let csv = terrain::read_class_map(&dir.join("classes.csv"), None).unwrap();
+    assert_eq!(png, csv);
+    assert_eq!(png.shape(), (120, 80));
+}
