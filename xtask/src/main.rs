@@ -21,7 +21,9 @@
 //!
 //! - `field-layout --out DIR`: writes the simulated farm of the field test (`fixtures/field/`):
 //!   `segmentation.png`, an RGB class mask like the U-Net output of the paper's pipeline, and its
-//!   `palette.csv` (see [`field_layout`] for the layout), and the same map as `classes.csv`.
+//!   `palette.csv` (see [`field_layout`] for the layout), the same map as `classes.csv`, and for
+//!   the walkthrough of docs/field.md a DEM (`elevation.csv`) and a simulated robot log
+//!   (`robot-log.csv`).
 //!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
 //! Argument parsing is by hand to keep xtask's dependencies few.
@@ -204,7 +206,62 @@ fn field_layout(args: &[String]) -> Result<()> {
         csv.push('\n');
     }
     std::fs::write(out.join("classes.csv"), csv)?;
-    println!("wrote {}, palette.csv and classes.csv ({w}×{h} cells of {CELL_M} m)", png.display());
+    // A DEM for the walkthrough of docs/field.md: a plane rising 2 cm per metre east and 1 cm
+    // per metre south.
+    #[allow(clippy::cast_precision_loss, reason = "small")]
+    let elevation: Vec<f64> =
+        (0..w * h).map(|i| 0.02 * ((i % w) as f64 + 0.5) * CELL_M + 0.01 * ((i / w) as f64 + 0.5) * CELL_M).collect();
+    let mut text = String::new();
+    for row in elevation.chunks(w) {
+        let line: Vec<String> = row.iter().map(|v| format!("{v:.4}")).collect();
+        text.push_str(&line.join(","));
+        text.push('\n');
+    }
+    std::fs::write(out.join("elevation.csv"), text)?;
+    // And a robot log: the field robot of field.ron driving a loop over grass and dirt on that
+    // slope (north track, a road, back over the grass), logged by the telemetry simulator.
+    let map = terrain::TerrainMap::new(
+        terrain::Grid::from_vec(w, h, classes.iter().map(|&k| terrain::ClassId(u16::from(k))).collect())?,
+        CELL_M,
+    )?
+    .with_impassable([terrain::ClassId(2)])
+    .with_elevation(terrain::Grid::from_vec(w, h, elevation)?)?;
+    let unit =
+        energy::EnergyGrid::new(map.classes().map(|c| if *c == terrain::ClassId(2) { f64::INFINITY } else { 1.0 }))?;
+    let graph = planners::GridGraph::new(&unit, CELL_M)?;
+    let waypoints = [(20, 20), (76, 12), (76, 60), (30, 68), (20, 40)];
+    let mut path = vec![terrain::Cell::new(waypoints[0].0, waypoints[0].1)];
+    for pair in waypoints.windows(2) {
+        let leg = planners::dijkstra(
+            &graph,
+            terrain::Cell::new(pair[0].0, pair[0].1),
+            terrain::Cell::new(pair[1].0, pair[1].1),
+        )?;
+        path.extend_from_slice(&leg.cells[1..]);
+    }
+    let robot = energy::RobotModel::new(25.0, 0.6, [(terrain::ClassId(0), 0.11), (terrain::ClassId(1), 0.15)])?;
+    let sim = energy::telemetry_sim::TelemetrySimulator {
+        model: robot,
+        speed_m_per_s: 0.5,
+        turn_energy_j_per_rad: 12.0,
+        turn_duration_s: 0.6,
+        rate_hz: 10.0,
+        voltage_v: 24.0,
+        voltage_noise_std: 0.05,
+        current_noise_std: 0.08,
+        seed: 7,
+    };
+    let log = sim.simulate(&map, &path)?;
+    let mut text = String::from("t_s,x_m,y_m,voltage_v,current_a\n");
+    for p in &log {
+        text.push_str(&format!("{:.2},{:.4},{:.4},{:.4},{:.4}\n", p.t_s, p.x_m, p.y_m, p.voltage_v, p.current_a));
+    }
+    std::fs::write(out.join("robot-log.csv"), text)?;
+    println!(
+        "wrote {}, palette.csv, classes.csv, elevation.csv and robot-log.csv ({w}×{h} cells of {CELL_M} m; a {:.0} s drive)",
+        png.display(),
+        log.last().map_or(0.0, |p| p.t_s)
+    );
     Ok(())
 }
 

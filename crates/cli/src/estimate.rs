@@ -13,8 +13,8 @@ use crate::output;
 /// Arguments of `terrawatt estimate`.
 #[derive(Debug, Args)]
 pub struct EstimateArgs {
-    /// Class map: headerless CSV grid of class ids, or a PNG mask.
-    #[arg(long, value_name = "C.(csv|png)")]
+    /// Class map: headerless CSV grid of class ids, a PNG mask, or a ROS map_server YAML.
+    #[arg(long, value_name = "C.(csv|png|yaml)")]
     classes: PathBuf,
     /// Palette for an RGB class PNG (CSV with header class,r,g,b).
     #[arg(long, value_name = "P.csv")]
@@ -37,6 +37,14 @@ pub struct EstimateArgs {
     /// Also render the posterior standard deviation map as PNG.
     #[arg(long, value_name = "STD.png")]
     std_png: Option<PathBuf>,
+    /// Also write the posterior mean as a CSV grid (J/m, `inf` on `--impassable` classes): the
+    /// energy grid `terrawatt plan --energy` reads.
+    #[arg(long, value_name = "MEAN.csv")]
+    mean_grid: Option<PathBuf>,
+    /// Classes that cannot be driven on, comma-separated (e.g. `2` for corn; with a ROS map,
+    /// `1` occupied and `2` unknown): `inf` in `--mean-grid`, masked in the PNGs.
+    #[arg(long, value_name = "C,C,...", value_delimiter = ',')]
+    impassable: Vec<u16>,
 }
 
 #[derive(Serialize)]
@@ -53,7 +61,7 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
     crate::inputs::check_cell_size(args.cell_size)?;
     let text = std::fs::read_to_string(&args.gp).with_context(|| format!("cannot read --gp {}", args.gp.display()))?;
     let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", args.gp.display()))?;
-    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref())?;
+    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref(), args.cell_size)?;
     let map = TerrainMap::new(classes, args.cell_size)?;
     let measurements = energy::read_measurements_csv(&args.measurements, map.width(), map.height())
         .context("reading the measurements (--measurements)")?;
@@ -68,12 +76,32 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         variance: posterior.variance[cell],
     });
     output::write_csv(&args.out, rows).with_context(|| format!("writing --out {}", args.out.display()))?;
+    let masked = |g: &terrain::Grid<f64>| {
+        let mut g = g.clone();
+        for (class, v) in map.classes().as_slice().iter().zip(g.as_mut_slice()) {
+            if args.impassable.contains(&class.0) {
+                *v = f64::INFINITY;
+            }
+        }
+        g
+    };
+    if let Some(path) = &args.mean_grid {
+        let mean = masked(&posterior.mean);
+        output::write_atomically(path, |w| {
+            for row in mean.as_slice().chunks(mean.width()) {
+                let line: Vec<String> = row.iter().map(|v| format!("{v:?}")).collect();
+                writeln!(w, "{}", line.join(","))?;
+            }
+            Ok(())
+        })
+        .with_context(|| format!("writing --mean-grid {}", path.display()))?;
+    }
     if let Some(png) = &args.png {
-        experiments::figures::scenario_figure(png, "posterior mean energy per metre", &posterior.mean, &[])
+        experiments::figures::scenario_figure(png, "posterior mean energy per metre", &masked(&posterior.mean), &[])
             .with_context(|| format!("writing --png {}", png.display()))?;
     }
     if let Some(png) = &args.std_png {
-        let std = posterior.variance.map(|v| v.sqrt());
+        let std = masked(&posterior.variance.map(|v| v.sqrt()));
         experiments::figures::scenario_figure(png, "posterior standard deviation", &std, &[])
             .with_context(|| format!("writing --std-png {}", png.display()))?;
     }

@@ -11,11 +11,25 @@ pub fn check_cell_size(cell_size_m: f64) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Reads `--classes` (CSV grid or PNG mask), through `--palette` if given.
+/// Reads `--classes` (CSV grid, PNG mask through `--palette` if given, or a ROS `map_server`
+/// YAML whose resolution must equal `--cell-size`).
 pub fn read_classes(
     classes: &std::path::Path,
     palette: Option<&std::path::Path>,
+    cell_size_m: f64,
 ) -> anyhow::Result<terrain::Grid<terrain::ClassId>> {
+    if classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml")) {
+        let ros = terrain::read_ros_map(classes).context("reading the ROS map (--classes)")?;
+        if (ros.resolution_m - cell_size_m).abs() > 1e-9 * cell_size_m {
+            anyhow::bail!(
+                "--classes {}: the ROS map's resolution is {} m/pixel but --cell-size is {cell_size_m} m; pass --cell-size {}",
+                classes.display(),
+                ros.resolution_m,
+                ros.resolution_m
+            );
+        }
+        return Ok(ros.classes);
+    }
     let palette = palette.map(terrain::Palette::read).transpose().context("reading the palette (--palette)")?;
     terrain::read_class_map(classes, palette.as_ref()).context("reading the class map (--classes)")
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use energy::telemetry::{TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
+use energy::telemetry::{Gravity, TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
 use serde::Serialize;
 
 use crate::output;
@@ -15,8 +15,8 @@ pub struct MeasureArgs {
     /// Robot log CSV with at least t_s,x_m,y_m,voltage_v,current_a (map frame, metres).
     #[arg(long, value_name = "LOG.csv")]
     telemetry: PathBuf,
-    /// Class map (CSV grid or PNG mask): gives the map's cells.
-    #[arg(long, value_name = "C.(csv|png)")]
+    /// Class map (CSV grid, PNG mask or ROS map YAML): gives the map's cells.
+    #[arg(long, value_name = "C.(csv|png|yaml)")]
     classes: PathBuf,
     /// Palette for an RGB class PNG.
     #[arg(long, value_name = "P.csv")]
@@ -27,6 +27,11 @@ pub struct MeasureArgs {
     /// Robot mass, kg (with --elevation).
     #[arg(long, value_name = "M", requires = "elevation", allow_negative_numbers = true)]
     mass_kg: Option<f64>,
+    /// Drivetrain efficiency η (with --elevation): the climb removed is m·g·Δh/η. The default 1
+    /// removes method.md's gravity term m·g·Δh, the planner's; the robot's η recovers its
+    /// flat-ground cost exactly.
+    #[arg(long, value_name = "ETA", default_value_t = 1.0, requires = "elevation", allow_negative_numbers = true)]
+    drivetrain_efficiency: f64,
     /// Side of a cell in metres.
     #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
     cell_size: f64,
@@ -54,7 +59,7 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
     if !(args.max_gap_s.is_finite() && args.max_gap_s > 0.0) {
         bail!("--max-gap-s must be a positive number of seconds, got {}", args.max_gap_s);
     }
-    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref())?;
+    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref(), args.cell_size)?;
     let gravity = match (&args.elevation, args.mass_kg) {
         (Some(path), Some(mass)) => {
             if !(mass.is_finite() && mass > 0.0) {
@@ -62,7 +67,10 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
             }
             let h = crate::inputs::elevation(path, args.cell_size)?;
             classes.check_same_shape(&h, "elevation").with_context(|| format!("--elevation {}", path.display()))?;
-            Some((h, mass))
+            if !(args.drivetrain_efficiency > 0.0 && args.drivetrain_efficiency <= 1.0) {
+                bail!("--drivetrain-efficiency must be in (0, 1], got {}", args.drivetrain_efficiency);
+            }
+            Some(Gravity { elevation_m: h, mass_kg: mass, drivetrain_efficiency: args.drivetrain_efficiency })
         }
         _ => None,
     };

@@ -13,8 +13,9 @@
 //! - The parts of segments outside the map are dropped with their energy.
 //! - A visit is a maximal run of consecutive sub-segments inside the same cell; each visit with a
 //!   driven distance of at least `min_distance_m` gives one measurement `energy / distance`.
-//! - With an elevation grid (bilinear between cell centres) the gravity work `m·g·Δh` of each
-//!   sub-segment is subtracted before dividing, so the measurement is the flat-ground cost.
+//! - With an elevation grid (bilinear between cell centres) the gravity work `m·g·Δh/η` of each
+//!   sub-segment is subtracted before dividing ([`Gravity`]; `η = 1`, method.md §2's term, by
+//!   default), so the measurement is the flat-ground cost.
 
 use std::path::Path;
 
@@ -50,8 +51,22 @@ pub struct TelemetryOptions {
     pub max_gap_s: f64,
     /// Visits shorter than this give no measurement, m.
     pub min_distance_m: f64,
-    /// Elevation per cell (m) and robot mass (kg), to remove the gravity term.
-    pub gravity: Option<(Grid<f64>, f64)>,
+    /// The gravity term to remove, if the ground is not flat.
+    pub gravity: Option<Gravity>,
+}
+
+/// What removing the gravity term needs: the work `m·g·Δh / η` of each sub-segment is
+/// subtracted. `η = 1` subtracts method.md §2's term `m·g·Δh`, the planner's own gravity term;
+/// the drivetrain efficiency of the robot instead recovers the physics' flat-ground cost exactly
+/// (method.md §3: the robot pays the climb through its drivetrain).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gravity {
+    /// Elevation per cell, m (bilinear between cell centres).
+    pub elevation_m: Grid<f64>,
+    /// Robot mass, kg.
+    pub mass_kg: f64,
+    /// Drivetrain efficiency `η` the climb is divided by, in (0, 1].
+    pub drivetrain_efficiency: f64,
 }
 
 /// Measurements and what was not attributed.
@@ -128,6 +143,18 @@ pub fn measurements_from_telemetry(
     if !(s.is_finite() && s > 0.0) {
         return Err(EnergyError::BadParameter { field: "cell_size_m", what: "positive and finite", value: s });
     }
+    if let Some(g) = &opts.gravity {
+        if !(g.mass_kg.is_finite() && g.mass_kg > 0.0) {
+            return Err(EnergyError::BadParameter { field: "mass_kg", what: "positive and finite", value: g.mass_kg });
+        }
+        if !(g.drivetrain_efficiency > 0.0 && g.drivetrain_efficiency <= 1.0) {
+            return Err(EnergyError::BadParameter {
+                field: "drivetrain_efficiency",
+                what: "in (0, 1]",
+                value: g.drivetrain_efficiency,
+            });
+        }
+    }
     let mut out = TelemetryMeasurements {
         measurements: Vec::new(),
         visit_distances_m: Vec::new(),
@@ -197,9 +224,12 @@ pub fn measurements_from_telemetry(
                 flush(&mut visit, &mut out);
                 continue;
             };
-            if let Some((h, mass)) = &opts.gravity {
+            if let Some(g) = &opts.gravity {
                 let (x0, y0, x1, y1) = (a.x_m + u0 * dx, a.y_m + u0 * dy, a.x_m + u1 * dx, a.y_m + u1 * dy);
-                part_e -= mass * STANDARD_GRAVITY_M_PER_S2 * (elevation_at(h, s, x1, y1) - elevation_at(h, s, x0, y0));
+                let h = &g.elevation_m;
+                part_e -=
+                    g.mass_kg * STANDARD_GRAVITY_M_PER_S2 * (elevation_at(h, s, x1, y1) - elevation_at(h, s, x0, y0))
+                        / g.drivetrain_efficiency;
             }
             match &mut visit {
                 Some((c, e, d)) if *c == cell => {

@@ -210,4 +210,46 @@ mod tests {
         assert!((straight.energy_j_per_m - flat).abs() < 0.01 * flat, "{straight:?} vs {flat}");
         assert!(corner.energy_j_per_m > flat + 20.0, "the turn's 40·π/2 J must show: {corner:?}");
     }
+
+    #[test]
+    fn on_a_slope_the_drivetrain_efficiency_decides_what_is_removed() {
+        // 12 × 1 strip of 1 m cells, class 1, rising 5 cm per metre to the east; no noise, no
+        // turns. The robot pays m·g·(μ + 0.05)/η per metre.
+        use crate::telemetry::Gravity;
+        let classes = Grid::filled(12, 1, ClassId(1)).unwrap();
+        let h = Grid::from_vec(12, 1, (0..12).map(|x| 0.05 * (f64::from(x) + 0.5)).collect()).unwrap();
+        let map = TerrainMap::new(classes, 1.0).unwrap().with_elevation(h.clone()).unwrap();
+        let path: Vec<Cell> = (0..12).map(|x| Cell::new(x, 0)).collect();
+        let log = sim(0.0, 0.0).simulate(&map, &path).unwrap();
+        let flat = rover().flat_cost_j_per_m(ClassId(1)).unwrap();
+        let (m, eta) = (rover().mass_kg(), rover().drivetrain_efficiency());
+        for (efficiency, want) in [
+            (eta, flat),
+            // method.md's term m·g·Δh leaves the drivetrain's share of the climb.
+            (1.0, flat + m * STANDARD_GRAVITY_M_PER_S2 * 0.05 * (1.0 / eta - 1.0)),
+        ] {
+            let opts = TelemetryOptions {
+                cell_size_m: 1.0,
+                width: 12,
+                height: 1,
+                max_gap_s: 1.0,
+                min_distance_m: 0.2,
+                gravity: Some(Gravity { elevation_m: h.clone(), mass_kg: m, drivetrain_efficiency: efficiency }),
+            };
+            let got = measurements_from_telemetry(&log, &opts).unwrap();
+            // Interior cells (the bilinear ramp is clamped flat beyond the end cells' centres).
+            for me in &got.measurements[1..11] {
+                assert!((me.energy_j_per_m - want).abs() < 1e-3 * want, "η {efficiency}: {me:?} vs {want}");
+            }
+        }
+        let bad = TelemetryOptions {
+            cell_size_m: 1.0,
+            width: 12,
+            height: 1,
+            max_gap_s: 1.0,
+            min_distance_m: 0.2,
+            gravity: Some(Gravity { elevation_m: h, mass_kg: m, drivetrain_efficiency: 1.5 }),
+        };
+        assert!(measurements_from_telemetry(&log, &bad).is_err());
+    }
 }

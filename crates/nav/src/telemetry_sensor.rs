@@ -3,7 +3,7 @@
 //! the log into measurements exactly as `terrawatt measure` does ([`energy::telemetry`]).
 
 use energy::Measurement;
-use energy::telemetry::{Sample, TelemetryOptions, measurements_from_telemetry};
+use energy::telemetry::{Gravity, Sample, TelemetryOptions, measurements_from_telemetry};
 use energy::telemetry_sim::TelemetrySimulator;
 use terrain::Cell;
 
@@ -49,7 +49,9 @@ impl TelemetrySensor {
         sim.simulate(&world.map, trajectory).map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))
     }
 
-    /// The options `measure` uses on `world`'s map (gravity removed if it has an elevation grid).
+    /// The options `measure` uses on `world`'s map: with an elevation grid, the gravity term of
+    /// method.md §2 (`m·g·Δh`, the planner's) is removed, so on slopes the GP learns the flat
+    /// cost plus the drivetrain's share of the climb, `m·g·Δh·(1/η − 1)` per metre driven.
     pub fn options(&self, world: &World) -> TelemetryOptions {
         TelemetryOptions {
             cell_size_m: world.map.cell_size_m(),
@@ -57,7 +59,11 @@ impl TelemetrySensor {
             height: world.map.height(),
             max_gap_s: self.max_gap_s,
             min_distance_m: self.min_distance_m,
-            gravity: world.map.elevation_m().map(|h| (h.clone(), self.sim.model.mass_kg())),
+            gravity: world.map.elevation_m().map(|h| Gravity {
+                elevation_m: h.clone(),
+                mass_kg: self.sim.model.mass_kg(),
+                drivetrain_efficiency: 1.0,
+            }),
         }
     }
 }

@@ -104,6 +104,14 @@ pub enum TerrainError {
         /// What is wrong.
         message: String,
     },
+    /// A ROS map_server YAML file (or its image) is malformed.
+    #[error("{} is not a valid ROS map: {message}", path.display())]
+    RosMap {
+        /// The YAML file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// An RGB PNG was given without a palette, or its colour type is not supported.
     #[error("{}: {message}", path.display())]
     PngColour {

@@ -6,7 +6,9 @@
 //! optional elevation) and [`Palette`] (RGB colour → class). Readers: [`read_csv_grid`] with a
 //! per-value parser (so each layer decides what it accepts), [`read_class_csv`],
 //! [`read_elevation_csv`], [`read_elevation_geotiff`] (pixel size from `ModelPixelScaleTag`),
-//! [`read_elevation`] (by extension), [`read_class_png`] and [`read_class_map`]. Every failure is a
+//! [`read_elevation`] (by extension), [`read_class_png`], [`read_ros_map`] (ROS `map_server`
+//! YAML + PGM: free/occupied/unknown with the origin and resolution) and [`read_class_map`]
+//! (by extension). Every failure is a
 //! [`TerrainError`] that names the file, line and column or the layer at fault.
 //!
 //! This crate knows nothing of energy, planning or Gaussian processes.
@@ -17,6 +19,7 @@ mod geotiff;
 mod grid;
 mod map;
 mod png;
+pub mod ros_map;
 
 pub use csv_grid::{
     parse_class, parse_finite, parse_number, read_class_csv, read_csv_grid, read_csv_grid_from, read_elevation_csv,
@@ -26,3 +29,4 @@ pub use geotiff::{Elevation, read_elevation, read_elevation_geotiff};
 pub use grid::{Cell, Grid};
 pub use map::{ClassId, TerrainMap, cell_centre_m};
 pub use png::{Palette, PaletteEntry, decode_class_png, read_class_map, read_class_png};
+pub use ros_map::{RosMap, read_ros_map};

@@ -172,11 +172,18 @@ fn lookup_colours(rgb: &image::RgbImage, palette: &Palette, path: &Path) -> Resu
     }
 }
 
-/// Reads a class map from a CSV grid or a PNG mask, chosen by the file extension
-/// (`.png`, case-insensitive, is a PNG; anything else is read as CSV).
+/// Reads a class map from a CSV grid, a PNG mask or a ROS map, chosen by the file extension
+/// (case-insensitive: `.png` is a PNG, `.yaml`/`.yml` a ROS `map_server` map whose classes are
+/// [`crate::ros_map::FREE`], `OCCUPIED` and `UNKNOWN`; anything else is read as CSV).
 pub fn read_class_map(path: &Path, palette: Option<&Palette>) -> Result<Grid<ClassId>, TerrainError> {
-    let is_png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if is_png { read_class_png(path, palette) } else { crate::read_class_csv(path) }
+    let ext = |e: &str| path.extension().is_some_and(|x| x.eq_ignore_ascii_case(e));
+    if ext("png") {
+        read_class_png(path, palette)
+    } else if ext("yaml") || ext("yml") {
+        Ok(crate::read_ros_map(path)?.classes)
+    } else {
+        crate::read_class_csv(path)
+    }
 }
 
 #[cfg(test)]
