@@ -86,3 +86,28 @@ d = os.path.join(OUT, "..", "init")
 os.makedirs(d, exist_ok=True)
 np.savetxt(os.path.join(d, "classes.csv"), c, delimiter=",", fmt="%d")
 np.savetxt(os.path.join(d, "energy.csv"), truth, delimiter=",", fmt="%.6f")
+
+
+# The slope scenario (fixtures/slope/): 120 x 80 cells of 1 m, grass (1) with a straight dirt
+# road (0) from start to goal over a 6 m hill (Gaussian, sigma 14 m: grades up to 26%), and a
+# bypass road around the hill's north side (diagonal up, along y = 10, diagonal down). Ground truth from the physics of
+# a 60 kg robot with eta = 0.7: dirt mu 0.04 (33.6 J/m), grass mu 0.09 (75.7 J/m). Flat, the
+# straight road is best; with the gravity term (descents steeper than mu/eta give nothing back)
+# the bypass is.
+SW, SH = 120, 80
+syy, sxx = np.mgrid[0:SH, 0:SW] + 0.5
+elevation = 6.0 * np.exp(-((sxx - 60) ** 2 + (syy - 40) ** 2) / (2 * 14.0**2))
+c = np.ones((SH, SW), int)
+c[(syy >= 38) & (syy < 42)] = 0
+# The bypass: diagonal from (20, 40) up to y = 12, along y = 10, diagonal back down to (100, 40).
+up = (np.abs((sxx - 20) + (syy - 40)) < 2.2) & (sxx >= 18) & (sxx <= 52)
+down = (np.abs((sxx - 100) - (syy - 40)) < 2.2) & (sxx >= 68) & (sxx <= 102)
+along = (syy >= 8) & (syy < 12) & (sxx >= 46) & (sxx < 74)
+c[(up | down | along) & (syy <= 42)] = 0
+g = 9.80665
+truth = np.where(c == 0, 60 * g * 0.04 / 0.7, 60 * g * 0.09 / 0.7)
+d = os.path.join(OUT, "..", "slope")
+os.makedirs(d, exist_ok=True)
+np.savetxt(os.path.join(d, "classes.csv"), c, delimiter=",", fmt="%d")
+np.savetxt(os.path.join(d, "energy.csv"), truth, delimiter=",", fmt="%.6f")
+np.savetxt(os.path.join(d, "elevation.csv"), elevation, delimiter=",", fmt="%.6f")

@@ -45,7 +45,7 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--field-expected FILE] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR";
+const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--slope-expected FILE] [--field-expected FILE] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
@@ -276,7 +276,7 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     while i < args.len() {
         match args[i].as_str() {
             "--check" | "--bless" | "--json" => i += 1,
-            "--expected" | "--field-expected" | "--results" if i + 1 < args.len() => i += 2,
+            "--expected" | "--slope-expected" | "--field-expected" | "--results" if i + 1 < args.len() => i += 2,
             bad => bail!("unknown option {bad:?}\n{USAGE}"),
         }
     }
@@ -330,7 +330,107 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         }
         eprintln!("check passed: every ratio within 0.1 pp of {}, the paper's claims hold", expected_path.display());
     }
+    slope_table(args, &root, &results)?;
     field_table(args, &root, &results)
+}
+
+/// The slope table: the scenarios of `fixtures/slope/*.ron` (elevation grids, the gravity term
+/// of method.md §2) with the four methods and the optimum of a planner that ignores the slope,
+/// written to `results/slope/`, checked against `fixtures/expected/slope.ron`
+/// (`--slope-expected`): the table's claims, and that ignoring the slope costs energy.
+fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
+    use experiments::figures::{METHOD_COLOURS, Trace, map_figure};
+    let has = |f: &str| args.iter().any(|a| a == f);
+    let dir = root.join("fixtures/slope");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    paths.sort();
+    let scenarios = paths.iter().map(|p| experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
+    let episodes = experiments::run_all(&scenarios)?;
+    let flat = scenarios.iter().map(experiments::Scenario::run_flat_optimum).collect::<Result<Vec<_>>>()?;
+    let table = experiments::Table::from_episodes(&scenarios, &episodes);
+    let mut text = String::from(
+        "Slope (fixtures/slope/): energy with the gravity term of method.md §2; the line below it drives the \
+         optimum of the flat-ground truth (a planner that ignores the DEM) on the slope.\n\n",
+    );
+    text.push_str(&table.markdown());
+    text.push('\n');
+    for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
+        let opt = eps[3].energy_j;
+        text.push_str(&format!(
+            "- {}: the flat optimum ({:.1} m) costs {:.0} J on the slope, {:.0}% of the optimum ({:.1} m, {:.0} J)\n",
+            s.file.name,
+            f.length_m,
+            f.energy_j,
+            100.0 * f.energy_j / opt,
+            eps[3].length_m,
+            opt
+        ));
+    }
+    if !has("--json") {
+        print!("\n{text}");
+    }
+    let out = results.join("slope");
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::write(out.join("table.md"), &text)?;
+    std::fs::write(out.join("table.csv"), table.csv())?;
+    std::fs::write(out.join("table.json"), serde_json::to_string_pretty(&table.json())? + "\n")?;
+    let labels = ["ours", "shortest distance", "local planner", "optimal"];
+    for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
+        let mut traces: Vec<Trace<'_>> = eps
+            .iter()
+            .zip(labels)
+            .zip(METHOD_COLOURS)
+            .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
+            .collect();
+        traces.push(Trace {
+            label: "optimum ignoring the slope",
+            cells: &f.cells,
+            colour: experiments::figures::RGBColor(255, 0, 200),
+        });
+        let elevation = s.world.map.elevation_m().context("a slope scenario needs an elevation grid")?;
+        map_figure(
+            &out.join(format!("{}.png", s.file.name)),
+            &format!("{}: elevation and trajectories", s.file.name),
+            elevation,
+            "m",
+            &traces,
+        )?;
+    }
+    let expected_path =
+        flag(args, "--slope-expected").map_or_else(|| root.join("fixtures/expected/slope.ron"), PathBuf::from);
+    if has("--bless") {
+        let text = ron::ser::to_string_pretty(&table.expectation(), ron::ser::PrettyConfig::default())?;
+        std::fs::write(&expected_path, text + "\n")?;
+        eprintln!("blessed {}", expected_path.display());
+    }
+    if has("--check") {
+        let text = std::fs::read_to_string(&expected_path).with_context(|| {
+            format!("reading the slope expectation {} (run --bless to create it)", expected_path.display())
+        })?;
+        let expected: experiments::Expectation =
+            ron::from_str(&text).with_context(|| format!("parsing {}", expected_path.display()))?;
+        let mut failures = experiments::check_table(&table, &expected).failures;
+        for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
+            if f.energy_j <= 1.01 * eps[3].energy_j {
+                failures.push(format!(
+                    "{}: the slope no longer changes the best path (flat optimum {:.1} J, optimum {:.1} J)",
+                    s.file.name, f.energy_j, eps[3].energy_j
+                ));
+            }
+        }
+        if !failures.is_empty() {
+            bail!("reproduce-table --check failed on the slope table:\n  {}", failures.join("\n  "));
+        }
+        eprintln!(
+            "slope check passed: ratios within 0.1 pp of {}, ignoring the slope costs energy",
+            expected_path.display()
+        );
+    }
+    Ok(())
 }
 
 /// The second table: the simulated field test of `fixtures/field/field.ron`, written to

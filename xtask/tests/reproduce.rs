@@ -75,6 +75,10 @@ fn the_field_table_is_written_and_checked() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("| path 1 | ours |") && stdout.contains("| path 2 | shortest |"), "{stdout}");
+    assert!(stdout.contains("| 1 | hill |") && stdout.contains("the flat optimum"), "{stdout}");
+    for file in ["table.md", "table.csv", "table.json", "hill.png"] {
+        assert!(results.join("slope").join(file).exists(), "slope/{file} not written");
+    }
     for file in ["table.md", "table.csv", "table.json", "field-path-1.png", "field-path-2.png"] {
         assert!(results.join("field").join(file).exists(), "field/{file} not written");
     }

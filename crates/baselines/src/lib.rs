@@ -17,19 +17,28 @@ use terrain::TerrainMap;
 #[derive(Debug, Clone)]
 pub struct StaticCosts {
     costs: EnergyGrid,
+    slope: bool,
 }
 
 impl StaticCosts {
     /// Shortest distance: 1 J/m on every passable cell (impassable classes stay impassable),
-    /// so the plan minimises length.
+    /// so the plan minimises length; on a world with slope it still minimises length (it knows
+    /// nothing of energy).
     pub fn shortest_distance(map: &TerrainMap) -> Result<Self, NavError> {
         let grid = map.classes().map(|c| if map.impassable_classes().contains(c) { f64::INFINITY } else { 1.0 });
-        Ok(Self { costs: EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))? })
+        Ok(Self { costs: EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))?, slope: false })
     }
 
-    /// The optimum: the ground truth (J/m, `inf` = impassable).
+    /// The optimum: the ground truth (J/m, `inf` = impassable), with the gravity term on a
+    /// world with slope.
     pub fn optimal(truth: &EnergyGrid) -> Self {
-        Self { costs: truth.clone() }
+        Self { costs: truth.clone(), slope: true }
+    }
+
+    /// The optimum of a world without its slope: the best path on the flat-ground truth, which
+    /// on a world with slope is what a planner that ignores the DEM drives.
+    pub fn optimal_ignoring_slope(truth: &EnergyGrid) -> Self {
+        Self { costs: truth.clone(), slope: false }
     }
 }
 
@@ -44,6 +53,10 @@ impl CostEstimator for StaticCosts {
 
     fn is_static(&self) -> bool {
         true
+    }
+
+    fn plans_with_slope(&self) -> bool {
+        self.slope
     }
 }
 

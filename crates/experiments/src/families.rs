@@ -316,6 +316,8 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
             init: Init::Admissible,
             optimism_kappa: 0.0,
             fit_hyperparameters: false,
+            elevation: None,
+            mass_kg: None,
         };
         let world = World::new(map, truth)?;
         if let Ok(s) = Scenario::in_memory(file, world) {

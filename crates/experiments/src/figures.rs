@@ -10,6 +10,8 @@ use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
+/// The colour type of [`Trace`].
+pub use plotters::style::RGBColor;
 use plotters::style::register_font;
 use terrain::{Cell, Grid};
 
@@ -49,7 +51,7 @@ const MARGIN: u32 = 30;
 const BAR: u32 = 90;
 
 /// Draws panels side by side, with one shared colour bar on the right, into a PNG.
-fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
+fn draw(path: &Path, panels: &[Panel<'_>], unit: &str) -> Result<()> {
     font();
     let Some(first) = panels.first() else {
         anyhow::bail!("a figure needs at least one panel ({})", path.display());
@@ -125,7 +127,7 @@ fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
             root.draw(&Text::new(format!("{v:.0}"), (bx + 22, y - 6), ("sans-serif", 12).into_font()))
                 .map_err(|e| err(&e))?;
         }
-        root.draw(&Text::new("J/m", (bx, MARGIN as i32 + steps + 6), ("sans-serif", 12).into_font()))
+        root.draw(&Text::new(unit.to_owned(), (bx, MARGIN as i32 + steps + 6), ("sans-serif", 12).into_font()))
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
@@ -134,7 +136,13 @@ fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
 
 /// The scenario figure: ground truth with every method's trajectory.
 pub fn scenario_figure(path: &Path, title: &str, truth: &Grid<f64>, traces: &[Trace<'_>]) -> Result<()> {
-    draw(path, &[Panel { title: title.to_owned(), costs: truth, traces }])
+    draw(path, &[Panel { title: title.to_owned(), costs: truth, traces }], "J/m")
+}
+
+/// A map of any per-cell quantity (`unit` under the colour bar, e.g. `"m"` for elevation) with
+/// trajectories.
+pub fn map_figure(path: &Path, title: &str, values: &Grid<f64>, unit: &str, traces: &[Trace<'_>]) -> Result<()> {
+    draw(path, &[Panel { title: title.to_owned(), costs: values, traces }], unit)
 }
 
 /// The initialisation figure: for each case (label, estimate at the end, trajectory), a panel.
@@ -146,7 +154,7 @@ pub fn init_figure(path: &Path, cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Resu
         .zip(&traces)
         .map(|((title, costs, _), t)| Panel { title: (*title).to_owned(), costs, traces: t })
         .collect();
-    draw(path, &panels)
+    draw(path, &panels, "J/m")
 }
 
 /// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,

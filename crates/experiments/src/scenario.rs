@@ -65,6 +65,13 @@ pub struct ScenarioFile {
     /// (optional, default false).
     #[serde(default)]
     pub fit_hyperparameters: bool,
+    /// Elevation grid, metres: CSV grid or GeoTIFF (optional; needs `mass_kg`). Moves then pay
+    /// the directed gravity term of method.md §2 in the truth and in every energy-aware plan.
+    #[serde(default)]
+    pub elevation: Option<PathBuf>,
+    /// The robot's mass, kg, for the gravity term (with `elevation`).
+    #[serde(default)]
+    pub mass_kg: Option<f64>,
 }
 
 /// Where the ground truth comes from.
@@ -156,9 +163,28 @@ impl Scenario {
             file.palette.as_ref().map(|p| Palette::read(&dir.join(p))).transpose().with_context(|| ctx("palette"))?;
         let classes =
             terrain::read_class_map(&dir.join(&file.classes), palette.as_ref()).with_context(|| ctx("classes"))?;
-        let map = TerrainMap::new(classes, file.cell_size_m)
+        let mut map = TerrainMap::new(classes, file.cell_size_m)
             .with_context(|| ctx("cell_size_m"))?
             .with_impassable(file.impassable.iter().map(|&c| ClassId(c)));
+        match (&file.elevation, file.mass_kg) {
+            (Some(p), Some(_)) => {
+                let e = terrain::read_elevation(&dir.join(p)).with_context(|| ctx("elevation"))?;
+                if let Some((sx, sy)) = e.pixel_size_m
+                    && ((sx - file.cell_size_m).abs() > 1e-6 * file.cell_size_m
+                        || (sy - file.cell_size_m).abs() > 1e-6 * file.cell_size_m)
+                {
+                    bail!(
+                        "{}: the GeoTIFF's pixels are {sx} × {sy} m, the cell size {} m",
+                        ctx("elevation"),
+                        file.cell_size_m
+                    );
+                }
+                map = map.with_elevation(e.grid).with_context(|| ctx("elevation"))?;
+            }
+            (None, None) => {}
+            (Some(_), None) => bail!("{}: an elevation grid needs the robot's `mass_kg`", ctx("mass_kg")),
+            (None, Some(_)) => bail!("{}: `mass_kg` is only used with an `elevation` grid", ctx("elevation")),
+        }
         let truth = match &file.truth_energy {
             TruthSource::File(p) => EnergyGrid::read_csv(&dir.join(p)).with_context(|| ctx("truth_energy"))?,
             TruthSource::Generated(g) => g.generate(&map).with_context(|| ctx("truth_energy"))?,
@@ -173,7 +199,10 @@ impl Scenario {
                 map.height()
             );
         }
-        let world = World::new(map, truth).with_context(|| ctx("truth_energy"))?;
+        let mut world = World::new(map, truth).with_context(|| ctx("truth_energy"))?;
+        if let Some(m) = file.mass_kg {
+            world = world.with_slope(m).with_context(|| ctx("mass_kg"))?;
+        }
         for (field, (x, y)) in [("start", file.start), ("goal", file.goal)] {
             let cell = Cell::new(x, y);
             if !world.truth.grid().contains(cell) {
@@ -281,6 +310,17 @@ impl Scenario {
         let params = self.loop_params(record_snapshots);
         nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
             .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
+    }
+}
+
+impl Scenario {
+    /// On a scenario with slope: the optimum of the flat-ground truth (the best path of a
+    /// planner that ignores the DEM), driven on the world with slope, so its energy includes the
+    /// gravity term. Equal to the optimal method on flat scenarios.
+    pub fn run_flat_optimum(&self) -> Result<Episode> {
+        let mut estimator = baselines::StaticCosts::optimal_ignoring_slope(&self.world.truth);
+        nav::run_episode(&self.world, self.start(), self.goal(), &mut estimator, &self.loop_params(false))
+            .with_context(|| format!("scenario {} ({}), flat optimum", self.file.name, self.path.display()))
     }
 }
 

@@ -19,6 +19,11 @@ pub trait CostEstimator {
     fn is_static(&self) -> bool {
         false
     }
+    /// Whether plans add the gravity term of a world with slope (method.md §2) to the costs;
+    /// a planner that knows nothing of energy (shortest distance) does not.
+    fn plans_with_slope(&self) -> bool {
+        true
+    }
 }
 
 /// The world of one episode: the map (classes, cell size, impassable classes) and the ground
@@ -29,18 +34,45 @@ pub struct World {
     pub map: TerrainMap,
     /// Ground-truth J/m per cell (`inf` on the map's impassable classes).
     pub truth: EnergyGrid,
+    /// The robot's mass, kg, when moves pay the gravity term over the map's elevation
+    /// ([`World::with_slope`]); `None`: flat ground.
+    pub mass_kg: Option<f64>,
 }
 
 impl World {
     /// A world; the truth must have the map's shape, and impassable classes become `inf`.
     pub fn new(map: TerrainMap, truth: EnergyGrid) -> Result<Self, NavError> {
         let truth = truth.with_impassable_classes(&map).map_err(|e| NavError::Config(e.to_string()))?;
-        Ok(Self { map, truth })
+        Ok(Self { map, truth, mass_kg: None })
     }
 
-    /// The graph over the ground truth.
+    /// Moves pay the gravity term `m·g·Δh` over the map's elevation grid (method.md §2, moves
+    /// directed): in the truth's energies and in the plans of estimators that plan with slope.
+    /// The robot's measurements stay the flat-ground cost (the sensor removed the term).
+    pub fn with_slope(mut self, mass_kg: f64) -> Result<Self, NavError> {
+        if self.map.elevation_m().is_none() {
+            return Err(NavError::Config("a world with slope needs a map with an elevation grid".into()));
+        }
+        if !(mass_kg.is_finite() && mass_kg > 0.0) {
+            return Err(NavError::Config(format!("the robot's mass must be positive and finite, got {mass_kg}")));
+        }
+        self.mass_kg = Some(mass_kg);
+        Ok(self)
+    }
+
+    /// The graph over `costs` (J/m per cell), with the gravity term if the world has slope and
+    /// `slope` is asked for.
+    pub fn graph(&self, costs: &EnergyGrid, slope: bool) -> Result<GridGraph, NavError> {
+        let graph = GridGraph::new(costs, self.map.cell_size_m())?;
+        Ok(match (slope, self.mass_kg, self.map.elevation_m()) {
+            (true, Some(m), Some(h)) => graph.with_elevation(h, m)?,
+            _ => graph,
+        })
+    }
+
+    /// The graph over the ground truth (with the gravity term if the world has slope).
     pub fn truth_graph(&self) -> Result<GridGraph, NavError> {
-        Ok(GridGraph::new(&self.truth, self.map.cell_size_m())?)
+        self.graph(&self.truth, true)
     }
 }
 
@@ -306,7 +338,7 @@ pub fn run_fleet_with(
             break;
         }
         let costs = estimator.plan_costs()?;
-        let graph = GridGraph::new(&costs, world.map.cell_size_m())?;
+        let graph = world.graph(&costs, estimator.plans_with_slope())?;
         let mut batch = Vec::new();
         let mut moved = false;
         for i in active {

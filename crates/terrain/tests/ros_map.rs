@@ -1,4 +1,9 @@
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp, reason = "tests; parsed values are compared exactly")]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::float_cmp,
+    reason = "tests; parsed values are compared exactly"
+)]
 //! ROS map_server maps: thresholds, negate, origin and resolution; malformed files rejected.
 
 use std::path::{Path, PathBuf};
