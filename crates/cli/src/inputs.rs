@@ -19,19 +19,36 @@ pub fn read_classes(
     cell_size_m: f64,
 ) -> anyhow::Result<terrain::Grid<terrain::ClassId>> {
     if classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml")) {
-        let ros = terrain::read_ros_map(classes).context("reading the ROS map (--classes)")?;
-        if (ros.resolution_m - cell_size_m).abs() > 1e-9 * cell_size_m {
-            anyhow::bail!(
-                "--classes {}: the ROS map's resolution is {} m/pixel but --cell-size is {cell_size_m} m; pass --cell-size {}",
-                classes.display(),
-                ros.resolution_m,
-                ros.resolution_m
-            );
-        }
-        return Ok(ros.classes);
+        return Ok(ros_map(classes, "--classes", cell_size_m, None)?.classes);
     }
     let palette = palette.map(terrain::Palette::read).transpose().context("reading the palette (--palette)")?;
     terrain::read_class_map(classes, palette.as_ref()).context("reading the class map (--classes)")
+}
+
+/// Reads a ROS map given with `option`; its resolution must equal `--cell-size` and, if given,
+/// its image must have `shape` (columns, rows).
+pub fn ros_map(
+    path: &std::path::Path,
+    option: &str,
+    cell_size_m: f64,
+    shape: Option<(usize, usize)>,
+) -> anyhow::Result<terrain::RosMap> {
+    let ros = terrain::read_ros_map(path).with_context(|| format!("reading the ROS map ({option})"))?;
+    if (ros.resolution_m - cell_size_m).abs() > 1e-9 * cell_size_m {
+        anyhow::bail!(
+            "{option} {}: the ROS map's resolution is {} m/pixel but --cell-size is {cell_size_m} m; pass --cell-size {}",
+            path.display(),
+            ros.resolution_m,
+            ros.resolution_m
+        );
+    }
+    if let Some((w, h)) = shape
+        && ros.classes.shape() != (w, h)
+    {
+        let (rw, rh) = ros.classes.shape();
+        anyhow::bail!("{option} {}: the ROS map is {rw}×{rh} pixels but the map is {w}×{h} cells", path.display());
+    }
+    Ok(ros)
 }
 
 /// Reads `--elevation` (CSV grid or GeoTIFF); a GeoTIFF's pixel size must equal the cell size.

@@ -32,6 +32,11 @@ pub struct MeasureArgs {
     /// flat-ground cost exactly.
     #[arg(long, value_name = "ETA", default_value_t = 1.0, requires = "elevation", allow_negative_numbers = true)]
     drivetrain_efficiency: f64,
+    /// The log's positions are in the world frame of this ROS map (e.g. a pose in ROS's `map`
+    /// frame); they are converted with its origin and yaw. The map must have the class map's
+    /// shape and --cell-size as resolution (it may be the --classes file itself).
+    #[arg(long, value_name = "MAP.yaml")]
+    ros_frame: Option<PathBuf>,
     /// Side of a cell in metres.
     #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
     cell_size: f64,
@@ -74,7 +79,13 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         }
         _ => None,
     };
-    let samples = read_telemetry_csv(&args.telemetry).context("reading the robot log (--telemetry)")?;
+    let mut samples = read_telemetry_csv(&args.telemetry).context("reading the robot log (--telemetry)")?;
+    if let Some(path) = &args.ros_frame {
+        let ros = crate::inputs::ros_map(path, "--ros-frame", args.cell_size, Some(classes.shape()))?;
+        for s in &mut samples {
+            (s.x_m, s.y_m) = ros.world_to_map_m(s.x_m, s.y_m);
+        }
+    }
     let opts = TelemetryOptions {
         cell_size_m: args.cell_size,
         width: classes.width(),

@@ -32,6 +32,10 @@ pub struct PlanArgs {
     /// Also write the path as GeoJSON: a LineString of cell centres in the map frame, metres.
     #[arg(long, value_name = "path.geojson")]
     geojson: Option<PathBuf>,
+    /// Write the GeoJSON in the world frame of this ROS map (its origin and yaw; the map must
+    /// have the energy grid's shape and --cell-size as resolution).
+    #[arg(long, value_name = "MAP.yaml", requires = "geojson")]
+    ros_frame: Option<PathBuf>,
     /// Elevation grid (CSV grid or GeoTIFF, metres) for the gravity term; moves become directed.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
@@ -79,6 +83,12 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             .with_elevation(&elevation, mass_kg)
             .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;
     }
+    // Read before planning, so that a bad map leaves no output at all.
+    let ros = args
+        .ros_frame
+        .as_deref()
+        .map(|p| crate::inputs::ros_map(p, "--ros-frame", args.cell_size, Some(energy.grid().shape())))
+        .transpose()?;
     let path = match args.algorithm {
         Algorithm::Dijkstra => planners::dijkstra(&graph, args.from, args.to),
         Algorithm::Astar => planners::astar(&graph, args.from, args.to),
@@ -99,9 +109,20 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             .iter()
             .map(|&c| {
                 let (x, y) = terrain::cell_centre_m(c, args.cell_size);
-                [x, y]
+                match &ros {
+                    Some(r) => {
+                        let (wx, wy) = r.map_to_world_m(x, y);
+                        [wx, wy]
+                    }
+                    None => [x, y],
+                }
             })
             .collect();
+        let frame = if ros.is_some() {
+            "ROS world frame of --ros-frame (map_server origin and yaw), metres"
+        } else {
+            "map: origin at the top-left corner of cell (0, 0), x along columns, y along rows, metres"
+        };
         let feature = serde_json::json!({
             "type": "FeatureCollection",
             "features": [{
@@ -110,7 +131,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
                 "properties": {
                     "cost_j": path.cost_j,
                     "length_m": path.length_m,
-                    "frame": "map: origin at the top-left corner of cell (0, 0), x along columns, y along rows, metres",
+                    "frame": frame,
                 },
             }],
         });

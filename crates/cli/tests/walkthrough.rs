@@ -185,3 +185,87 @@ fn a_ros_map_is_a_class_map_with_its_resolution() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("resolution is 0.25") && err.contains("--cell-size 0.25"), "{err}");
 }
+
+#[test]
+fn logs_and_paths_in_the_ros_world_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_owned();
+    // 4 × 2 free pixels of 0.5 m; the lower-left corner of the image is at world (10, 20).
+    let mut pgm = b"P5\n4 2\n255\n".to_vec();
+    pgm.extend_from_slice(&[254; 8]);
+    std::fs::write(p("map.pgm"), pgm).unwrap();
+    std::fs::write(p("map.yaml"), "image: map.pgm\nresolution: 0.5\norigin: [10.0, 20.0, 0.0]\n").unwrap();
+    // Along the top row (map y = 0.25 m = world y 20 + 1 − 0.25), east from world x 10 to 12 at
+    // 1 m/s and 30 W: 30 J/m in cells (0..4, 0).
+    let mut log = String::from("t_s,x_m,y_m,voltage_v,current_a\n");
+    for i in 0..=8 {
+        log += &format!("{},{},20.75,10,3\n", f64::from(i) * 0.25, 10.0 + f64::from(i) * 0.25);
+    }
+    std::fs::write(p("log.csv"), log).unwrap();
+    let args = |frame: bool| {
+        let mut v: Vec<String> = ["measure", "--telemetry", &p("log.csv"), "--classes", &p("map.yaml")]
+            .into_iter()
+            .chain(["--cell-size", "0.5", "--out", &p("m.csv")])
+            .map(str::to_owned)
+            .collect();
+        if frame {
+            v.extend(["--ros-frame".to_owned(), p("map.yaml")]);
+        }
+        v
+    };
+    let run = |v: Vec<String>| Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(v).output().unwrap();
+    ok(&run(args(true)));
+    let text = std::fs::read_to_string(p("m.csv")).unwrap();
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!((r[0], r[1]), (k as f64, 0.0));
+        assert!((r[2] - 30.0).abs() < 1e-9, "{r:?}");
+    }
+    // Without --ros-frame the same log lies outside the 2 m × 1 m map: no measurement.
+    ok(&run(args(false)));
+    assert_eq!(std::fs::read_to_string(p("m.csv")).unwrap().lines().count(), 1);
+    // plan --ros-frame writes the GeoJSON in world coordinates.
+    std::fs::write(p("e.csv"), "1,1,1,1\n1,1,1,1\n").unwrap();
+    let out = terrawatt(&[
+        "plan",
+        "--energy",
+        &p("e.csv"),
+        "--cell-size",
+        "0.5",
+        "--from",
+        "0,0",
+        "--to",
+        "3,0",
+        "--geojson",
+        &p("path.geojson"),
+        "--ros-frame",
+        &p("map.yaml"),
+    ]);
+    ok(&out);
+    let gj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p("path.geojson")).unwrap()).unwrap();
+    let coords = &gj["features"][0]["geometry"]["coordinates"];
+    assert_eq!(coords[0], serde_json::json!([10.25, 20.75]));
+    assert_eq!(coords[3], serde_json::json!([11.75, 20.75]));
+    // A ROS map of another shape is refused.
+    std::fs::write(p("e3.csv"), "1,1,1\n1,1,1\n").unwrap();
+    let bad = terrawatt(&[
+        "plan",
+        "--energy",
+        &p("e3.csv"),
+        "--cell-size",
+        "0.5",
+        "--from",
+        "0,0",
+        "--to",
+        "2,0",
+        "--geojson",
+        &p("p2.geojson"),
+        "--ros-frame",
+        &p("map.yaml"),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("4×2 pixels but the map is 3×2"));
+    assert!(!dir.path().join("p2.geojson").exists(), "no partial output");
+}
