@@ -95,8 +95,10 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         gravity,
     };
     let m = measurements_from_telemetry(&samples, &opts)?;
-    output::write_csv(
+    // A log that crosses no cell still gives a valid (empty) measurements file.
+    output::write_csv_with_header(
         &args.out,
+        &["x", "y", "energy"],
         m.measurements.iter().map(|me| Row { x: me.cell.x, y: me.cell.y, energy: me.energy_j_per_m }),
     )
     .with_context(|| format!("writing --out {}", args.out.display()))?;

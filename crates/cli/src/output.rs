@@ -25,10 +25,29 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&mut dyn Write) -> Resul
     Ok(())
 }
 
-/// Writes rows as CSV with a header.
+/// Writes rows as CSV with a header taken from the rows' field names (no rows: an empty file;
+/// see [`write_csv_with_header`]).
 pub fn write_csv<R: serde::Serialize>(path: &Path, rows: impl IntoIterator<Item = R>) -> Result<()> {
     write_atomically(path, |w| {
         let mut csv = csv::Writer::from_writer(w);
+        for row in rows {
+            csv.serialize(row)?;
+        }
+        csv.flush()?;
+        Ok(())
+    })
+}
+
+/// Writes rows as CSV under the header `columns` (the rows' fields, in order), which is written
+/// even when there are no rows.
+pub fn write_csv_with_header<R: serde::Serialize>(
+    path: &Path,
+    columns: &[&str],
+    rows: impl IntoIterator<Item = R>,
+) -> Result<()> {
+    write_atomically(path, |w| {
+        let mut csv = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+        csv.write_record(columns)?;
         for row in rows {
             csv.serialize(row)?;
         }

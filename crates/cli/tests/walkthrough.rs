@@ -223,7 +223,8 @@ fn logs_and_paths_in_the_ros_world_frame() {
         assert_eq!((r[0], r[1]), (k as f64, 0.0));
         assert!((r[2] - 30.0).abs() < 1e-9, "{r:?}");
     }
-    // Without --ros-frame the same log lies outside the 2 m × 1 m map: no measurement.
+    // Without --ros-frame the same log lies outside the 2 m × 1 m map: no measurement, only the
+    // header (a valid, empty measurements file).
     ok(&run(args(false)));
     assert_eq!(std::fs::read_to_string(p("m.csv")).unwrap().lines().count(), 1);
     // plan --ros-frame writes the GeoJSON in world coordinates.
