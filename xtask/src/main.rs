@@ -265,6 +265,44 @@ fn field_layout(args: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// The scenario files (`*.ron`) of a directory, sorted by name.
+fn ron_files(dir: &std::path::Path) -> Result<Vec<PathBuf>> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    paths.sort();
+    Ok(paths)
+}
+
+/// Writes `table.md`, `table.csv` and `table.json` into `dir`.
+fn write_tables(dir: &std::path::Path, markdown: &str, csv: &str, json: &serde_json::Value) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::write(dir.join("table.md"), markdown)?;
+    std::fs::write(dir.join("table.csv"), csv)?;
+    std::fs::write(dir.join("table.json"), serde_json::to_string_pretty(json)? + "\n")?;
+    Ok(())
+}
+
+/// Writes an expectation (`--bless`).
+fn bless<T: serde::Serialize>(path: &std::path::Path, expectation: &T) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let text = ron::ser::to_string_pretty(expectation, ron::ser::PrettyConfig::default())?;
+    std::fs::write(path, text + "\n")?;
+    eprintln!("blessed {}", path.display());
+    Ok(())
+}
+
+/// Reads an expectation (`--check`).
+fn read_expectation<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the expectation {} (run --bless to create it)", path.display()))?;
+    ron::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
 /// The repository root (xtask's manifest is in `xtask/`).
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -282,12 +320,7 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     }
     let root = root();
     let dir = root.join("fixtures/scenarios");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
-        .collect();
-    paths.sort();
+    let paths = ron_files(&dir)?;
     if paths.is_empty() {
         bail!("no scenarios (*.ron) in {}", dir.display());
     }
@@ -303,27 +336,15 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         eprintln!("{} scenarios × 4 methods in {:.2} s", scenarios.len(), elapsed.as_secs_f64());
     }
     let results = flag(args, "--results").map_or_else(|| root.join("results"), PathBuf::from);
-    std::fs::create_dir_all(&results).with_context(|| format!("creating {}", results.display()))?;
-    std::fs::write(results.join("table.md"), table.markdown())?;
-    std::fs::write(results.join("table.csv"), table.csv())?;
-    std::fs::write(results.join("table.json"), serde_json::to_string_pretty(&table.json())? + "\n")?;
+    write_tables(&results, &table.markdown(), &table.csv(), &table.json())?;
     figures(&root, &results, &scenarios, &episodes)?;
     let expected_path =
         flag(args, "--expected").map_or_else(|| root.join("fixtures/expected/table.ron"), PathBuf::from);
     if has("--bless") {
-        if let Some(dir) = expected_path.parent() {
-            std::fs::create_dir_all(dir)?;
-        }
-        let text = ron::ser::to_string_pretty(&table.expectation(), ron::ser::PrettyConfig::default())?;
-        std::fs::write(&expected_path, text + "\n")?;
-        eprintln!("blessed {}", expected_path.display());
+        bless(&expected_path, &table.expectation())?;
     }
     if has("--check") {
-        let text = std::fs::read_to_string(&expected_path).with_context(|| {
-            format!("reading the expectation {} (run --bless to create it)", expected_path.display())
-        })?;
-        let expected: experiments::Expectation =
-            ron::from_str(&text).with_context(|| format!("parsing {}", expected_path.display()))?;
+        let expected: experiments::Expectation = read_expectation(&expected_path)?;
         let check = experiments::check_table(&table, &expected);
         if !check.failures.is_empty() {
             bail!("reproduce-table --check failed:\n  {}", check.failures.join("\n  "));
@@ -342,12 +363,7 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
     use experiments::figures::{METHOD_COLOURS, Trace, map_figure};
     let has = |f: &str| args.iter().any(|a| a == f);
     let dir = root.join("fixtures/slope");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
-        .collect();
-    paths.sort();
+    let paths = ron_files(&dir)?;
     let scenarios = paths.iter().map(|p| experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
     let episodes = experiments::run_all(&scenarios)?;
     let flat = scenarios.iter().map(experiments::Scenario::run_flat_optimum).collect::<Result<Vec<_>>>()?;
@@ -374,10 +390,7 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         print!("\n{text}");
     }
     let out = results.join("slope");
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    std::fs::write(out.join("table.md"), &text)?;
-    std::fs::write(out.join("table.csv"), table.csv())?;
-    std::fs::write(out.join("table.json"), serde_json::to_string_pretty(&table.json())? + "\n")?;
+    write_tables(&out, &text, &table.csv(), &table.json())?;
     let labels = ["ours", "shortest distance", "local planner", "optimal"];
     for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
         let mut traces: Vec<Trace<'_>> = eps
@@ -403,16 +416,10 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
     let expected_path =
         flag(args, "--slope-expected").map_or_else(|| root.join("fixtures/expected/slope.ron"), PathBuf::from);
     if has("--bless") {
-        let text = ron::ser::to_string_pretty(&table.expectation(), ron::ser::PrettyConfig::default())?;
-        std::fs::write(&expected_path, text + "\n")?;
-        eprintln!("blessed {}", expected_path.display());
+        bless(&expected_path, &table.expectation())?;
     }
     if has("--check") {
-        let text = std::fs::read_to_string(&expected_path).with_context(|| {
-            format!("reading the slope expectation {} (run --bless to create it)", expected_path.display())
-        })?;
-        let expected: experiments::Expectation =
-            ron::from_str(&text).with_context(|| format!("parsing {}", expected_path.display()))?;
+        let expected: experiments::Expectation = read_expectation(&expected_path)?;
         let mut failures = experiments::check_table(&table, &expected).failures;
         for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
             if f.energy_j <= 1.01 * eps[3].energy_j {
@@ -451,24 +458,15 @@ fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         eprintln!("field test: {} pairs × 3 methods in {:.2} s", runs.len(), elapsed.as_secs_f64());
     }
     let dir = results.join("field");
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    std::fs::write(dir.join("table.md"), &table)?;
-    std::fs::write(dir.join("table.csv"), field_csv(&runs))?;
-    std::fs::write(dir.join("table.json"), serde_json::to_string_pretty(&field_json(&runs))? + "\n")?;
+    write_tables(&dir, &table, &field_csv(&runs), &field_json(&runs))?;
     field_figures(&field, &runs, &dir)?;
     let expected_path =
         flag(args, "--field-expected").map_or_else(|| root.join("fixtures/expected/field.ron"), PathBuf::from);
     if has("--bless") {
-        let text = ron::ser::to_string_pretty(&field_expectation(&runs), ron::ser::PrettyConfig::default())?;
-        std::fs::write(&expected_path, text + "\n")?;
-        eprintln!("blessed {}", expected_path.display());
+        bless(&expected_path, &field_expectation(&runs))?;
     }
     if has("--check") {
-        let text = std::fs::read_to_string(&expected_path).with_context(|| {
-            format!("reading the field expectation {} (run --bless to create it)", expected_path.display())
-        })?;
-        let expected: FieldExpectation =
-            ron::from_str(&text).with_context(|| format!("parsing {}", expected_path.display()))?;
+        let expected: FieldExpectation = read_expectation(&expected_path)?;
         let failures = check_field(&runs, &expected);
         if !failures.is_empty() {
             bail!("reproduce-table --check failed on the field test:\n  {}", failures.join("\n  "));
