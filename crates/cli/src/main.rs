@@ -8,6 +8,7 @@
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
 
 mod estimate;
+mod field;
 mod inputs;
 mod measure;
 mod output;
@@ -37,6 +38,9 @@ enum Command {
     Measure(measure::MeasureArgs),
     /// Runs a scenario's episode(s); prints a JSON array, one object per method.
     Simulate(simulate::SimulateArgs),
+    /// Runs the simulated field test of a field file: ours against the shortest path on a farm
+    /// map, learning from simulated telemetry; writes the table, figures and (--logs) the logs.
+    Field(field::FieldArgs),
     /// Runs a study over generated environments; writes episodes.csv and summary.md.
     Study(study::StudyArgs),
     /// Joins study shards into the summary a single run gives.
@@ -50,6 +54,7 @@ fn main() -> ExitCode {
         Command::Estimate(args) => estimate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Measure(args) => measure::run(&args),
+        Command::Field(args) => field::run(&args),
         Command::Study(args) => study::run(&args),
         Command::StudyMerge(args) => study::merge(&args),
     };

@@ -111,6 +111,16 @@ pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
     Ok(out)
 }
 
+/// Writes a log as a robot log CSV (`t_s,x_m,y_m,voltage_v,current_a`, shortest round-trip
+/// decimals), the format [`read_telemetry_csv`] reads.
+pub fn write_telemetry_csv(w: &mut dyn std::io::Write, samples: &[Sample]) -> std::io::Result<()> {
+    writeln!(w, "t_s,x_m,y_m,voltage_v,current_a")?;
+    for p in samples {
+        writeln!(w, "{:?},{:?},{:?},{:?},{:?}", p.t_s, p.x_m, p.y_m, p.voltage_v, p.current_a)?;
+    }
+    Ok(())
+}
+
 /// The energy a log records, `∫ V·I dt` by the trapezoidal rule over every segment (gaps
 /// included: this is what a battery monitor would count), J.
 pub fn log_energy_j(samples: &[Sample]) -> f64 {
