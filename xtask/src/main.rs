@@ -206,11 +206,10 @@ fn field_layout(args: &[String]) -> Result<()> {
         csv.push('\n');
     }
     std::fs::write(out.join("classes.csv"), csv)?;
-    // A DEM for the walkthrough of docs/field.md: a plane rising 2 cm per metre east and 1 cm
-    // per metre south.
-    #[allow(clippy::cast_precision_loss, reason = "small")]
-    let elevation: Vec<f64> =
-        (0..w * h).map(|i| 0.02 * ((i % w) as f64 + 0.5) * CELL_M + 0.01 * ((i / w) as f64 + 0.5) * CELL_M).collect();
+    // The farm's DEM (field.ron and the walkthrough of docs/field.md): flat, with the dirt
+    // roads and tracks 5 cm below the grass beside them (the paper's "height gap on the
+    // boundary between the dirt area and the grass").
+    let elevation: Vec<f64> = classes.iter().map(|&k| if k == 0 { -0.05 } else { 0.0 }).collect();
     let mut text = String::new();
     for row in elevation.chunks(w) {
         let line: Vec<String> = row.iter().map(|v| format!("{v:.4}")).collect();
@@ -219,7 +218,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     }
     std::fs::write(out.join("elevation.csv"), text)?;
     // And a robot log: the field robot of field.ron driving a loop over grass and dirt on that
-    // slope (north track, a road, back over the grass), logged by the telemetry simulator.
+    // ground (north track, a road, back over the grass), logged by the telemetry simulator.
     let map = terrain::TerrainMap::new(
         terrain::Grid::from_vec(w, h, classes.iter().map(|&k| terrain::ClassId(u16::from(k))).collect())?,
         CELL_M,

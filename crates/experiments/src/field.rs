@@ -99,6 +99,11 @@ pub struct FieldFile {
     /// Classes the robot may not enter (the corn).
     #[serde(default)]
     pub impassable: Vec<u16>,
+    /// Elevation grid (CSV grid or GeoTIFF, metres; optional): the robot climbs and descends
+    /// it (physics `/η` in the telemetry), the planner adds method.md §2's gravity term, and
+    /// the measurements have `m·g·Δh` removed.
+    #[serde(default)]
+    pub elevation: Option<PathBuf>,
     /// The robot's physics: the ground truth is `m·g·μ/η` per class.
     pub robot: RobotSpec,
     /// How the robot's logger behaves and how the log is turned into measurements.
@@ -195,7 +200,15 @@ impl Field {
         )
         .with_context(|| ctx("robot"))?;
         let truth = robot.energy_grid(&map).with_context(|| ctx("robot.rolling_resistance"))?;
-        let world = World::new(map, truth).with_context(|| ctx("classes"))?;
+        let world = match &file.elevation {
+            Some(p) => {
+                let h = crate::scenario::read_elevation(&dir.join(p), file.cell_size_m)
+                    .with_context(|| ctx("elevation"))?;
+                let map = map.with_elevation(h).with_context(|| ctx("elevation"))?;
+                World::new(map, truth).with_context(|| ctx("classes"))?.with_slope(robot.mass_kg())?
+            }
+            None => World::new(map, truth).with_context(|| ctx("classes"))?,
+        };
         let graph = world.truth_graph()?;
         for run in &file.runs {
             for (which, (x, y)) in [("start", run.start), ("goal", run.goal)] {

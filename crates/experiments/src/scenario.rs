@@ -168,18 +168,8 @@ impl Scenario {
             .with_impassable(file.impassable.iter().map(|&c| ClassId(c)));
         match (&file.elevation, file.mass_kg) {
             (Some(p), Some(_)) => {
-                let e = terrain::read_elevation(&dir.join(p)).with_context(|| ctx("elevation"))?;
-                if let Some((sx, sy)) = e.pixel_size_m
-                    && ((sx - file.cell_size_m).abs() > 1e-6 * file.cell_size_m
-                        || (sy - file.cell_size_m).abs() > 1e-6 * file.cell_size_m)
-                {
-                    bail!(
-                        "{}: the GeoTIFF's pixels are {sx} × {sy} m, the cell size {} m",
-                        ctx("elevation"),
-                        file.cell_size_m
-                    );
-                }
-                map = map.with_elevation(e.grid).with_context(|| ctx("elevation"))?;
+                let h = read_elevation(&dir.join(p), file.cell_size_m).with_context(|| ctx("elevation"))?;
+                map = map.with_elevation(h).with_context(|| ctx("elevation"))?;
             }
             (None, None) => {}
             (Some(_), None) => bail!("{}: an elevation grid needs the robot's `mass_kg`", ctx("mass_kg")),
@@ -322,6 +312,17 @@ impl Scenario {
         nav::run_episode(&self.world, self.start(), self.goal(), &mut estimator, &self.loop_params(false))
             .with_context(|| format!("scenario {} ({}), flat optimum", self.file.name, self.path.display()))
     }
+}
+
+/// Reads an elevation grid (CSV grid or GeoTIFF); a GeoTIFF's pixel size must be the cell size.
+pub(crate) fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
+    let e = terrain::read_elevation(path)?;
+    if let Some((sx, sy)) = e.pixel_size_m
+        && ((sx - cell_size_m).abs() > 1e-6 * cell_size_m || (sy - cell_size_m).abs() > 1e-6 * cell_size_m)
+    {
+        bail!("{}: the GeoTIFF's pixels are {sx} × {sy} m, the cell size {cell_size_m} m", path.display());
+    }
+    Ok(e.grid)
 }
 
 /// Checks that the goal is reachable on the truth.
