@@ -91,7 +91,7 @@ fn load_edited(edit: impl Fn(String) -> String) -> String {
     let dir = tempfile::tempdir().unwrap();
     let src = fixture();
     let src_dir = src.parent().unwrap();
-    for f in ["segmentation.png", "palette.csv"] {
+    for f in ["segmentation.png", "palette.csv", "elevation.csv"] {
         std::fs::copy(src_dir.join(f), dir.path().join(f)).unwrap();
     }
     let path = dir.path().join("field.ron");

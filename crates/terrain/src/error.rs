@@ -36,7 +36,7 @@ impl std::fmt::Display for ValueProblem {
 #[derive(Debug, thiserror::Error)]
 pub enum TerrainError {
     /// A file could not be opened or read.
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
