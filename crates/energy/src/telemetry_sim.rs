@@ -98,9 +98,13 @@ impl TelemetrySimulator {
             let drive = (m * STANDARD_GRAVITY_M_PER_S2 * (mu * moving + if t < duration_s { climb } else { 0.0 })
                 / eta)
                 .max(0.0);
-            let turn: f64 = turns
+            // The turns are in time order: only those within half a turn's duration of `t` (the
+            // same floating-point test on each as a scan over all of them; `t − tv` is monotone).
+            let half = 0.5 * self.turn_duration_s;
+            let first = turns.partition_point(|(tv, _)| t - tv > half);
+            let turn: f64 = turns[first..]
                 .iter()
-                .filter(|(tv, _)| (t - tv).abs() <= 0.5 * self.turn_duration_s)
+                .take_while(|(tv, _)| (t - tv).abs() <= half)
                 .map(|(_, e)| e / self.turn_duration_s.max(1e-9))
                 .sum();
             Ok(drive + turn)
