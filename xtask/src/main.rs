@@ -443,35 +443,44 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
 /// `results/field/`, checked against `fixtures/expected/field.ron` (`--field-expected`).
 fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
     use experiments::field::{
-        Field, FieldExpectation, SAVED_TOLERANCE_PP, check_field, field_csv, field_expectation, field_figures,
-        field_json, field_markdown,
+        Field, FieldExpectation, FieldReport, REPORT_SEEDS, SAVED_TOLERANCE_PP, check_field, field_expectation,
+        field_figures,
     };
     let has = |f: &str| args.iter().any(|a| a == f);
     let t0 = std::time::Instant::now();
     let field = Field::load(&root.join("fixtures/field/field.ron"))?;
-    let runs = field.run()?;
+    let report = FieldReport::run(&field, Some(REPORT_SEEDS))?;
     let elapsed = t0.elapsed();
-    let table = field_markdown(&field.file.name, &runs);
+    let files = report.files(&field.file.name)?;
     if !has("--json") {
-        print!("\n{table}");
-        eprintln!("field test: {} pairs × 3 methods in {:.2} s", runs.len(), elapsed.as_secs_f64());
+        print!("\n{}", files[0].1);
+        eprintln!(
+            "field test: {} pairs × 3 methods, then × {} seeds, in {:.2} s",
+            report.runs.len(),
+            REPORT_SEEDS.end - REPORT_SEEDS.start,
+            elapsed.as_secs_f64()
+        );
     }
     let dir = results.join("field");
-    write_tables(&dir, &table, &field_csv(&runs), &field_json(&runs))?;
-    field_figures(&field, &runs, &dir)?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    for (name, text) in &files {
+        std::fs::write(dir.join(name), text)?;
+    }
+    field_figures(&field, &report.runs, &dir)?;
     let expected_path =
         flag(args, "--field-expected").map_or_else(|| root.join("fixtures/expected/field.ron"), PathBuf::from);
     if has("--bless") {
-        bless(&expected_path, &field_expectation(&runs))?;
+        bless(&expected_path, &field_expectation(&report.runs, report.summaries()))?;
     }
     if has("--check") {
         let expected: FieldExpectation = read_expectation(&expected_path)?;
-        let failures = check_field(&runs, &expected);
+        let failures = check_field(&report.runs, report.summaries(), &expected);
         if !failures.is_empty() {
             bail!("reproduce-table --check failed on the field test:\n  {}", failures.join("\n  "));
         }
         eprintln!(
-            "field check passed: savings within {SAVED_TOLERANCE_PP} pp of {}, ours longer and cheaper than the shortest path on every pair",
+            "field check passed: savings (seed {} and the mean over the seeds) within {SAVED_TOLERANCE_PP} pp of {}, ours longer and cheaper than the shortest path on every pair",
+            field.file.seed,
             expected_path.display()
         );
     }

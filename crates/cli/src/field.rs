@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use experiments::field::{Field, field_csv, field_figures, field_json, field_markdown};
+use experiments::field::{Field, FieldReport, field_figures};
 
 use crate::output;
 
@@ -21,26 +21,31 @@ pub struct FieldArgs {
     /// (the robot log format `terrawatt measure` reads).
     #[arg(long)]
     logs: bool,
+    /// Also run every pair once per sensor-noise seed A..B (half-open): mean saving with a 95%
+    /// bootstrap interval in table.md, per seed in seeds.csv.
+    #[arg(long, value_name = "A..B")]
+    seeds: Option<String>,
 }
 
 /// Runs `terrawatt field`: the simulated field test of a field file.
 pub fn run(args: &FieldArgs) -> Result<()> {
+    let seeds = args.seeds.as_deref().map(experiments::study::parse_seeds).transpose().context("--seeds")?;
     let field = Field::load(&args.file)?;
-    let runs = field.run()?;
+    let report = FieldReport::run(&field, seeds)?;
+    let runs = &report.runs;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating --out {}", args.out.display()))?;
-    let table = field_markdown(&field.file.name, &runs);
-    let json = serde_json::to_string_pretty(&field_json(&runs))? + "\n";
-    for (name, text) in [("table.md", table.as_str()), ("table.csv", &field_csv(&runs)), ("table.json", &json)] {
+    let files = report.files(&field.file.name)?;
+    for (name, text) in &files {
         let path = args.out.join(name);
         output::write_atomically(&path, |w| Ok(w.write_all(text.as_bytes())?))
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    field_figures(&field, &runs, &args.out)?;
+    field_figures(&field, runs, &args.out)?;
     if args.logs {
         let dir = args.out.join("logs");
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let sensor = field.sensor()?;
-        for run in &runs {
+        for run in runs {
             for t in &run.trajectories {
                 let log = sensor.log(&field.world, 0, &t.episode.cells)?;
                 let path = dir.join(format!("{}-{}.csv", run.spec.name.replace(' ', "-"), t.method));
@@ -49,6 +54,6 @@ pub fn run(args: &FieldArgs) -> Result<()> {
             }
         }
     }
-    print!("{table}");
+    print!("{}", files[0].1);
     Ok(())
 }

@@ -15,12 +15,12 @@ fn the_field_command_writes_the_table_figures_and_logs() {
     let out = dir.path().join("field");
     let file = root().join("fixtures/field/field.ron");
     let run = Command::new(env!("CARGO_BIN_EXE_terrawatt"))
-        .args(["field", "--file", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--logs"])
+        .args(["field", "--file", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--logs", "--seeds", "1..51"])
         .output()
         .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     // The committed results of reproduce-table, byte for byte.
-    for f in ["table.md", "table.csv", "table.json"] {
+    for f in ["table.md", "table.csv", "table.json", "seeds.csv"] {
         let committed = std::fs::read_to_string(root().join("results/field").join(f)).unwrap();
         assert_eq!(std::fs::read_to_string(out.join(f)).unwrap(), committed, "{f}");
     }

@@ -314,6 +314,133 @@ impl Field {
     }
 }
 
+/// One pair's results over many sensor-noise seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeedSummary {
+    /// The pair's name.
+    pub path: String,
+    /// Ours' saving against the shortest path per seed, percent.
+    pub saved_percent: Vec<f64>,
+    /// Seeds where ours was longer and cheaper than the shortest path (the paper's finding).
+    pub finding_holds: usize,
+}
+
+impl SeedSummary {
+    /// Mean saving and its 95% percentile-bootstrap interval (10 000 resamples, seed 0).
+    pub fn mean_ci(&self) -> (f64, (f64, f64)) {
+        (crate::stats::mean(&self.saved_percent), crate::stats::bootstrap_mean_ci(&self.saved_percent, 0.95, 10_000, 0))
+    }
+}
+
+impl Field {
+    /// Runs every pair once per seed of `seeds` (the sensor noise; everything else as in the
+    /// file), in parallel; bit-identical at any thread count.
+    pub fn run_seeds(&self, seeds: std::ops::Range<u64>) -> Result<Vec<SeedSummary>> {
+        use rayon::prelude::*;
+        let per_seed: Vec<Vec<FieldRun>> = seeds
+            .collect::<Vec<_>>()
+            .par_iter()
+            .map(|&seed| {
+                let mut f = self.clone();
+                f.file.seed = seed;
+                f.run()
+            })
+            .collect::<Result<_>>()?;
+        Ok(self
+            .file
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(k, spec)| {
+                let runs: Vec<&FieldRun> = per_seed.iter().map(|r| &r[k]).collect();
+                let holds = |r: &&&FieldRun| match (r.get("ours"), r.get("shortest")) {
+                    (Some(o), Some(s)) => {
+                        o.episode.length_m > s.episode.length_m && o.logged_energy_j < s.logged_energy_j
+                    }
+                    _ => false,
+                };
+                SeedSummary {
+                    path: spec.name.clone(),
+                    saved_percent: runs.iter().map(|r| r.saved_percent()).collect(),
+                    finding_holds: runs.iter().filter(holds).count(),
+                }
+            })
+            .collect())
+    }
+}
+
+/// Per seed and pair, ours' saving: CSV `path,seed,saved_percent`.
+pub fn seeds_csv(summaries: &[SeedSummary], seeds: std::ops::Range<u64>) -> String {
+    let mut s = String::from("path,seed,saved_percent\n");
+    for m in summaries {
+        for (seed, v) in seeds.clone().zip(&m.saved_percent) {
+            s.push_str(&format!("{},{seed},{v}\n", m.path));
+        }
+    }
+    s
+}
+
+/// The sensor-noise seeds `reproduce-table` runs the field test over.
+pub const REPORT_SEEDS: std::ops::Range<u64> = 1..51;
+
+/// Everything the field test reports: the runs with the file's seed and, optionally, a seed
+/// study.
+#[derive(Debug, Clone)]
+pub struct FieldReport {
+    /// The runs with the file's seed.
+    pub runs: Vec<FieldRun>,
+    /// The seed study: the seeds and each pair's results over them.
+    pub seeds: Option<(std::ops::Range<u64>, Vec<SeedSummary>)>,
+}
+
+impl FieldReport {
+    /// Runs the field once with its seed and, if `seeds` is given, once per seed.
+    pub fn run(field: &Field, seeds: Option<std::ops::Range<u64>>) -> Result<Self> {
+        let runs = field.run()?;
+        let seeds = seeds.map(|r| field.run_seeds(r.clone()).map(|s| (r, s))).transpose()?;
+        Ok(Self { runs, seeds })
+    }
+
+    /// The seed study's summaries, if any.
+    pub fn summaries(&self) -> Option<&[SeedSummary]> {
+        self.seeds.as_ref().map(|(_, s)| s.as_slice())
+    }
+
+    /// The report's text files: `table.md` (the table, then the seed study's lines), `table.csv`,
+    /// `table.json` and, with a seed study, `seeds.csv`.
+    pub fn files(&self, name: &str) -> Result<Vec<(&'static str, String)>> {
+        let mut md = field_markdown(name, &self.runs);
+        let mut files = Vec::new();
+        if let Some((range, summaries)) = &self.seeds {
+            md.push('\n');
+            md.push_str(&seeds_markdown(summaries));
+            files.push(("seeds.csv", seeds_csv(summaries, range.clone())));
+        }
+        files.insert(0, ("table.json", serde_json::to_string_pretty(&field_json(&self.runs))? + "\n"));
+        files.insert(0, ("table.csv", field_csv(&self.runs)));
+        files.insert(0, ("table.md", md));
+        Ok(files)
+    }
+}
+
+/// The seed statistics in Markdown, one line per pair.
+pub fn seeds_markdown(summaries: &[SeedSummary]) -> String {
+    let mut s = String::new();
+    for m in summaries {
+        let (mean, (lo, hi)) = m.mean_ci();
+        let (min, max) =
+            m.saved_percent.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        s.push_str(&format!(
+            "- {} over {} sensor-noise seeds: ours saves {mean:.1}% on average (95% CI {lo:.1}–{hi:.1}%, range {min:.1}–{max:.1}%); longer and cheaper than the shortest path in {} of {}\n",
+            m.path,
+            m.saved_percent.len(),
+            m.finding_holds,
+            m.saved_percent.len()
+        ));
+    }
+    s
+}
+
 /// The field table in Markdown: per pair, each method's length and energy (logged and model)
 /// and ours' saving against the shortest path, beside the paper's.
 pub fn field_markdown(name: &str, runs: &[FieldRun]) -> String {
@@ -421,13 +548,17 @@ pub struct FieldExpected {
     pub ours_energy_j: f64,
     /// Ours' saving, percent.
     pub saved_percent: f64,
+    /// Ours' mean saving over the seed study, percent (absent: no seed study was run).
+    #[serde(default)]
+    pub seeds_mean_saved_percent: Option<f64>,
 }
 
 /// How far the saving may move from the expectation, percentage points.
 pub const SAVED_TOLERANCE_PP: f64 = 0.1;
 
-/// The expectation of these results (what `--bless` writes).
-pub fn field_expectation(runs: &[FieldRun]) -> FieldExpectation {
+/// The expectation of these results (what `--bless` writes), with the seed study's means if one
+/// was run.
+pub fn field_expectation(runs: &[FieldRun], seeds: Option<&[SeedSummary]>) -> FieldExpectation {
     let num = |run: &FieldRun, m: &str, f: fn(&FieldTrajectory) -> f64| run.get(m).map_or(f64::NAN, f);
     FieldExpectation {
         runs: runs
@@ -439,21 +570,49 @@ pub fn field_expectation(runs: &[FieldRun]) -> FieldExpectation {
                 ours_length_m: num(r, "ours", |t| t.episode.length_m),
                 ours_energy_j: num(r, "ours", |t| t.logged_energy_j),
                 saved_percent: r.saved_percent(),
+                seeds_mean_saved_percent: seeds
+                    .and_then(|ss| ss.iter().find(|m| m.path == r.spec.name))
+                    .map(|m| crate::stats::mean(&m.saved_percent)),
             })
             .collect(),
     }
 }
 
+/// Share of the seeds in which the paper's finding must hold for `check_field` to pass.
+pub const SEEDS_FINDING_SHARE: f64 = 0.9;
+
 /// Checks the field results against the expectation and the paper's finding: on every pair
 /// ours is longer than the shortest path and cheaper in logged energy; the saving is within
-/// [`SAVED_TOLERANCE_PP`] of the expectation and the lengths within 1 mm. Returns the failures.
-pub fn check_field(runs: &[FieldRun], expected: &FieldExpectation) -> Vec<String> {
+/// [`SAVED_TOLERANCE_PP`] of the expectation and the lengths within 1 mm. With a seed study,
+/// its mean saving is within the same tolerance and the finding holds in at least
+/// [`SEEDS_FINDING_SHARE`] of the seeds. Returns the failures.
+pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &FieldExpectation) -> Vec<String> {
     let mut failures = Vec::new();
     if runs.len() != expected.runs.len() {
         failures.push(format!("{} field runs, the expectation has {}", runs.len(), expected.runs.len()));
     }
-    let got = field_expectation(runs);
+    let got = field_expectation(runs, seeds);
+    for m in seeds.unwrap_or_default() {
+        #[allow(clippy::cast_precision_loss, reason = "seed counts are small")]
+        let share = m.finding_holds as f64 / m.saved_percent.len().max(1) as f64;
+        if share < SEEDS_FINDING_SHARE {
+            failures.push(format!(
+                "{}: ours is longer and cheaper than the shortest path in only {} of {} seeds",
+                m.path,
+                m.finding_holds,
+                m.saved_percent.len()
+            ));
+        }
+    }
     for (g, e) in got.runs.iter().zip(&expected.runs) {
+        match (g.seeds_mean_saved_percent, e.seeds_mean_saved_percent) {
+            (Some(a), Some(b)) if (a - b).abs() > SAVED_TOLERANCE_PP || a.is_nan() => failures.push(format!(
+                "{}: mean saving over the seeds {a:.2}% (expected {b:.2}% ± {SAVED_TOLERANCE_PP} pp)",
+                g.path
+            )),
+            (None, Some(_)) => failures.push(format!("{}: the expectation has a seed study, this run none", g.path)),
+            _ => {}
+        }
         if g.path != e.path {
             failures.push(format!("field run {:?} where the expectation has {:?}", g.path, e.path));
             continue;

@@ -67,8 +67,8 @@ fn field_runs_are_bit_identical_at_any_thread_count() {
 fn the_check_guards_the_papers_finding() {
     let field = Field::load(&fixture()).unwrap();
     let runs = field.run().unwrap();
-    let expected = field_expectation(&runs);
-    assert!(check_field(&runs, &expected).is_empty(), "{:?}", check_field(&runs, &expected));
+    let expected = field_expectation(&runs, None);
+    assert!(check_field(&runs, None, &expected).is_empty(), "{:?}", check_field(&runs, None, &expected));
     // Swap ours and the shortest path: longer-and-cheaper breaks both ways.
     let mut swapped = runs.clone();
     for r in &mut swapped {
@@ -80,9 +80,9 @@ fn the_check_guards_the_papers_finding() {
         r.trajectories[a] = experiments::field::FieldTrajectory { method: "ours", ..eb };
         r.trajectories[b] = experiments::field::FieldTrajectory { method: "shortest", ..ea };
     }
-    let failures = check_field(&swapped, &field_expectation(&swapped)).join("\n");
+    let failures = check_field(&swapped, None, &field_expectation(&swapped, None)).join("\n");
     assert!(failures.contains("longer path") && failures.contains("must be cheaper"), "{failures}");
-    let failures = check_field(&runs[..1], &expected).join("\n");
+    let failures = check_field(&runs[..1], None, &expected).join("\n");
     assert!(failures.contains("1 field runs, the expectation has 2"), "{failures}");
 }
 
@@ -128,4 +128,26 @@ fn the_segmentation_png_and_the_class_csv_are_the_same_map() {
     let csv = terrain::read_class_map(&dir.join("classes.csv"), None).unwrap();
     assert_eq!(png, csv);
     assert_eq!(png.shape(), (120, 80));
+}
+
+#[test]
+fn the_seed_study_is_deterministic_and_checked() {
+    let field = Field::load(&fixture()).unwrap();
+    let at = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| field.run_seeds(1..5).unwrap())
+    };
+    let seeds = at(2);
+    assert_eq!(seeds, at(1));
+    assert_eq!(seeds.len(), 2);
+    assert!(seeds.iter().all(|m| m.saved_percent.len() == 4));
+    // Seed 1 of the study is the file's own run.
+    let runs = field.run().unwrap();
+    assert_eq!(seeds[0].saved_percent[0].to_bits(), runs[0].saved_percent().to_bits(), "bit-identical");
+    let mut expected = field_expectation(&runs, Some(&seeds));
+    assert!(check_field(&runs, Some(&seeds), &expected).is_empty());
+    expected.runs[1].seeds_mean_saved_percent = expected.runs[1].seeds_mean_saved_percent.map(|v| v + 0.2);
+    let failures = check_field(&runs, Some(&seeds), &expected).join("\n");
+    assert!(failures.contains("path 2: mean saving over the seeds"), "{failures}");
+    assert!(!check_field(&runs, None, &expected).is_empty(), "an expected seed study must be run");
 }
