@@ -90,7 +90,7 @@ fn draw(path: &Path, panels: &[Panel<'_>], unit: &str) -> Result<()> {
             // The first trace is drawn last (on top) and thinnest, so overlapping paths stay visible.
             for (i, t) in p.traces.iter().enumerate().rev() {
                 let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
-                root.draw(&PathElement::new(points, t.colour.stroke_width(2 + 2 * i as u32))).map_err(|e| err(&e))?;
+                polyline(&root, &points, t.colour, 2 + 2 * i as u32).map_err(|e| err(&e))?;
             }
             for (i, t) in p.traces.iter().enumerate() {
                 let ly = y0 + ph as i32 + 12 + 16 * (i as i32 / 2);
@@ -217,6 +217,25 @@ pub fn study_plot(path: &Path, title: &str, stats: &[crate::study::MethodStats])
     save_png(path, width, height, buf)
 }
 
+/// A thick polyline with round joins: one segment per move and a disc at every vertex (a single
+/// thick path gets mitre spikes where a trajectory turns back on itself).
+fn polyline<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    points: &[(i32, i32)],
+    colour: RGBColor,
+    width: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    for w in points.windows(2) {
+        root.draw(&PathElement::new(vec![w[0], w[1]], colour.stroke_width(width)))?;
+    }
+    if width > 2 {
+        for &p in points {
+            root.draw(&Circle::new(p, width / 2, colour.filled()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Encodes an RGB buffer as PNG, written to a temporary file and renamed into place.
 fn save_png(path: &Path, width: u32, height: u32, buf: Vec<u8>) -> Result<()> {
     let image = image::RgbImage::from_raw(width, height, buf).context("figure buffer has the wrong size")?;
@@ -258,7 +277,7 @@ pub fn field_figure(
             |c: &Cell| (x0 + (c.x as u32 * SCALE + SCALE / 2) as i32, y0 + (c.y as u32 * SCALE + SCALE / 2) as i32);
         for (i, (t, _)) in traces.iter().enumerate().rev() {
             let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
-            root.draw(&PathElement::new(points, t.colour.stroke_width(2 + i as u32))).map_err(|e| err(&e))?;
+            polyline(&root, &points, t.colour, 2 + i as u32).map_err(|e| err(&e))?;
         }
         if let Some((t, _)) = traces.first()
             && let (Some(s), Some(g)) = (t.cells.first(), t.cells.last())
