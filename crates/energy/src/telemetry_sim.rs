@@ -10,7 +10,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use terrain::{Cell, TerrainMap, cell_centre_m};
+use terrain::{Cell, Grid, TerrainMap, cell_centre_m};
 
 use crate::telemetry::Sample;
 use crate::{EnergyError, RobotModel, STANDARD_GRAVITY_M_PER_S2};
@@ -38,10 +38,42 @@ pub struct TelemetrySimulator {
     pub seed: u64,
 }
 
+/// What drives the robot's flat-ground power: its model's rolling resistance per class, or a
+/// given J/m per cell.
+#[derive(Clone, Copy)]
+enum Ground<'a> {
+    Classes,
+    Costs(&'a Grid<f64>),
+}
+
 impl TelemetrySimulator {
     /// The log of driving `path` (consecutive cells) on `map`, from the first cell's centre to
     /// the last's.
     pub fn simulate(&self, map: &TerrainMap, path: &[Cell]) -> Result<Vec<Sample>, EnergyError> {
+        self.simulate_on(map, Ground::Classes, path)
+    }
+
+    /// As [`simulate`](Self::simulate), with the flat-ground cost of every cell given in J/m
+    /// (e.g. a spatially varying ground truth): power `max(0, e·v + m·g·(dh/dt)/η)` plus the
+    /// turns. `costs` must have the map's shape; cells on the path must be finite and `>= 0`.
+    pub fn simulate_with_costs(
+        &self,
+        map: &TerrainMap,
+        costs: &Grid<f64>,
+        path: &[Cell],
+    ) -> Result<Vec<Sample>, EnergyError> {
+        map.classes().check_same_shape(costs, "costs")?;
+        if let Some(&c) = path.iter().find(|&&c| !costs.get(c).is_some_and(|e| e.is_finite() && *e >= 0.0)) {
+            return Err(EnergyError::BadParameter {
+                field: "costs",
+                what: "finite and >= 0 on every cell of the path",
+                value: costs.get(c).copied().unwrap_or(f64::NAN),
+            });
+        }
+        self.simulate_on(map, Ground::Costs(costs), path)
+    }
+
+    fn simulate_on(&self, map: &TerrainMap, ground: Ground<'_>, path: &[Cell]) -> Result<Vec<Sample>, EnergyError> {
         for (field, v) in
             [("speed_m_per_s", self.speed_m_per_s), ("rate_hz", self.rate_hz), ("voltage_v", self.voltage_v)]
         {
@@ -89,15 +121,22 @@ impl TelemetrySimulator {
         let power = |t: f64| -> Result<f64, EnergyError> {
             let (x, y) = position(t);
             let cell = map.cell_containing_m(x, y).unwrap_or(path[0]);
-            let class = map.class_at(cell).unwrap_or(terrain::ClassId(0));
-            let mu = self.model.rolling_resistance(class).ok_or(EnergyError::UnknownClass(class))?;
             let dt = 1e-3;
             let (x2, y2) = position(t + dt);
             let climb = (elevation(x2, y2) - elevation(x, y)) / dt;
             let moving = if t < duration_s { v } else { 0.0 };
-            let drive = (m * STANDARD_GRAVITY_M_PER_S2 * (mu * moving + if t < duration_s { climb } else { 0.0 })
-                / eta)
-                .max(0.0);
+            let climb = if t < duration_s { climb } else { 0.0 };
+            let drive = match ground {
+                Ground::Classes => {
+                    let class = map.class_at(cell).unwrap_or(terrain::ClassId(0));
+                    let mu = self.model.rolling_resistance(class).ok_or(EnergyError::UnknownClass(class))?;
+                    (m * STANDARD_GRAVITY_M_PER_S2 * (mu * moving + climb) / eta).max(0.0)
+                }
+                Ground::Costs(costs) => {
+                    let e = costs.get(cell).copied().unwrap_or(0.0);
+                    (e * moving + m * STANDARD_GRAVITY_M_PER_S2 * climb / eta).max(0.0)
+                }
+            };
             // The turns are in time order: only those within half a turn's duration of `t` (the
             // same floating-point test on each as a scan over all of them; `t − tv` is monotone).
             let half = 0.5 * self.turn_duration_s;
@@ -255,5 +294,41 @@ mod tests {
             gravity: Some(Gravity { elevation_m: h, mass_kg: m, drivetrain_efficiency: 1.5 }),
         };
         assert!(measurements_from_telemetry(&log, &bad).is_err());
+    }
+
+    #[test]
+    fn per_cell_costs_drive_the_power() {
+        // 8 × 1 strip, one class, but a per-cell truth rising 40, 45, …, 75 J/m: recovered per
+        // cell; and the model's own per-class costs give the class simulation's measurements.
+        let classes = Grid::filled(8, 1, ClassId(1)).unwrap();
+        let map = TerrainMap::new(classes, 1.0).unwrap();
+        let path: Vec<Cell> = (0..8).map(|x| Cell::new(x, 0)).collect();
+        let opts = TelemetryOptions {
+            cell_size_m: 1.0,
+            width: 8,
+            height: 1,
+            max_gap_s: 1.0,
+            min_distance_m: 0.2,
+            gravity: None,
+        };
+        let costs = Grid::from_vec(8, 1, (0..8).map(|x| 40.0 + 5.0 * f64::from(x)).collect()).unwrap();
+        let log = sim(0.0, 0.0).simulate_with_costs(&map, &costs, &path).unwrap();
+        let got = measurements_from_telemetry(&log, &opts).unwrap().measurements;
+        for me in &got[1..7] {
+            // The trapezoid smears one sample interval (0.04 m) across each border.
+            let want = costs[me.cell];
+            assert!((me.energy_j_per_m - want).abs() < 0.05 * 5.0, "{me:?} vs {want}");
+        }
+        let flat = rover().energy_grid(&map).unwrap();
+        let a = measurements_from_telemetry(&sim(0.0, 1.0).simulate(&map, &path).unwrap(), &opts).unwrap();
+        let b =
+            measurements_from_telemetry(&sim(0.0, 1.0).simulate_with_costs(&map, flat.grid(), &path).unwrap(), &opts)
+                .unwrap();
+        for (x, y) in a.measurements.iter().zip(&b.measurements) {
+            assert!((x.energy_j_per_m - y.energy_j_per_m).abs() < 1e-9 * x.energy_j_per_m, "{x:?} vs {y:?}");
+        }
+        let bad = Grid::filled(8, 1, f64::NAN).unwrap();
+        assert!(sim(0.0, 0.0).simulate_with_costs(&map, &bad, &path).is_err());
+        assert!(sim(0.0, 0.0).simulate_with_costs(&map, &Grid::filled(3, 1, 1.0).unwrap(), &path).is_err());
     }
 }

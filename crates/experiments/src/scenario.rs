@@ -278,11 +278,11 @@ impl Scenario {
         }
     }
 
-    /// Runs one method through the online loop.
-    pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
+    /// The cost estimator of a method on this scenario (the robot's map for the GP methods).
+    fn estimator(&self, method: Method) -> Result<Box<dyn CostEstimator>> {
         // The estimators see the robot's (possibly mislabelled) map; the truth keeps the right one.
         let map = self.robot_map.as_ref().unwrap_or(&self.world.map);
-        let mut estimator: Box<dyn CostEstimator> = match method {
+        Ok(match method {
             Method::Ours => {
                 let mut e = GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
                     .with_optimism(self.file.optimism_kappa)?;
@@ -296,10 +296,28 @@ impl Scenario {
             Method::Local => Box::new(baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
             Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(map)?),
             Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),
-        };
+        })
+    }
+
+    /// Runs one method through the online loop.
+    pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
+        let mut estimator = self.estimator(method)?;
         let params = self.loop_params(record_snapshots);
         nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
             .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
+    }
+
+    /// Runs one method through the online loop with another sensor than the scenario's noisy
+    /// truth (e.g. [`nav::TelemetrySensor`]).
+    pub fn run_with_sensor(&self, method: Method, sensor: &mut dyn nav::Sensor) -> Result<Episode> {
+        let mut estimator = self.estimator(method)?;
+        let params = self.loop_params(false);
+        let mut eps =
+            nav::run_fleet_with(&self.world, &[(self.start(), self.goal())], estimator.as_mut(), sensor, &params)
+                .with_context(|| {
+                    format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name())
+                })?;
+        eps.pop().context("no episode")
     }
 }
 

@@ -33,6 +33,28 @@ pub struct Variant {
     /// Run `k` robots ([`crate::families::fleet_endpoints`]), sharing one GP (`true`) or each
     /// with its own (`false`); the row's energies are the fleet's sums.
     pub fleet: Option<(usize, bool)>,
+    /// Measure through simulated telemetry instead of truth + Gaussian noise, with this turning
+    /// energy in J/rad ([`telemetry_sensor`] gives the rest of the logger).
+    pub telemetry_turn_j_per_rad: Option<f64>,
+}
+
+/// The logger of the telemetry ablation: a 25 kg robot with η = 0.6 whose flat-ground power
+/// follows the environment's truth cell by cell, 0.5 m/s, 10 Hz, 24 V with σ_V = 0.05 V and
+/// σ_I = 0.08 A (about 0.9 J/m of noise per 1 m cell; the plain `ours` has 1 J/m), turns spread over
+/// 0.6 s; `measure` with 1 s gaps and 0.1 m minimum visits.
+pub fn telemetry_sensor(turn_j_per_rad: f64, seed: u64) -> Result<nav::TelemetrySensor> {
+    let sim = energy::telemetry_sim::TelemetrySimulator {
+        model: energy::RobotModel::new(25.0, 0.6, [])?,
+        speed_m_per_s: 0.5,
+        turn_energy_j_per_rad: turn_j_per_rad,
+        turn_duration_s: 0.6,
+        rate_hz: 10.0,
+        voltage_v: 24.0,
+        voltage_noise_std: 0.05,
+        current_noise_std: 0.08,
+        seed,
+    };
+    Ok(nav::TelemetrySensor::new(sim, 1.0, 0.1)?.with_truth_costs())
 }
 
 impl Variant {
@@ -48,6 +70,7 @@ impl Variant {
             mislabel_fraction: None,
             fit_hyperparameters: false,
             fleet: None,
+            telemetry_turn_j_per_rad: None,
         }
     }
 }
@@ -98,6 +121,14 @@ pub const ABLATION_NOISE: [Variant; 4] = [
     Variant { noise_std: Some(30.0), ..Variant::faithful("ours-noise30") },
 ];
 
+/// Ablation of the sensor: measurements from simulated telemetry (turning peaks, border
+/// smearing, sensor noise) with 0, 12 and 40 J/rad of turning energy.
+pub const ABLATION_TELEMETRY: [Variant; 3] = [
+    Variant { telemetry_turn_j_per_rad: Some(0.0), ..Variant::faithful("ours-telemetry-turn0") },
+    Variant { telemetry_turn_j_per_rad: Some(12.0), ..Variant::faithful("ours-telemetry-turn12") },
+    Variant { telemetry_turn_j_per_rad: Some(40.0), ..Variant::faithful("ours-telemetry-turn40") },
+];
+
 /// A named study configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Preset {
@@ -118,8 +149,9 @@ pub struct Preset {
 /// Every preset: `informative` and `uninformative` on the default (Voronoi) family, the same two
 /// on the farm and blob families (all with the extended-method variants), and the ablations of
 /// `m`, the initialisation, segmentation errors and the measurement noise (informative Voronoi),
-/// and `fleet` (several robots sharing one GP, uninformative Voronoi).
-pub const PRESETS: [Preset; 11] = [
+/// `fleet` (several robots sharing one GP, uninformative Voronoi) and `ablation-telemetry`
+/// (measurements from simulated telemetry, informative Voronoi).
+pub const PRESETS: [Preset; 12] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -207,6 +239,14 @@ pub const PRESETS: [Preset; 11] = [
         size: 48,
         replan_every: 10,
         variants: &ABLATION_NOISE,
+    },
+    Preset {
+        name: "ablation-telemetry",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_TELEMETRY,
     },
 ];
 
@@ -337,6 +377,11 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                         eps.iter().map(|e| e.replans).sum(),
                         eps.iter().map(|e| e.measured_cells).sum(),
                     ));
+                    continue;
+                }
+                if let Some(turn) = v.telemetry_turn_j_per_rad {
+                    let mut sensor = telemetry_sensor(turn, seed ^ 0x7E1E)?;
+                    runs.push((v.name.to_owned(), variant.run_with_sensor(Method::Ours, &mut sensor)?));
                     continue;
                 }
                 runs.push((v.name.to_owned(), variant.run(Method::Ours, false)?));

@@ -21,6 +21,7 @@ pub struct TelemetrySensor {
     sim: TelemetrySimulator,
     max_gap_s: f64,
     min_distance_m: f64,
+    truth_costs: bool,
     reported: Vec<usize>,
 }
 
@@ -34,7 +35,16 @@ impl TelemetrySensor {
         if !(min_distance_m.is_finite() && min_distance_m >= 0.0) {
             return Err(NavError::Config(format!("min_distance_m must be finite and >= 0, got {min_distance_m}")));
         }
-        Ok(Self { sim, max_gap_s, min_distance_m, reported: Vec::new() })
+        Ok(Self { sim, max_gap_s, min_distance_m, truth_costs: false, reported: Vec::new() })
+    }
+
+    /// The robot's flat-ground power follows the world's ground truth cell by cell
+    /// ([`TelemetrySimulator::simulate_with_costs`]) instead of its model's rolling resistance
+    /// per class: for worlds whose truth varies within a class.
+    #[must_use]
+    pub fn with_truth_costs(mut self) -> Self {
+        self.truth_costs = true;
+        self
     }
 
     /// The simulator.
@@ -46,7 +56,12 @@ impl TelemetrySensor {
     pub fn log(&self, world: &World, robot: usize, trajectory: &[Cell]) -> Result<Vec<Sample>, NavError> {
         let mut sim = self.sim.clone();
         sim.seed = sim.seed.wrapping_add(robot as u64);
-        sim.simulate(&world.map, trajectory).map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))
+        let log = if self.truth_costs {
+            sim.simulate_with_costs(&world.map, world.truth.grid(), trajectory)
+        } else {
+            sim.simulate(&world.map, trajectory)
+        };
+        log.map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))
     }
 
     /// The options `measure` uses on `world`'s map: with an elevation grid, the gravity term of
