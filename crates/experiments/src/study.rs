@@ -113,6 +113,29 @@ pub const FLEET: [Variant; 4] = [
     Variant { fleet: Some((6, false)), ..Variant::faithful("ours-fleet6-independent") },
 ];
 
+/// Several robots with the extended method (honest class-offset prior), sharing one GP or not.
+pub const FLEET_EXTENDED: [Variant; 5] = [
+    Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
+    Variant { honest_prior: true, fleet: Some((3, true)), ..Variant::faithful("ours-honest-fleet3-shared") },
+    Variant { honest_prior: true, fleet: Some((3, false)), ..Variant::faithful("ours-honest-fleet3-independent") },
+    Variant { honest_prior: true, fleet: Some((6, true)), ..Variant::faithful("ours-honest-fleet6-shared") },
+    Variant { honest_prior: true, fleet: Some((6, false)), ..Variant::faithful("ours-honest-fleet6-independent") },
+];
+
+/// Segmentation errors for the paper-faithful and the extended method side by side (for the
+/// uninformative prior, where only the extended method beats shortest distance).
+pub const ABLATION_SEGMENTATION_BOTH: [Variant; 9] = [
+    Variant { mislabel_fraction: Some(0.05), ..Variant::faithful("ours-seg5") },
+    Variant { mislabel_fraction: Some(0.10), ..Variant::faithful("ours-seg10") },
+    Variant { mislabel_fraction: Some(0.20), ..Variant::faithful("ours-seg20") },
+    Variant { mislabel_fraction: Some(0.30), ..Variant::faithful("ours-seg30") },
+    Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
+    Variant { honest_prior: true, mislabel_fraction: Some(0.05), ..Variant::faithful("ours-honest-seg5") },
+    Variant { honest_prior: true, mislabel_fraction: Some(0.10), ..Variant::faithful("ours-honest-seg10") },
+    Variant { honest_prior: true, mislabel_fraction: Some(0.20), ..Variant::faithful("ours-honest-seg20") },
+    Variant { honest_prior: true, mislabel_fraction: Some(0.30), ..Variant::faithful("ours-honest-seg30") },
+];
+
 /// Ablation of the measurement noise (the plain `ours` has 1 J/m).
 pub const ABLATION_NOISE: [Variant; 4] = [
     Variant { noise_std: Some(0.0), ..Variant::faithful("ours-noise0") },
@@ -149,9 +172,11 @@ pub struct Preset {
 /// Every preset: `informative` and `uninformative` on the default (Voronoi) family, the same two
 /// on the farm and blob families (all with the extended-method variants), and the ablations of
 /// `m`, the initialisation, segmentation errors and the measurement noise (informative Voronoi),
-/// `fleet` (several robots sharing one GP, uninformative Voronoi) and `ablation-telemetry`
-/// (measurements from simulated telemetry, informative Voronoi).
-pub const PRESETS: [Preset; 12] = [
+/// `fleet` (several robots sharing one GP, uninformative Voronoi), `fleet-extended` (the same
+/// with the extended method), `ablation-telemetry` (measurements from simulated telemetry,
+/// informative Voronoi), and segmentation errors on the farm and blob families and with the
+/// uninformative prior (`ablation-segmentation-farm`, `-blobs`, `-uninformative`).
+pub const PRESETS: [Preset; 16] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -239,6 +264,38 @@ pub const PRESETS: [Preset; 12] = [
         size: 48,
         replan_every: 10,
         variants: &ABLATION_NOISE,
+    },
+    Preset {
+        name: "fleet-extended",
+        family: Family::Voronoi,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+        variants: &FLEET_EXTENDED,
+    },
+    Preset {
+        name: "ablation-segmentation-farm",
+        family: Family::Farm,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_SEGMENTATION,
+    },
+    Preset {
+        name: "ablation-segmentation-blobs",
+        family: Family::Blobs,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_SEGMENTATION,
+    },
+    Preset {
+        name: "ablation-segmentation-uninformative",
+        family: Family::Voronoi,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+        variants: &ABLATION_SEGMENTATION_BOTH,
     },
     Preset {
         name: "ablation-telemetry",

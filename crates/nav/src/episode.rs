@@ -187,6 +187,44 @@ impl Sensor for NoisyTruth {
     }
 }
 
+/// The planning map corrected by what the robot found while driving (see `run_fleet_with`);
+/// returned unchanged (no copy) when nothing contradicts it.
+fn with_what_the_robot_found(
+    costs: EnergyGrid,
+    found_blocked: &[bool],
+    known_passable: &[bool],
+    last_measured: &[f64],
+) -> Result<EnergyGrid, NavError> {
+    let g = costs.as_slice();
+    let contradicted = |k: usize| (found_blocked[k] && g[k].is_finite()) || (known_passable[k] && !g[k].is_finite());
+    if !(0..g.len()).any(contradicted) {
+        return Ok(costs);
+    }
+    let dearest = g.iter().copied().filter(|v| v.is_finite()).fold(f64::NAN, f64::max);
+    let mut grid = costs.grid().clone();
+    for (k, v) in grid.as_mut_slice().iter_mut().enumerate() {
+        if found_blocked[k] {
+            *v = f64::INFINITY;
+        } else if known_passable[k] && !v.is_finite() {
+            *v = [last_measured[k], dearest, 1.0].into_iter().find(|x| x.is_finite() && *x >= 0.0).unwrap_or(1.0);
+        }
+    }
+    EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))
+}
+
+/// The planning map with every impassable cell not yet found so by the robot made passable at
+/// ten times the dearest finite cost.
+fn relax_unconfirmed(costs: &EnergyGrid, found_blocked: &[bool]) -> Result<EnergyGrid, NavError> {
+    let dearest = costs.as_slice().iter().copied().filter(|v| v.is_finite()).fold(1.0, f64::max);
+    let mut grid = costs.grid().clone();
+    for (v, &b) in grid.as_mut_slice().iter_mut().zip(found_blocked) {
+        if !v.is_finite() && !b {
+            *v = 10.0 * dearest;
+        }
+    }
+    EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))
+}
+
 /// "Ours" (and, with a distance-only config, the local planner): the GP posterior mean,
 /// clamped below at a floor, with `inf` on impassable classes.
 #[derive(Debug, Clone)]
@@ -320,6 +358,17 @@ pub fn run_fleet_with(
     let (width, height) = (world.map.width(), world.map.height());
     let max_steps = params.max_steps.unwrap_or(20 * width * height);
     let mut measured = vec![false; width * height];
+    // What driving shows when the robot's map is wrong (segmentation errors): cells found
+    // impassable on the way are never planned again; cells it stands or stood on, and the goals,
+    // are passable even where the map says otherwise (planned at their last measured cost, or
+    // the dearest finite cost of the map).
+    let mut found_blocked = vec![false; width * height];
+    let mut known_passable = vec![false; width * height];
+    let mut last_measured = vec![f64::NAN; width * height];
+    for &(s, g) in robots {
+        known_passable[s.y * width + s.x] = true;
+        known_passable[g.y * width + g.x] = true;
+    }
     let mut episodes: Vec<Episode> = robots
         .iter()
         .map(|&(s, _)| Episode {
@@ -337,14 +386,23 @@ pub fn run_fleet_with(
         if active.is_empty() {
             break;
         }
-        let costs = estimator.plan_costs()?;
+        let costs =
+            with_what_the_robot_found(estimator.plan_costs()?, &found_blocked, &known_passable, &last_measured)?;
         let graph = world.graph(&costs, estimator.plans_with_slope())?;
         let mut batch = Vec::new();
-        let mut moved = false;
+        let (mut moved, mut learned_blocked) = (false, false);
         for i in active {
             let ep = &mut episodes[i];
             let current = *ep.cells.last().unwrap_or(&robots[i].0);
-            let plan = planners::dijkstra(&graph, current, robots[i].1)?;
+            let plan = match planners::dijkstra(&graph, current, robots[i].1) {
+                // The robot's map shows no way, and maps can be wrong: try, at ten times the
+                // dearest cost, the cells it believes impassable but has not found so.
+                Err(PlanError::Unreachable { .. }) => {
+                    let relaxed = relax_unconfirmed(&costs, &found_blocked)?;
+                    planners::dijkstra(&world.graph(&relaxed, estimator.plans_with_slope())?, current, robots[i].1)?
+                }
+                other => other?,
+            };
             ep.replans += 1;
             if params.record_snapshots {
                 ep.snapshots.push(Snapshot {
@@ -356,11 +414,20 @@ pub fn run_fleet_with(
             let mut new_cells = 0usize;
             let first_new = ep.cells.len();
             for &next in &plan.cells[1..] {
-                if !truth.is_passable(next) {
-                    // The estimate thought this cell passable; the truth does not. Stop and replan.
+                let here = *ep.cells.last().unwrap_or(&current);
+                // The cells the move needs free: the next one and, for a diagonal, the two that
+                // share its corner (no corner cutting).
+                let needed = [next, Cell::new(here.x, next.y), Cell::new(next.x, here.y)];
+                if let Some(&wall) = needed.iter().find(|&&c| !truth.is_passable(c)) {
+                    // The robot's map thought it free (a segmentation error); the truth does not.
+                    // The robot stops in front of it, remembers it, and replans.
+                    let k = wall.y * width + wall.x;
+                    learned_blocked |= !found_blocked[k];
+                    found_blocked[k] = true;
                     break;
                 }
                 ep.cells.push(next);
+                known_passable[next.y * width + next.x] = true;
                 if ep.cells.len() > max_steps {
                     return Err(NavError::StepBound { steps: max_steps });
                 }
@@ -380,11 +447,16 @@ pub fn run_fleet_with(
                 batch.extend(sensor.measure(world, i, &ep.cells, first_new, finished)?);
             }
         }
-        if !moved {
+        if !moved && !learned_blocked {
             let stuck = episodes.iter().zip(robots).find(|(e, r)| e.cells.last() != Some(&r.1));
             return Err(NavError::Stuck {
                 cell: stuck.and_then(|(e, _)| e.cells.last().copied()).unwrap_or(Cell::new(0, 0)),
             });
+        }
+        for m in &batch {
+            if let Some(v) = last_measured.get_mut(m.cell.y * width + m.cell.x) {
+                *v = m.energy_j_per_m;
+            }
         }
         estimator.observe(&batch)?;
     }
