@@ -54,14 +54,25 @@ pub fn ros_map(
 /// Reads `--elevation` (CSV grid or GeoTIFF); a GeoTIFF's pixel size must equal the cell size.
 pub fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrain::Grid<f64>> {
     let e = terrain::read_elevation(path).context("reading the elevation grid (--elevation)")?;
-    if let Some((sx, sy)) = e.pixel_size_m {
-        let off = |v: f64| (v - cell_size_m).abs() > 1e-6 * cell_size_m;
-        if off(sx) || off(sy) {
-            anyhow::bail!(
-                "--elevation {}: the GeoTIFF's pixels are {sx} × {sy} m but --cell-size is {cell_size_m} m; resample the DEM to the class map's grid or pass --cell-size {sx}",
-                path.display()
-            );
-        }
+    if let Some(size) = e.pixel_size_m {
+        check_pixel_size(path, "--elevation", size, cell_size_m)?;
     }
     Ok(e.grid)
+}
+
+/// Checks that a GeoTIFF's pixel size (given with `option`) is the cell size.
+pub fn check_pixel_size(
+    path: &std::path::Path,
+    option: &str,
+    (sx, sy): (f64, f64),
+    cell_size_m: f64,
+) -> anyhow::Result<()> {
+    let off = |v: f64| (v - cell_size_m).abs() > 1e-6 * cell_size_m;
+    if off(sx) || off(sy) {
+        anyhow::bail!(
+            "{option} {}: the GeoTIFF's pixels are {sx} × {sy} m but --cell-size is {cell_size_m} m; resample the DEM to the class map's grid or pass --cell-size {sx}",
+            path.display()
+        );
+    }
+    Ok(())
 }

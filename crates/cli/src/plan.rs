@@ -34,8 +34,13 @@ pub struct PlanArgs {
     geojson: Option<PathBuf>,
     /// Write the GeoJSON in the world frame of this ROS map (its origin and yaw; the map must
     /// have the energy grid's shape and --cell-size as resolution).
-    #[arg(long, value_name = "MAP.yaml", requires = "geojson")]
+    #[arg(long, value_name = "MAP.yaml", requires = "geojson", conflicts_with = "geo_frame")]
     ros_frame: Option<PathBuf>,
+    /// Write the GeoJSON in the coordinate reference system of this georeferenced GeoTIFF
+    /// (e.g. the DEM: its tiepoint and pixel scale; it must have the energy grid's shape and
+    /// --cell-size as pixel size); the EPSG code, if the file has one, goes into `crs`.
+    #[arg(long, value_name = "DEM.tif", requires = "geojson")]
+    geo_frame: Option<PathBuf>,
     /// Elevation grid (CSV grid or GeoTIFF, metres) for the gravity term; moves become directed.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
@@ -89,6 +94,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         .as_deref()
         .map(|p| crate::inputs::ros_map(p, "--ros-frame", args.cell_size, Some(energy.grid().shape())))
         .transpose()?;
+    let geo = args.geo_frame.as_deref().map(|p| geo_frame(p, args.cell_size, energy.grid().shape())).transpose()?;
     let path = match args.algorithm {
         Algorithm::Dijkstra => planners::dijkstra(&graph, args.from, args.to),
         Algorithm::Astar => planners::astar(&graph, args.from, args.to),
@@ -109,21 +115,22 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             .iter()
             .map(|&c| {
                 let (x, y) = terrain::cell_centre_m(c, args.cell_size);
-                match &ros {
-                    Some(r) => {
-                        let (wx, wy) = r.map_to_world_m(x, y);
-                        [wx, wy]
-                    }
-                    None => [x, y],
-                }
+                let (wx, wy) = match (&ros, &geo) {
+                    (Some(r), _) => r.map_to_world_m(x, y),
+                    (_, Some(g)) => g.map_to_crs(x, y, args.cell_size),
+                    _ => (x, y),
+                };
+                [wx, wy]
             })
             .collect();
         let frame = if ros.is_some() {
-            "ROS world frame of --ros-frame (map_server origin and yaw), metres"
+            "ROS world frame of --ros-frame (map_server origin and yaw), metres".to_owned()
+        } else if let Some(g) = &geo {
+            g.epsg.map_or_else(|| "the CRS of --geo-frame".to_owned(), |c| format!("EPSG:{c} (--geo-frame)"))
         } else {
-            "map: origin at the top-left corner of cell (0, 0), x along columns, y along rows, metres"
+            "map: origin at the top-left corner of cell (0, 0), x along columns, y along rows, metres".to_owned()
         };
-        let feature = serde_json::json!({
+        let mut feature = serde_json::json!({
             "type": "FeatureCollection",
             "features": [{
                 "type": "Feature",
@@ -135,12 +142,39 @@ pub fn run(args: &PlanArgs) -> Result<()> {
                 },
             }],
         });
+        if let Some(code) = geo.and_then(|g| g.epsg) {
+            // The GeoJSON 2008 `crs` member (RFC 7946 dropped it, GIS tools still read it).
+            feature["crs"] = serde_json::json!({ "type": "name", "properties": { "name": format!("urn:ogc:def:crs:EPSG::{code}") } });
+        }
         output::write_atomically(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))
             .with_context(|| format!("writing the path (--geojson {})", out.display()))?;
     }
     let json = PlanJson { cost_j: path.cost_j, length_m: path.length_m, cells: path.cells };
     println!("{}", serde_json::to_string(&json)?);
     Ok(())
+}
+
+/// Reads `--geo-frame`: a GeoTIFF with a georeference, its pixel size the cell size and its
+/// shape the energy grid's.
+fn geo_frame(path: &std::path::Path, cell_size_m: f64, shape: (usize, usize)) -> Result<terrain::GeoReference> {
+    let e = terrain::read_elevation_geotiff(path).context("reading --geo-frame")?;
+    let Some(g) = e.georef else {
+        anyhow::bail!(
+            "--geo-frame {}: the GeoTIFF has no georeference (ModelTiepointTag and ModelPixelScaleTag)",
+            path.display()
+        );
+    };
+    crate::inputs::check_pixel_size(path, "--geo-frame", g.pixel_size, cell_size_m)?;
+    if e.grid.shape() != shape {
+        let (w, h) = e.grid.shape();
+        anyhow::bail!(
+            "--geo-frame {}: the GeoTIFF is {w}×{h} pixels but the energy grid is {}×{} cells",
+            path.display(),
+            shape.0,
+            shape.1
+        );
+    }
+    Ok(g)
 }
 
 #[cfg(test)]

@@ -321,3 +321,60 @@ fn elevation_from_a_geotiff_with_its_pixel_size() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("pixels are 4 × 4 m but --cell-size is 1 m"));
 }
+
+#[test]
+fn geojson_in_the_crs_of_a_georeferenced_geotiff() {
+    use tiff::encoder::{TiffEncoder, colortype};
+    use tiff::tags::Tag;
+    let dir = tempfile::tempdir().unwrap();
+    let e = write(dir.path(), "e.csv", "10,10,10\n10,10,10\n");
+    let dem = dir.path().join("dem.tif");
+    {
+        let mut enc = TiffEncoder::new(std::fs::File::create(&dem).unwrap()).unwrap();
+        let mut img = enc.new_image::<colortype::Gray32Float>(3, 2).unwrap();
+        img.encoder().write_tag(Tag::ModelPixelScaleTag, &[2.0f64, 2.0, 0.0][..]).unwrap();
+        // The top-left corner of the image at UTM 15N (480 000, 4 980 000).
+        img.encoder().write_tag(Tag::ModelTiepointTag, &[0.0f64, 0.0, 0.0, 480_000.0, 4_980_000.0, 0.0][..]).unwrap();
+        img.encoder().write_tag(Tag::GeoKeyDirectoryTag, &[1u16, 1, 0, 1, 3072, 0, 1, 32615][..]).unwrap();
+        img.write_data(&[0.0f32; 6]).unwrap();
+    }
+    let gj = dir.path().join("p.geojson");
+    let run = |cell: &str, dem: &Path| {
+        terrawatt(&[
+            "plan",
+            "--energy",
+            &e,
+            "--from",
+            "0,0",
+            "--to",
+            "2,1",
+            "--cell-size",
+            cell,
+            "--geojson",
+            gj.to_str().unwrap(),
+            "--geo-frame",
+            dem.to_str().unwrap(),
+        ])
+    };
+    let out = run("2", &dem);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&gj).unwrap()).unwrap();
+    let coords = &v["features"][0]["geometry"]["coordinates"];
+    // Cell (0, 0)'s centre is 1 m east and 1 m south of the corner; the goal (2, 1) 5 m and 3 m.
+    assert_eq!(coords[0], serde_json::json!([480_001.0, 4_979_999.0]));
+    let last = coords.as_array().unwrap().last().unwrap().clone();
+    assert_eq!(last, serde_json::json!([480_005.0, 4_979_997.0]));
+    assert_eq!(v["crs"]["properties"]["name"], "urn:ogc:def:crs:EPSG::32615");
+    // The pixel size must be the cell size, and a plain TIFF has no georeference.
+    let bad = run("1", &dem);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("pixels are 2 × 2 m"));
+    let plain = dir.path().join("plain.tif");
+    {
+        let mut enc = TiffEncoder::new(std::fs::File::create(&plain).unwrap()).unwrap();
+        enc.write_image::<colortype::Gray32Float>(3, 2, &[0.0f32; 6]).unwrap();
+    }
+    std::fs::remove_file(&gj).unwrap();
+    let bad = run("2", &plain);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("no georeference"));
+    assert!(!gj.exists(), "no output on error");
+}

@@ -25,7 +25,7 @@ pub use csv_grid::{
     parse_class, parse_finite, parse_number, read_class_csv, read_csv_grid, read_csv_grid_from, read_elevation_csv,
 };
 pub use error::{TerrainError, ValueProblem};
-pub use geotiff::{Elevation, read_elevation, read_elevation_geotiff};
+pub use geotiff::{Elevation, GeoReference, read_elevation, read_elevation_geotiff};
 pub use grid::{Cell, Grid};
 pub use map::{ClassId, TerrainMap, cell_centre_m};
 pub use png::{Palette, PaletteEntry, decode_class_png, read_class_map, read_class_png};
