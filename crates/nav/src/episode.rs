@@ -334,6 +334,13 @@ pub fn run_fleet(
 /// [`run_fleet`] with any [`Sensor`]: after each leg a robot drives, the sensor turns the leg
 /// into measurements (`params.measurement_noise_std` and `params.seed` are the default sensor's
 /// and unused here). The replanning rule still counts entered never-measured cells.
+///
+/// When the estimator's map is wrong about passability (a segmentation error), the plan is
+/// corrected with what driving shows: a cell the truth blocks (the next cell, or a corner a
+/// diagonal would cut) stops the robot in front of it and is never planned again; cells a robot
+/// stands or stood on, and the goals, are passable whatever the map says; and if the map then
+/// shows no way, the cells it calls impassable that no robot has found so are tried at ten times
+/// the dearest finite cost. On a correct map none of this changes anything.
 pub fn run_fleet_with(
     world: &World,
     robots: &[(Cell, Cell)],
