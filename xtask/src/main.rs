@@ -368,8 +368,8 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
     let flat = scenarios.iter().map(experiments::Scenario::run_flat_optimum).collect::<Result<Vec<_>>>()?;
     let table = experiments::Table::from_episodes(&scenarios, &episodes);
     let mut text = String::from(
-        "Slope (fixtures/slope/): energy with the gravity term of method.md §2; the line below it drives the \
-         optimum of the flat-ground truth (a planner that ignores the DEM) on the slope.\n\n",
+        "Slope (fixtures/slope/): energies with the gravity term of method.md §2; under the table, what \
+         the optimum of the flat-ground truth (a planner that ignores the DEM) costs on the slope.\n\n",
     );
     text.push_str(&table.markdown());
     text.push('\n');
