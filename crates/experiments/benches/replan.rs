@@ -1,0 +1,47 @@
+//! One replan of the online loop on a million-cell map (docs/benchmarks.md has the numbers and
+//! the command): the planning map (the GP posterior mean over every cell, `plan_costs`) and the
+//! Dijkstra search on it, after the robot has measured a realistic number of cells.
+//!
+//! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
+//! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
+//! (every cell of it, truth + N(0, 1), about 1200 measurements in 4–5 classes).
+
+#![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use energy::Measurement;
+use experiments::families::{EnvironmentSpec, Family, Prior, generate};
+use nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, GpCostEstimator};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+fn replan(c: &mut Criterion) {
+    let spec =
+        EnvironmentSpec { family: Family::Voronoi, prior: Prior::Informative, size: 1000, seed: 0, replan_every: 10 };
+    let s = generate(&spec).expect("valid environment");
+    let graph = s.world.truth_graph().expect("valid graph");
+    let path = planners::dijkstra(&graph, s.start(), s.goal()).expect("reachable");
+    let noise = Normal::new(0.0, 1.0).expect("valid");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let batch: Vec<Measurement> = path
+        .cells
+        .iter()
+        .map(|&cell| Measurement { cell, energy_j_per_m: s.world.truth.grid()[cell] + noise.sample(&mut rng) })
+        .collect();
+    let mut est = GpCostEstimator::new(&s.world.map, &s.ours_config(), DEFAULT_COST_FLOOR_J_PER_M).expect("valid");
+    est.observe(&batch).expect("valid measurements");
+    eprintln!("{} measurements on {} cells", batch.len(), s.world.map.classes().len());
+    let mut group = c.benchmark_group("replan_1000x1000");
+    group.sample_size(10);
+    group.bench_function("plan_costs", |b| b.iter(|| black_box(est.plan_costs().expect("valid"))));
+    let costs = est.plan_costs().expect("valid");
+    let g = s.world.graph(&costs, true).expect("valid graph");
+    group.bench_function("dijkstra", |b| {
+        b.iter(|| black_box(planners::dijkstra(&g, s.start(), s.goal()).expect("reachable")))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, replan);
+criterion_main!(benches);
