@@ -48,7 +48,7 @@ pub fn run(args: &FieldArgs) -> Result<()> {
         for run in runs {
             for t in &run.trajectories {
                 let log = sensor.log(&field.world, 0, &t.episode.cells)?;
-                let path = dir.join(format!("{}-{}.csv", run.spec.name.replace(' ', "-"), t.method));
+                let path = dir.join(format!("{}-{}.csv", run.spec.name.replace(' ', "-"), t.method.name()));
                 output::write_atomically(&path, |w| Ok(energy::telemetry::write_telemetry_csv(w, &log)?))
                     .with_context(|| format!("writing {}", path.display()))?;
             }

@@ -48,7 +48,8 @@ enum Ground<'a> {
 
 impl TelemetrySimulator {
     /// The log of driving `path` (consecutive cells) on `map`, from the first cell's centre to
-    /// the last's.
+    /// the last's; empty for a path of fewer than two cells. Fails on settings that
+    /// [`validate`](Self::validate) rejects.
     pub fn simulate(&self, map: &TerrainMap, path: &[Cell]) -> Result<Vec<Sample>, EnergyError> {
         self.simulate_on(map, Ground::Classes, path)
     }
@@ -73,13 +74,36 @@ impl TelemetrySimulator {
         self.simulate_on(map, Ground::Costs(costs), path)
     }
 
-    fn simulate_on(&self, map: &TerrainMap, ground: Ground<'_>, path: &[Cell]) -> Result<Vec<Sample>, EnergyError> {
-        for (field, v) in
-            [("speed_m_per_s", self.speed_m_per_s), ("rate_hz", self.rate_hz), ("voltage_v", self.voltage_v)]
-        {
+    /// Checks the settings: speed, sampling rate, voltage and turn duration positive and finite,
+    /// turning energy and the two noise stds finite and `>= 0`.
+    pub fn validate(&self) -> Result<(), EnergyError> {
+        for (field, v) in [
+            ("speed_m_per_s", self.speed_m_per_s),
+            ("rate_hz", self.rate_hz),
+            ("voltage_v", self.voltage_v),
+            ("turn_duration_s", self.turn_duration_s),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(EnergyError::BadParameter { field, what: "positive and finite", value: v });
             }
+        }
+        for (field, v) in [
+            ("turn_energy_j_per_rad", self.turn_energy_j_per_rad),
+            ("voltage_noise_std", self.voltage_noise_std),
+            ("current_noise_std", self.current_noise_std),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(EnergyError::BadParameter { field, what: "finite and >= 0", value: v });
+            }
+        }
+        Ok(())
+    }
+
+    fn simulate_on(&self, map: &TerrainMap, ground: Ground<'_>, path: &[Cell]) -> Result<Vec<Sample>, EnergyError> {
+        self.validate()?;
+        if path.len() < 2 {
+            // Nothing driven, nothing logged.
+            return Ok(Vec::new());
         }
         let s = map.cell_size_m();
         let points: Vec<(f64, f64)> = path.iter().map(|&c| cell_centre_m(c, s)).collect();
@@ -144,20 +168,19 @@ impl TelemetrySimulator {
             let turn: f64 = turns[first..]
                 .iter()
                 .take_while(|(tv, _)| (t - tv).abs() <= half)
-                .map(|(_, e)| e / self.turn_duration_s.max(1e-9))
+                .map(|(_, e)| e / self.turn_duration_s)
                 .sum();
             Ok(drive + turn)
         };
-        let noise_v = Normal::new(0.0, self.voltage_noise_std).map_err(|_| EnergyError::BadParameter {
-            field: "voltage_noise_std",
-            what: "finite and >= 0",
-            value: self.voltage_noise_std,
-        })?;
-        let noise_i = Normal::new(0.0, self.current_noise_std).map_err(|_| EnergyError::BadParameter {
-            field: "current_noise_std",
-            what: "finite and >= 0",
-            value: self.current_noise_std,
-        })?;
+        // Both stds were checked by `validate`.
+        let normal = |std: f64| {
+            Normal::new(0.0, std).map_err(|_| EnergyError::BadParameter {
+                field: "noise std",
+                what: "finite and >= 0",
+                value: std,
+            })
+        };
+        let (noise_v, noise_i) = (normal(self.voltage_noise_std)?, normal(self.current_noise_std)?);
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a sample count")]
         let n = (duration_s * self.rate_hz).ceil() as usize + 1;
@@ -330,5 +353,26 @@ mod tests {
         let bad = Grid::filled(8, 1, f64::NAN).unwrap();
         assert!(sim(0.0, 0.0).simulate_with_costs(&map, &bad, &path).is_err());
         assert!(sim(0.0, 0.0).simulate_with_costs(&map, &Grid::filled(3, 1, 1.0).unwrap(), &path).is_err());
+    }
+
+    #[test]
+    fn bad_settings_and_short_paths() {
+        let map = TerrainMap::new(Grid::filled(3, 1, ClassId(1)).unwrap(), 1.0).unwrap();
+        let path = [Cell::new(0, 0), Cell::new(1, 0)];
+        for (field, edit) in [
+            ("speed_m_per_s", (|s: &mut TelemetrySimulator| s.speed_m_per_s = 0.0) as fn(&mut TelemetrySimulator)),
+            ("rate_hz", |s| s.rate_hz = f64::NAN),
+            ("turn_duration_s", |s| s.turn_duration_s = 0.0),
+            ("turn_energy_j_per_rad", |s| s.turn_energy_j_per_rad = -1.0),
+            ("current_noise_std", |s| s.current_noise_std = f64::INFINITY),
+        ] {
+            let mut s = sim(1.0, 1.0);
+            edit(&mut s);
+            let err = s.simulate(&map, &path).unwrap_err().to_string();
+            assert!(err.contains(field), "{field}: {err}");
+        }
+        // Fewer than two cells: nothing driven, nothing logged (a start equal to the goal).
+        assert!(sim(1.0, 1.0).simulate(&map, &[Cell::new(1, 0)]).unwrap().is_empty());
+        assert!(sim(1.0, 1.0).simulate(&map, &[]).unwrap().is_empty());
     }
 }

@@ -11,9 +11,13 @@ use anyhow::{Context, Result, bail};
 use energy::RobotModel;
 use energy::telemetry::{log_energy_j, measurements_from_telemetry};
 use energy::telemetry_sim::TelemetrySimulator;
-use nav::{DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, TelemetrySensor, World};
+use nav::{
+    CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, TelemetrySensor, World,
+};
 use serde::{Deserialize, Serialize};
 use terrain::{Cell, ClassId, Palette, TerrainMap};
+
+use crate::Method;
 
 /// The robot's physics in a field file.
 #[derive(Debug, Clone, Deserialize)]
@@ -134,13 +138,13 @@ pub struct Field {
 }
 
 /// The methods of the field table.
-pub const FIELD_METHODS: [&str; 3] = ["shortest", "ours", "optimal"];
+pub const FIELD_METHODS: [Method; 3] = [Method::Shortest, Method::Ours, Method::Optimal];
 
 /// One trajectory of the field test.
 #[derive(Debug, Clone)]
 pub struct FieldTrajectory {
-    /// `shortest`, `ours` or `optimal`.
-    pub method: &'static str,
+    /// Shortest, ours or optimal.
+    pub method: Method,
     /// The loop's episode (cells, model energy on the truth, length, replans).
     pub episode: Episode,
     /// The energy the simulated log of the whole drive records, `∫ V·I dt`, J.
@@ -160,15 +164,23 @@ pub struct FieldRun {
 
 impl FieldRun {
     /// The trajectory of a method.
-    pub fn get(&self, method: &str) -> Option<&FieldTrajectory> {
+    pub fn get(&self, method: Method) -> Option<&FieldTrajectory> {
         self.trajectories.iter().find(|t| t.method == method)
     }
 
     /// Energy saved by ours against the shortest path, in the logged energy, percent.
     pub fn saved_percent(&self) -> f64 {
-        match (self.get("ours"), self.get("shortest")) {
+        match (self.get(Method::Ours), self.get(Method::Shortest)) {
             (Some(o), Some(s)) => 100.0 * (1.0 - o.logged_energy_j / s.logged_energy_j),
             _ => f64::NAN,
+        }
+    }
+
+    /// The paper's finding: ours is longer than the shortest path and cheaper in logged energy.
+    pub fn finding_holds(&self) -> bool {
+        match (self.get(Method::Ours), self.get(Method::Shortest)) {
+            (Some(o), Some(s)) => o.episode.length_m > s.episode.length_m && o.logged_energy_j < s.logged_energy_j,
+            _ => false,
         }
     }
 }
@@ -251,12 +263,6 @@ impl Field {
             current_noise_std: t.current_noise_std,
             seed: self.file.seed,
         };
-        if !(t.turn_energy_j_per_rad.is_finite() && t.turn_energy_j_per_rad >= 0.0) {
-            bail!("turn_energy_j_per_rad must be finite and >= 0, got {}", t.turn_energy_j_per_rad);
-        }
-        if !(t.turn_duration_s.is_finite() && t.turn_duration_s > 0.0) {
-            bail!("turn_duration_s must be positive and finite, got {}", t.turn_duration_s);
-        }
         Ok(TelemetrySensor::new(sim, t.max_gap_s, t.min_distance_m)?)
     }
 
@@ -276,23 +282,18 @@ impl Field {
             let mut trajectories = Vec::new();
             for method in FIELD_METHODS {
                 let mut sensor = self.sensor()?;
-                let ctx = || format!("field {}, run {:?}, method {method}", self.file.name, spec.name);
-                let episode = match method {
-                    "ours" => {
-                        let mut est = GpCostEstimator::new(&self.world.map, &self.file.gp, DEFAULT_COST_FLOOR_J_PER_M)?;
-                        nav::run_fleet_with(&self.world, &robots, &mut est, &mut sensor, &params)
+                let ctx = || format!("field {}, run {:?}, method {}", self.file.name, spec.name, method.name());
+                let mut estimator: Box<dyn CostEstimator> = match method {
+                    Method::Ours => {
+                        Box::new(GpCostEstimator::new(&self.world.map, &self.file.gp, DEFAULT_COST_FLOOR_J_PER_M)?)
                     }
-                    "shortest" => {
-                        let mut est = baselines::StaticCosts::shortest_distance(&self.world.map)?;
-                        nav::run_fleet_with(&self.world, &robots, &mut est, &mut sensor, &params)
-                    }
-                    _ => {
-                        let mut est = baselines::StaticCosts::optimal(&self.world.truth);
-                        nav::run_fleet_with(&self.world, &robots, &mut est, &mut sensor, &params)
-                    }
-                }
-                .with_context(ctx)?
-                .remove(0);
+                    Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(&self.world.map)?),
+                    Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),
+                    Method::Local => bail!("the field test has no local planner (the paper's had none)"),
+                };
+                let episode = nav::run_fleet_with(&self.world, &robots, estimator.as_mut(), &mut sensor, &params)
+                    .with_context(ctx)?
+                    .remove(0);
                 let log = sensor.log(&self.world, 0, &episode.cells).with_context(ctx)?;
                 let visits = measurements_from_telemetry(&log, &sensor.options(&self.world)).with_context(ctx)?;
                 let mut along = 0.0;
@@ -353,16 +354,10 @@ impl Field {
             .enumerate()
             .map(|(k, spec)| {
                 let runs: Vec<&FieldRun> = per_seed.iter().map(|r| &r[k]).collect();
-                let holds = |r: &&&FieldRun| match (r.get("ours"), r.get("shortest")) {
-                    (Some(o), Some(s)) => {
-                        o.episode.length_m > s.episode.length_m && o.logged_energy_j < s.logged_energy_j
-                    }
-                    _ => false,
-                };
                 SeedSummary {
                     path: spec.name.clone(),
                     saved_percent: runs.iter().map(|r| r.saved_percent()).collect(),
-                    finding_holds: runs.iter().filter(holds).count(),
+                    finding_holds: runs.iter().filter(|r| r.finding_holds()).count(),
                 }
             })
             .collect())
@@ -454,19 +449,23 @@ pub fn field_markdown(name: &str, runs: &[FieldRun]) -> String {
         let saved = run.saved_percent();
         for t in &run.trajectories {
             let (saved_here, paper) = match (t.method, run.spec.paper) {
-                ("shortest", Some(p)) => {
+                (Method::Shortest, Some(p)) => {
                     (String::new(), format!("{:.1} | {:.1} |", p.shortest_length_m, p.shortest_energy_j))
                 }
-                ("ours", Some(p)) => (
+                (Method::Ours, Some(p)) => (
                     format!("{saved:.1}%"),
                     format!("{:.1} | {:.1} | {:.1}%", p.ours_length_m, p.ours_energy_j, p.saved_percent),
                 ),
-                ("ours", None) => (format!("{saved:.1}%"), " | |".to_owned()),
+                (Method::Ours, None) => (format!("{saved:.1}%"), " | |".to_owned()),
                 _ => (String::new(), " | |".to_owned()),
             };
             s.push_str(&format!(
                 "| {} | {} | {:.1} | {:.1} | {:.1} | {saved_here} | {paper} |\n",
-                run.spec.name, t.method, t.episode.length_m, t.logged_energy_j, t.episode.energy_j
+                run.spec.name,
+                t.method.name(),
+                t.episode.length_m,
+                t.logged_energy_j,
+                t.episode.energy_j
             ));
         }
     }
@@ -481,7 +480,7 @@ pub fn field_csv(runs: &[FieldRun]) -> String {
             s.push_str(&format!(
                 "{},{},{},{},{},{},{}\n",
                 run.spec.name,
-                t.method,
+                t.method.name(),
                 t.episode.length_m,
                 t.logged_energy_j,
                 t.episode.energy_j,
@@ -503,7 +502,7 @@ pub fn field_json(runs: &[FieldRun]) -> serde_json::Value {
                     .iter()
                     .map(|t| {
                         (
-                            t.method.to_owned(),
+                            t.method.name().to_owned(),
                             serde_json::json!({
                                 "length_m": t.episode.length_m,
                                 "energy_j": t.logged_energy_j,
@@ -559,16 +558,16 @@ pub const SAVED_TOLERANCE_PP: f64 = 0.1;
 /// The expectation of these results (what `--bless` writes), with the seed study's means if one
 /// was run.
 pub fn field_expectation(runs: &[FieldRun], seeds: Option<&[SeedSummary]>) -> FieldExpectation {
-    let num = |run: &FieldRun, m: &str, f: fn(&FieldTrajectory) -> f64| run.get(m).map_or(f64::NAN, f);
+    let num = |run: &FieldRun, m: Method, f: fn(&FieldTrajectory) -> f64| run.get(m).map_or(f64::NAN, f);
     FieldExpectation {
         runs: runs
             .iter()
             .map(|r| FieldExpected {
                 path: r.spec.name.clone(),
-                shortest_length_m: num(r, "shortest", |t| t.episode.length_m),
-                shortest_energy_j: num(r, "shortest", |t| t.logged_energy_j),
-                ours_length_m: num(r, "ours", |t| t.episode.length_m),
-                ours_energy_j: num(r, "ours", |t| t.logged_energy_j),
+                shortest_length_m: num(r, Method::Shortest, |t| t.episode.length_m),
+                shortest_energy_j: num(r, Method::Shortest, |t| t.logged_energy_j),
+                ours_length_m: num(r, Method::Ours, |t| t.episode.length_m),
+                ours_energy_j: num(r, Method::Ours, |t| t.logged_energy_j),
                 saved_percent: r.saved_percent(),
                 seeds_mean_saved_percent: seeds
                     .and_then(|ss| ss.iter().find(|m| m.path == r.spec.name))
@@ -605,6 +604,10 @@ pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &
         }
     }
     for (g, e) in got.runs.iter().zip(&expected.runs) {
+        if g.path != e.path {
+            failures.push(format!("field run {:?} where the expectation has {:?}", g.path, e.path));
+            continue;
+        }
         match (g.seeds_mean_saved_percent, e.seeds_mean_saved_percent) {
             (Some(a), Some(b)) if (a - b).abs() > SAVED_TOLERANCE_PP || a.is_nan() => failures.push(format!(
                 "{}: mean saving over the seeds {a:.2}% (expected {b:.2}% ± {SAVED_TOLERANCE_PP} pp)",
@@ -612,10 +615,6 @@ pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &
             )),
             (None, Some(_)) => failures.push(format!("{}: the expectation has a seed study, this run none", g.path)),
             _ => {}
-        }
-        if g.path != e.path {
-            failures.push(format!("field run {:?} where the expectation has {:?}", g.path, e.path));
-            continue;
         }
         if (g.saved_percent - e.saved_percent).abs() > SAVED_TOLERANCE_PP || g.saved_percent.is_nan() {
             failures.push(format!(
@@ -660,9 +659,9 @@ pub fn field_figures(field: &Field, runs: &[FieldRun], dir: &Path) -> Result<Vec
             .and_then(|p| p.entries().iter().find(|e| e.class == c))
             .map_or(RGBColor(128, 128, 128), |e| RGBColor(e.r, e.g, e.b))
     };
-    let colours = |m: &str| match m {
-        "ours" => RGBColor(220, 20, 20),
-        "shortest" => RGBColor(20, 200, 20),
+    let colours = |m: Method| match m {
+        Method::Ours => RGBColor(220, 20, 20),
+        Method::Shortest => RGBColor(20, 200, 20),
         _ => RGBColor(0, 200, 255),
     };
     let mut written = Vec::new();
@@ -670,11 +669,11 @@ pub fn field_figures(field: &Field, runs: &[FieldRun], dir: &Path) -> Result<Vec
         let labels: Vec<String> = run
             .trajectories
             .iter()
-            .map(|t| format!("{}: {:.1} m, {:.0} J", t.method, t.episode.length_m, t.logged_energy_j))
+            .map(|t| format!("{}: {:.1} m, {:.0} J", t.method.name(), t.episode.length_m, t.logged_energy_j))
             .collect();
         // Ours on top.
         let mut order: Vec<usize> = (0..run.trajectories.len()).collect();
-        order.sort_by_key(|&i| run.trajectories[i].method != "ours");
+        order.sort_by_key(|&i| run.trajectories[i].method != Method::Ours);
         let traces: Vec<(crate::figures::Trace<'_>, &[(f64, f64)])> = order
             .iter()
             .map(|&i| {

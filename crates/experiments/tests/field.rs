@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use experiments::Method;
 use experiments::field::{Field, check_field, field_expectation, field_json};
 
 fn fixture() -> PathBuf {
@@ -17,7 +18,7 @@ fn measurements_recover_the_physics_and_show_the_turns() {
     for run in &runs {
         for t in &run.trajectories {
             let cells = &t.episode.cells;
-            assert_eq!(t.profile.len(), cells.len(), "{} {}: one measurement per cell", run.spec.name, t.method);
+            assert_eq!(t.profile.len(), cells.len(), "{} {}: one measurement per cell", run.spec.name, t.method.name());
             let mut peak: f64 = 0.0;
             for (k, &(_, e)) in t.profile.iter().enumerate() {
                 let class = field.world.map.class_at(cells[k]).unwrap();
@@ -33,20 +34,30 @@ fn measurements_recover_the_physics_and_show_the_turns() {
                     };
                 if straight {
                     // Sensor noise only: σ_I = 0.08 A at 24 V over ~10 samples per cell.
-                    assert!((e - flat).abs() < 0.08 * flat, "{} {} cell {k}: {e} vs {flat}", run.spec.name, t.method);
+                    assert!(
+                        (e - flat).abs() < 0.08 * flat,
+                        "{} {} cell {k}: {e} vs {flat}",
+                        run.spec.name,
+                        t.method.name()
+                    );
                 }
                 peak = peak.max(e - flat);
             }
             // Every 8-connected path with a bend turns at least 45°: 12 J/rad · π/4 = 9.4 J in a
             // cell of 0.5 m or 0.71 m: at least +13 J/m.
-            assert!(peak > 13.0, "{} {}: the turns must show (largest excess {peak:.1} J/m)", run.spec.name, t.method);
+            assert!(
+                peak > 13.0,
+                "{} {}: the turns must show (largest excess {peak:.1} J/m)",
+                run.spec.name,
+                t.method.name()
+            );
         }
     }
     // The energy the log records is the model's plus the turns, never less.
     for run in &runs {
         for t in &run.trajectories {
-            assert!(t.logged_energy_j > t.episode.energy_j, "{} {}", run.spec.name, t.method);
-            assert!(t.logged_energy_j < 1.1 * t.episode.energy_j, "{} {}", run.spec.name, t.method);
+            assert!(t.logged_energy_j > t.episode.energy_j, "{} {}", run.spec.name, t.method.name());
+            assert!(t.logged_energy_j < 1.1 * t.episode.energy_j, "{} {}", run.spec.name, t.method.name());
         }
     }
 }
@@ -73,12 +84,12 @@ fn the_check_guards_the_papers_finding() {
     let mut swapped = runs.clone();
     for r in &mut swapped {
         let (a, b) = (
-            r.trajectories.iter().position(|t| t.method == "ours").unwrap(),
-            r.trajectories.iter().position(|t| t.method == "shortest").unwrap(),
+            r.trajectories.iter().position(|t| t.method == Method::Ours).unwrap(),
+            r.trajectories.iter().position(|t| t.method == Method::Shortest).unwrap(),
         );
         let (ea, eb) = (r.trajectories[a].clone(), r.trajectories[b].clone());
-        r.trajectories[a] = experiments::field::FieldTrajectory { method: "ours", ..eb };
-        r.trajectories[b] = experiments::field::FieldTrajectory { method: "shortest", ..ea };
+        r.trajectories[a] = experiments::field::FieldTrajectory { method: Method::Ours, ..eb };
+        r.trajectories[b] = experiments::field::FieldTrajectory { method: Method::Shortest, ..ea };
     }
     let failures = check_field(&swapped, None, &field_expectation(&swapped, None)).join("\n");
     assert!(failures.contains("longer path") && failures.contains("must be cheaper"), "{failures}");

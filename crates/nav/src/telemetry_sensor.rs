@@ -26,9 +26,11 @@ pub struct TelemetrySensor {
 }
 
 impl TelemetrySensor {
-    /// A sensor from a simulator; `measure` rules: visits shorter than `min_distance_m` give no
-    /// measurement, sample gaps longer than `max_gap_s` are skipped (see [`energy::telemetry`]).
+    /// A sensor from a simulator (its settings validated); `measure` rules: visits shorter than
+    /// `min_distance_m` give no measurement, sample gaps longer than `max_gap_s` are skipped
+    /// (see [`energy::telemetry`]).
     pub fn new(sim: TelemetrySimulator, max_gap_s: f64, min_distance_m: f64) -> Result<Self, NavError> {
+        sim.validate().map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))?;
         if !(max_gap_s.is_finite() && max_gap_s > 0.0) {
             return Err(NavError::Config(format!("max_gap_s must be positive and finite, got {max_gap_s}")));
         }
