@@ -251,10 +251,8 @@ fn field_layout(args: &[String]) -> Result<()> {
         seed: 7,
     };
     let log = sim.simulate(&map, &path)?;
-    let mut text = String::from("t_s,x_m,y_m,voltage_v,current_a\n");
-    for p in &log {
-        text.push_str(&format!("{:.2},{:.4},{:.4},{:.4},{:.4}\n", p.t_s, p.x_m, p.y_m, p.voltage_v, p.current_a));
-    }
+    let mut text = Vec::new();
+    energy::telemetry::write_telemetry_csv(&mut text, &log)?;
     std::fs::write(out.join("robot-log.csv"), text)?;
     println!(
         "wrote {}, palette.csv, classes.csv, elevation.csv and robot-log.csv ({w}×{h} cells of {CELL_M} m; a {:.0} s drive)",

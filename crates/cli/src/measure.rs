@@ -65,7 +65,7 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         bail!("--max-gap-s must be a positive number of seconds, got {}", args.max_gap_s);
     }
     let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref(), args.cell_size)?;
-    let gravity = match (&args.elevation, args.mass_kg) {
+    let elevation = match (&args.elevation, args.mass_kg) {
         (Some(path), Some(mass)) => {
             if !(mass.is_finite() && mass > 0.0) {
                 bail!("--mass-kg must be a positive number, got {mass}");
@@ -75,10 +75,15 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
             if !(args.drivetrain_efficiency > 0.0 && args.drivetrain_efficiency <= 1.0) {
                 bail!("--drivetrain-efficiency must be in (0, 1], got {}", args.drivetrain_efficiency);
             }
-            Some(Gravity { elevation_m: h, mass_kg: mass, drivetrain_efficiency: args.drivetrain_efficiency })
+            Some((h, mass))
         }
         _ => None,
     };
+    let gravity = elevation.as_ref().map(|(h, mass)| Gravity {
+        elevation_m: h,
+        mass_kg: *mass,
+        drivetrain_efficiency: args.drivetrain_efficiency,
+    });
     let mut samples = read_telemetry_csv(&args.telemetry).context("reading the robot log (--telemetry)")?;
     if let Some(path) = &args.ros_frame {
         let ros = crate::inputs::ros_map(path, "--ros-frame", args.cell_size, Some(classes.shape()))?;

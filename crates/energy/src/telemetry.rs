@@ -40,7 +40,7 @@ pub struct Sample {
 
 /// How to turn samples into measurements.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TelemetryOptions {
+pub struct TelemetryOptions<'a> {
     /// Side of a cell, m.
     pub cell_size_m: f64,
     /// Map columns.
@@ -52,7 +52,7 @@ pub struct TelemetryOptions {
     /// Visits shorter than this give no measurement, m.
     pub min_distance_m: f64,
     /// The gravity term to remove, if the ground is not flat.
-    pub gravity: Option<Gravity>,
+    pub gravity: Option<Gravity<'a>>,
 }
 
 /// What removing the gravity term needs: the work `m·g·Δh / η` of each sub-segment is
@@ -60,9 +60,9 @@ pub struct TelemetryOptions {
 /// the drivetrain efficiency of the robot instead recovers the physics' flat-ground cost exactly
 /// (method.md §3: the robot pays the climb through its drivetrain).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Gravity {
+pub struct Gravity<'a> {
     /// Elevation per cell, m (bilinear between cell centres).
-    pub elevation_m: Grid<f64>,
+    pub elevation_m: &'a Grid<f64>,
     /// Robot mass, kg.
     pub mass_kg: f64,
     /// Drivetrain efficiency `η` the climb is divided by, in (0, 1].
@@ -147,7 +147,7 @@ pub fn elevation_at(h: &Grid<f64>, s: f64, x_m: f64, y_m: f64) -> f64 {
 /// Turns samples into one measurement per visit of a cell (rules in the module docs).
 pub fn measurements_from_telemetry(
     samples: &[Sample],
-    opts: &TelemetryOptions,
+    opts: &TelemetryOptions<'_>,
 ) -> Result<TelemetryMeasurements, EnergyError> {
     let s = opts.cell_size_m;
     if !(s.is_finite() && s > 0.0) {
@@ -261,7 +261,7 @@ pub fn measurements_from_telemetry(
 mod tests {
     use super::*;
 
-    fn opts(w: usize, h: usize) -> TelemetryOptions {
+    fn opts(w: usize, h: usize) -> TelemetryOptions<'static> {
         TelemetryOptions { cell_size_m: 1.0, width: w, height: h, max_gap_s: 5.0, min_distance_m: 1e-6, gravity: None }
     }
 

@@ -300,7 +300,7 @@ mod tests {
                 height: 1,
                 max_gap_s: 1.0,
                 min_distance_m: 0.2,
-                gravity: Some(Gravity { elevation_m: h.clone(), mass_kg: m, drivetrain_efficiency: efficiency }),
+                gravity: Some(Gravity { elevation_m: &h, mass_kg: m, drivetrain_efficiency: efficiency }),
             };
             let got = measurements_from_telemetry(&log, &opts).unwrap();
             // Interior cells (the bilinear ramp is clamped flat beyond the end cells' centres).
@@ -314,7 +314,7 @@ mod tests {
             height: 1,
             max_gap_s: 1.0,
             min_distance_m: 0.2,
-            gravity: Some(Gravity { elevation_m: h, mass_kg: m, drivetrain_efficiency: 1.5 }),
+            gravity: Some(Gravity { elevation_m: &h, mass_kg: m, drivetrain_efficiency: 1.5 }),
         };
         assert!(measurements_from_telemetry(&log, &bad).is_err());
     }

@@ -69,7 +69,7 @@ impl TelemetrySensor {
     /// The options `measure` uses on `world`'s map: with an elevation grid, the gravity term of
     /// method.md §2 (`m·g·Δh`, the planner's) is removed, so on slopes the GP learns the flat
     /// cost plus the drivetrain's share of the climb, `m·g·Δh·(1/η − 1)` per metre driven.
-    pub fn options(&self, world: &World) -> TelemetryOptions {
+    pub fn options<'w>(&self, world: &'w World) -> TelemetryOptions<'w> {
         TelemetryOptions {
             cell_size_m: world.map.cell_size_m(),
             width: world.map.width(),
@@ -77,7 +77,7 @@ impl TelemetrySensor {
             max_gap_s: self.max_gap_s,
             min_distance_m: self.min_distance_m,
             gravity: world.map.elevation_m().map(|h| Gravity {
-                elevation_m: h.clone(),
+                elevation_m: h,
                 mass_kg: self.sim.model.mass_kg(),
                 drivetrain_efficiency: 1.0,
             }),

@@ -9,7 +9,7 @@ use energy::telemetry_sim::TelemetrySimulator;
 use energy::{Measurement, RobotModel};
 use nav::{
     ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, NoisyTruth, Sensor, TelemetrySensor, World,
-    run_fleet, run_fleet_with,
+    run_fleet_with,
 };
 use terrain::{Cell, ClassId, Grid, TerrainMap};
 
@@ -71,16 +71,24 @@ fn params() -> LoopParams {
 }
 
 #[test]
-fn noisy_truth_is_the_default_sensor() {
+fn noisy_truth_draws_truth_plus_noise_in_driving_order() {
     let (world, _) = world();
-    let robots = [(Cell::new(1, 1), Cell::new(22, 2))];
-    let p = LoopParams { measurement_noise_std: 2.0, seed: 5, ..params() };
-    let mut a = GpCostEstimator::new(&world.map, &config(), 1e-3).unwrap();
-    let mut b = a.clone();
-    let default = run_fleet(&world, &robots, &mut a, &p).unwrap();
-    let mut sensor = NoisyTruth::new(2.0, 5).unwrap();
-    let explicit = run_fleet_with(&world, &robots, &mut b, &mut sensor, &p).unwrap();
-    assert_eq!(default, explicit);
+    let trajectory = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 10), Cell::new(2, 11)];
+    let mut a = NoisyTruth::new(0.0, 5).unwrap();
+    let exact = a.measure(&world, 0, &trajectory, 1, false).unwrap();
+    let cells: Vec<Cell> = exact.iter().map(|m| m.cell).collect();
+    assert_eq!(cells, trajectory[1..], "the entered cells, in order");
+    for m in &exact {
+        assert_eq!(m.energy_j_per_m.to_bits(), world.truth.grid()[m.cell].to_bits(), "no noise: the truth");
+    }
+    // With noise, the same seed gives the same draws, split over legs or not.
+    let mut whole = NoisyTruth::new(2.0, 5).unwrap();
+    let all = whole.measure(&world, 0, &trajectory, 1, false).unwrap();
+    let mut legs = NoisyTruth::new(2.0, 5).unwrap();
+    let mut split = legs.measure(&world, 0, &trajectory[..3], 1, false).unwrap();
+    split.extend(legs.measure(&world, 0, &trajectory, 3, true).unwrap());
+    assert_eq!(all, split);
+    assert!(all.iter().zip(&exact).any(|(n, e)| (n.energy_j_per_m - e.energy_j_per_m).abs() > 1e-6), "noise is added");
     assert!(NoisyTruth::new(-1.0, 0).is_err());
     assert!(NoisyTruth::new(f64::NAN, 0).is_err());
 }

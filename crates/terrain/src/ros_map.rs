@@ -128,13 +128,14 @@ pub fn read_ros_map(path: &Path) -> Result<RosMap, TerrainError> {
     let bytes = std::fs::read(&image_path).map_err(|source| TerrainError::Io { path: image_path.clone(), source })?;
     let decoded = image::load_from_memory(&bytes)
         .map_err(|e| bad(format!("the image {} cannot be decoded: {e}", image_path.display())))?;
-    let rgb = decoded.to_rgb8();
-    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let (w, h) = (decoded.width() as usize, decoded.height() as usize);
     let gray_only = matches!(decoded.color(), image::ColorType::L8 | image::ColorType::La8);
     let values: Vec<ClassId> = if gray_only {
         decoded.to_luma8().pixels().map(|p| classify(f64::from(p.0[0]), negate, free, occupied)).collect()
     } else {
-        rgb.pixels()
+        decoded
+            .to_rgb8()
+            .pixels()
             .map(|p| {
                 let mean = (f64::from(p.0[0]) + f64::from(p.0[1]) + f64::from(p.0[2])) / 3.0;
                 classify(mean, negate, free, occupied)
