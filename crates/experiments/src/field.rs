@@ -15,7 +15,7 @@ use nav::{
     CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, TelemetrySensor, World,
 };
 use serde::{Deserialize, Serialize};
-use terrain::{Cell, ClassId, Palette, TerrainMap};
+use terrain::{Cell, ClassId, Palette};
 
 use crate::Method;
 
@@ -198,13 +198,14 @@ impl Field {
         if file.replan_every == 0 {
             bail!("{}: must be >= 1", ctx("replan_every"));
         }
-        let palette =
-            file.palette.as_ref().map(|p| Palette::read(&dir.join(p))).transpose().with_context(|| ctx("palette"))?;
-        let classes =
-            terrain::read_class_map(&dir.join(&file.classes), palette.as_ref()).with_context(|| ctx("classes"))?;
-        let map = TerrainMap::new(classes, file.cell_size_m)
-            .with_context(|| ctx("cell_size_m"))?
-            .with_impassable(file.impassable.iter().map(|&c| ClassId(c)));
+        let (map, palette) = crate::scenario::MapFiles {
+            cell_size_m: file.cell_size_m,
+            classes: &file.classes,
+            palette: file.palette.as_deref(),
+            impassable: &file.impassable,
+            elevation: file.elevation.as_deref(),
+        }
+        .load(dir, &ctx)?;
         let robot = RobotModel::new(
             file.robot.mass_kg,
             file.robot.drivetrain_efficiency,
@@ -212,15 +213,11 @@ impl Field {
         )
         .with_context(|| ctx("robot"))?;
         let truth = robot.energy_grid(&map).with_context(|| ctx("robot.rolling_resistance"))?;
-        let world = match &file.elevation {
-            Some(p) => {
-                let h = crate::scenario::read_elevation(&dir.join(p), file.cell_size_m)
-                    .with_context(|| ctx("elevation"))?;
-                let map = map.with_elevation(h).with_context(|| ctx("elevation"))?;
-                World::new(map, truth).with_context(|| ctx("classes"))?.with_slope(robot.mass_kg())?
-            }
-            None => World::new(map, truth).with_context(|| ctx("classes"))?,
-        };
+        let has_slope = map.elevation_m().is_some();
+        let mut world = World::new(map, truth).with_context(|| ctx("classes"))?;
+        if has_slope {
+            world = world.with_slope(robot.mass_kg())?;
+        }
         let graph = world.truth_graph()?;
         for run in &file.runs {
             for (which, (x, y)) in [("start", run.start), ("goal", run.goal)] {

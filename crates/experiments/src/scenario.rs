@@ -159,22 +159,19 @@ impl Scenario {
         {
             bail!("{}: High(..) needs a finite mean, got {v}", ctx("init"));
         }
-        let palette =
-            file.palette.as_ref().map(|p| Palette::read(&dir.join(p))).transpose().with_context(|| ctx("palette"))?;
-        let classes =
-            terrain::read_class_map(&dir.join(&file.classes), palette.as_ref()).with_context(|| ctx("classes"))?;
-        let mut map = TerrainMap::new(classes, file.cell_size_m)
-            .with_context(|| ctx("cell_size_m"))?
-            .with_impassable(file.impassable.iter().map(|&c| ClassId(c)));
         match (&file.elevation, file.mass_kg) {
-            (Some(p), Some(_)) => {
-                let h = read_elevation(&dir.join(p), file.cell_size_m).with_context(|| ctx("elevation"))?;
-                map = map.with_elevation(h).with_context(|| ctx("elevation"))?;
-            }
-            (None, None) => {}
             (Some(_), None) => bail!("{}: an elevation grid needs the robot's `mass_kg`", ctx("mass_kg")),
             (None, Some(_)) => bail!("{}: `mass_kg` is only used with an `elevation` grid", ctx("elevation")),
+            _ => {}
         }
+        let (map, _) = MapFiles {
+            cell_size_m: file.cell_size_m,
+            classes: &file.classes,
+            palette: file.palette.as_deref(),
+            impassable: &file.impassable,
+            elevation: file.elevation.as_deref(),
+        }
+        .load(dir, &ctx)?;
         let truth = match &file.truth_energy {
             TruthSource::File(p) => EnergyGrid::read_csv(&dir.join(p)).with_context(|| ctx("truth_energy"))?,
             TruthSource::Generated(g) => g.generate(&map).with_context(|| ctx("truth_energy"))?,
@@ -332,8 +329,36 @@ impl Scenario {
     }
 }
 
+/// The files and fields that make a map, shared by scenario and field files (paths relative to
+/// the file's directory).
+pub(crate) struct MapFiles<'a> {
+    pub(crate) cell_size_m: f64,
+    pub(crate) classes: &'a Path,
+    pub(crate) palette: Option<&'a Path>,
+    pub(crate) impassable: &'a [u16],
+    pub(crate) elevation: Option<&'a Path>,
+}
+
+impl MapFiles<'_> {
+    /// Reads the class map (through the palette, returned too), sets the impassable classes and
+    /// the elevation; errors name the field through `ctx`.
+    pub(crate) fn load(&self, dir: &Path, ctx: &dyn Fn(&str) -> String) -> Result<(TerrainMap, Option<Palette>)> {
+        let palette = self.palette.map(|p| Palette::read(&dir.join(p))).transpose().with_context(|| ctx("palette"))?;
+        let classes =
+            terrain::read_class_map(&dir.join(self.classes), palette.as_ref()).with_context(|| ctx("classes"))?;
+        let mut map = TerrainMap::new(classes, self.cell_size_m)
+            .with_context(|| ctx("cell_size_m"))?
+            .with_impassable(self.impassable.iter().map(|&c| ClassId(c)));
+        if let Some(p) = self.elevation {
+            let h = read_elevation(&dir.join(p), self.cell_size_m).with_context(|| ctx("elevation"))?;
+            map = map.with_elevation(h).with_context(|| ctx("elevation"))?;
+        }
+        Ok((map, palette))
+    }
+}
+
 /// Reads an elevation grid (CSV grid or GeoTIFF); a GeoTIFF's pixel size must be the cell size.
-pub(crate) fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
+fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
     let e = terrain::read_elevation(path)?;
     if let Some((sx, sy)) = e.pixel_size_m
         && ((sx - cell_size_m).abs() > 1e-6 * cell_size_m || (sy - cell_size_m).abs() > 1e-6 * cell_size_m)
