@@ -218,24 +218,9 @@ impl Field {
         if has_slope {
             world = world.with_slope(robot.mass_kg())?;
         }
-        let graph = world.truth_graph()?;
         for run in &file.runs {
-            for (which, (x, y)) in [("start", run.start), ("goal", run.goal)] {
-                let cell = Cell::new(x, y);
-                if !world.truth.grid().contains(cell) {
-                    bail!(
-                        "{}: run {:?}: {which} {cell} is outside the {}×{} map",
-                        ctx("runs"),
-                        run.name,
-                        world.map.width(),
-                        world.map.height()
-                    );
-                }
-                if !world.truth.is_passable(cell) {
-                    bail!("{}: run {:?}: {which} {cell} is impassable", ctx("runs"), run.name);
-                }
-            }
-            planners::dijkstra(&graph, Cell::new(run.start.0, run.start.1), Cell::new(run.goal.0, run.goal.1))
+            let label = |which: &str| format!("{}: run {:?}: {which}", ctx("runs"), run.name);
+            crate::scenario::check_endpoints(&world, run.start, run.goal, &label)
                 .with_context(|| format!("{}: run {:?}", ctx("runs"), run.name))?;
         }
         if file.runs.is_empty() {

@@ -190,18 +190,8 @@ impl Scenario {
         if let Some(m) = file.mass_kg {
             world = world.with_slope(m).with_context(|| ctx("mass_kg"))?;
         }
-        for (field, (x, y)) in [("start", file.start), ("goal", file.goal)] {
-            let cell = Cell::new(x, y);
-            if !world.truth.grid().contains(cell) {
-                bail!("{}: cell {cell} is outside the {}×{} map", ctx(field), world.map.width(), world.map.height());
-            }
-            if !world.truth.is_passable(cell) {
-                bail!("{}: cell {cell} is impassable", ctx(field));
-            }
-        }
-        let graph = world.truth_graph().with_context(|| ctx("cell_size_m"))?;
-        let (start, goal) = (Cell::new(file.start.0, file.start.1), Cell::new(file.goal.0, file.goal.1));
-        nav_plan(&graph, start, goal).with_context(|| format!("scenario {}: start and goal", path.display()))?;
+        check_endpoints(&world, file.start, file.goal, &ctx)
+            .with_context(|| format!("scenario {}: start and goal", path.display()))?;
         Ok(Self { path: path.to_owned(), file, world, robot_map: None })
     }
 
@@ -368,9 +358,24 @@ fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
     Ok(e.grid)
 }
 
-/// Checks that the goal is reachable on the truth.
-fn nav_plan(graph: &planners::GridGraph, start: Cell, goal: Cell) -> Result<()> {
-    planners::dijkstra(graph, start, goal)?;
+/// Checks a start and a goal: inside the map, passable, and the goal reachable on the truth;
+/// `label("start")` / `label("goal")` prefix the errors.
+pub(crate) fn check_endpoints(
+    world: &World,
+    start: (usize, usize),
+    goal: (usize, usize),
+    label: &dyn Fn(&str) -> String,
+) -> Result<()> {
+    for (which, (x, y)) in [("start", start), ("goal", goal)] {
+        let cell = Cell::new(x, y);
+        if !world.truth.grid().contains(cell) {
+            bail!("{}: cell {cell} is outside the {}×{} map", label(which), world.map.width(), world.map.height());
+        }
+        if !world.truth.is_passable(cell) {
+            bail!("{}: cell {cell} is impassable", label(which));
+        }
+    }
+    planners::dijkstra(&world.truth_graph()?, Cell::new(start.0, start.1), Cell::new(goal.0, goal.1))?;
     Ok(())
 }
 

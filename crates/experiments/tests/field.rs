@@ -113,7 +113,7 @@ fn load_edited(edit: impl Fn(String) -> String) -> String {
 #[test]
 fn bad_field_files_name_the_field() {
     let cases: [(&str, &str, &str); 6] = [
-        ("start: (20, 20)", "start: (30, 30)", "start (30, 30) is impassable"),
+        ("start: (20, 20)", "start: (30, 30)", "start: cell (30, 30) is impassable"),
         ("goal: (74, 62)", "goal: (500, 62)", "outside the 120×80 map"),
         ("rolling_resistance: {0: 0.11, 1: 0.15}", "rolling_resistance: {0: 0.11}", "robot.rolling_resistance"),
         ("turn_energy_j_per_rad: 12.0", "turn_energy_j_per_rad: -1.0", "turn_energy_j_per_rad"),
