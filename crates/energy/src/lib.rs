@@ -10,7 +10,9 @@
 //! - [`EnergyGrid`]: J/m per cell, `inf` = impassable; negative and NaN costs are rejected.
 //! - [`Measurement`] and [`read_measurements_csv`]: measured J/m per cell (the input of the GP).
 //! - [`telemetry`]: robot logs (`t_s,x_m,y_m,voltage_v,current_a`) to one measurement per cell
-//!   visit, with gravity removed given an elevation grid.
+//!   visit, with gravity removed given an elevation grid; writing logs back as CSV.
+//! - [`telemetry_sim`]: the robot's logger simulated along a path (physics or a per-cell cost
+//!   grid, turning energy, sensor noise, seeded).
 //!
 //! This crate does no search and no estimation; it reads energy grids through the terrain
 //! crate's CSV reader so errors name file, line and column.

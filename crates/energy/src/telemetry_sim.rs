@@ -2,7 +2,9 @@
 //! cells at constant speed and writes what the robot's logger would record.
 //!
 //! Power at time `t`: `max(0, m·g·(μ_T·v + dh/dt))/η` for the class `T` under the robot (and the
-//! map's elevation, bilinear between cell centres, if it has one), plus the turning cost of a
+//! map's elevation, bilinear between cell centres, if it has one; with
+//! [`TelemetrySimulator::simulate_with_costs`], `max(0, e·v + m·g·(dh/dt)/η)` for a given J/m
+//! per cell), plus the turning cost of a
 //! skid-steer robot: `turn_energy_j_per_rad · |Δθ|` at every vertex of the path, spread evenly
 //! over the `turn_duration_s` centred on the vertex. Samples every `1/rate_hz` s, voltage
 //! `voltage_v + N(0, σ_V²)`, current `P/voltage_v + N(0, σ_I²)`, seeded.

@@ -1,6 +1,7 @@
-//! Experiments: scenarios (RON files, interfaces.md), the runner that drives every method
-//! through the online loop, the paper's comparison table with its committed expectation, and
-//! the figures ([`figures`]).
+//! Experiments: scenarios (RON files, interfaces.md, optionally with slope), the runner that
+//! drives every method through the online loop, the paper's comparison table with its committed
+//! expectation, the figures ([`figures`]), the studies over generated environments
+//! ([`families`], [`study`], [`stats`]) and the simulated field test ([`field`]).
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.

@@ -3,7 +3,11 @@
 //! the GP: [`MapEstimator`] turns per-cell measurements into a posterior over every cell of a
 //! [`terrain::TerrainMap`] (method.md §4), configured by the GP config of interfaces.md
 //! ([`GpConfig`], RON), and [`GpCostEstimator`] is "ours" (and the local planner, with a
-//! distance-only config) for the loop.
+//! distance-only config) for the loop. What a robot measures on a leg comes from a [`Sensor`]:
+//! [`NoisyTruth`] (truth + seeded noise per entered cell, the default) or [`TelemetrySensor`]
+//! (the simulated robot log, measured as `terrawatt measure` does); [`run_fleet_with`] takes
+//! it, and also corrects the planning map when the robot's class map is wrong about
+//! passability. [`World::with_slope`] adds method.md §2's gravity term.
 //!
 //! Positions given to the GP are cell centres in metres, `((x + ½)·s, (y + ½)·s)`. With
 //! `kernel: PerClass` each terrain class is its own GP ([`gp::ClassBlockGp`]); with
