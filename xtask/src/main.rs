@@ -402,12 +402,9 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
             colour: experiments::figures::RGBColor(255, 0, 200),
         });
         let elevation = s.world.map.elevation_m().context("a slope scenario needs an elevation grid")?;
-        map_figure(
+        experiments::figures::save(
             &out.join(format!("{}.png", s.file.name)),
-            &format!("{}: elevation and trajectories", s.file.name),
-            elevation,
-            "m",
-            &traces,
+            &map_figure(&format!("{}: elevation and trajectories", s.file.name), elevation, "m", &traces)?,
         )?;
     }
     let expected_path =
@@ -464,7 +461,9 @@ fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
     for (name, text) in &files {
         std::fs::write(dir.join(name), text)?;
     }
-    field_figures(&field, &report.runs, &dir)?;
+    for (name, png) in field_figures(&field, &report.runs)? {
+        experiments::figures::save(&dir.join(name), &png)?;
+    }
     let expected_path =
         flag(args, "--field-expected").map_or_else(|| root.join("fixtures/expected/field.ron"), PathBuf::from);
     if has("--bless") {
@@ -504,7 +503,10 @@ fn figures(
             .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
             .collect();
         let title = format!("{}: ground truth and trajectories", s.file.name);
-        scenario_figure(&dir.join(format!("{}.png", s.file.name)), &title, s.world.truth.grid(), &traces)?;
+        experiments::figures::save(
+            &dir.join(format!("{}.png", s.file.name)),
+            &scenario_figure(&title, s.world.truth.grid(), &traces)?,
+        )?;
     }
     let init_path = root.join("fixtures/init/scenario.ron");
     let admissible = experiments::Scenario::load(&init_path)?;
@@ -514,29 +516,27 @@ fn figures(
     let (a, h) = (admissible.run(experiments::Method::Ours, true)?, high.run(experiments::Method::Ours, true)?);
     let last = |e: &nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
     let (ea, eh) = (last(&a)?, last(&h)?);
-    init_figure(
-        &dir.join("initialisation.png"),
-        &[
-            (
-                "high initial cost (150 J/m): estimate at the goal",
-                &eh,
-                Trace {
-                    label: &format!("ours, high init: {:.0} J", h.energy_j),
-                    cells: &h.cells,
-                    colour: METHOD_COLOURS[0],
-                },
-            ),
-            (
-                "admissible initial cost (30 J/m): estimate at the goal",
-                &ea,
-                Trace {
-                    label: &format!("ours, admissible init: {:.0} J", a.energy_j),
-                    cells: &a.cells,
-                    colour: METHOD_COLOURS[0],
-                },
-            ),
-        ],
-    )?;
+    let png = init_figure(&[
+        (
+            "high initial cost (150 J/m): estimate at the goal",
+            &eh,
+            Trace {
+                label: &format!("ours, high init: {:.0} J", h.energy_j),
+                cells: &h.cells,
+                colour: METHOD_COLOURS[0],
+            },
+        ),
+        (
+            "admissible initial cost (30 J/m): estimate at the goal",
+            &ea,
+            Trace {
+                label: &format!("ours, admissible init: {:.0} J", a.energy_j),
+                cells: &a.cells,
+                colour: METHOD_COLOURS[0],
+            },
+        ),
+    ])?;
+    experiments::figures::save(&dir.join("initialisation.png"), &png)?;
     eprintln!("figures in {}", dir.display());
     Ok(())
 }

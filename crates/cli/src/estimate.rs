@@ -8,7 +8,7 @@ use nav::{GpConfig, MapEstimator};
 use serde::Serialize;
 use terrain::TerrainMap;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// Arguments of `terrawatt estimate`.
 #[derive(Debug, Args)]
@@ -45,6 +45,10 @@ pub struct EstimateArgs {
     /// `1` occupied and `2` unknown): `inf` in `--mean-grid`, masked in the PNGs.
     #[arg(long, value_name = "C,C,...", value_delimiter = ',')]
     impassable: Vec<u16>,
+    #[command(flatten)]
+    limits: crate::limits::CellLimit,
+    #[command(flatten)]
+    gp_limit: crate::limits::GpLimit,
 }
 
 #[derive(Serialize)]
@@ -59,15 +63,41 @@ struct Row {
 /// Runs `terrawatt estimate`.
 pub fn run(args: &EstimateArgs) -> Result<()> {
     crate::inputs::check_cell_size(args.cell_size)?;
+    args.limits.apply();
+    let inputs = [Some(&args.classes), args.palette.as_ref(), Some(&args.measurements), Some(&args.gp)];
+    let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
+    outputs.plan(&args.out, "--out")?;
+    for (path, what) in [(&args.png, "--png"), (&args.std_png, "--std-png"), (&args.mean_grid, "--mean-grid")] {
+        if let Some(p) = path {
+            outputs.plan(p, what)?;
+        }
+    }
     let text = std::fs::read_to_string(&args.gp).with_context(|| format!("cannot read --gp {}", args.gp.display()))?;
     let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", args.gp.display()))?;
     let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref(), args.cell_size)?;
     let map = TerrainMap::new(classes, args.cell_size)?;
     let measurements = energy::read_measurements_csv(&args.measurements, map.width(), map.height())
         .context("reading the measurements (--measurements)")?;
+    let per_class = config.kernel == nav::KernelKind::PerClass;
+    let mut counts = std::collections::BTreeMap::new();
+    for m in &measurements {
+        let key = if per_class { map.classes()[m.cell].0 } else { 0 };
+        *counts.entry(key).or_insert(0usize) += 1;
+    }
+    args.gp_limit.check(&counts, per_class).context("--measurements")?;
     let mut estimator = MapEstimator::new(&map, &config).with_context(|| format!("in --gp {}", args.gp.display()))?;
     estimator.add(&measurements).context("fitting the GP to the measurements")?;
     let posterior = estimator.posterior()?;
+    if let Some(((cell, _), _)) = posterior
+        .mean
+        .iter_cells()
+        .zip(posterior.variance.as_slice())
+        .find(|((_, m), v)| !(m.is_finite() && v.is_finite()))
+    {
+        anyhow::bail!(
+            "the posterior at cell {cell} is not finite; the GP's values are out of range for these measurements"
+        );
+    }
     let rows = map.classes().iter_cells().map(|(cell, class)| Row {
         x: cell.x,
         y: cell.y,
@@ -75,7 +105,7 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         mean: posterior.mean[cell],
         variance: posterior.variance[cell],
     });
-    output::write_csv(&args.out, rows).with_context(|| format!("writing --out {}", args.out.display()))?;
+    output::write_csv_with_header(&mut outputs, &args.out, &["x", "y", "class", "mean", "variance"], rows)?;
     let masked = |g: &terrain::Grid<f64>| {
         let mut g = g.clone();
         for (class, v) in map.classes().as_slice().iter().zip(g.as_mut_slice()) {
@@ -86,24 +116,17 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         g
     };
     if let Some(path) = &args.mean_grid {
-        let mean = masked(&posterior.mean);
-        output::write_atomically(path, |w| {
-            for row in mean.as_slice().chunks(mean.width()) {
-                let line: Vec<String> = row.iter().map(|v| format!("{v:?}")).collect();
-                writeln!(w, "{}", line.join(","))?;
-            }
-            Ok(())
-        })
-        .with_context(|| format!("writing --mean-grid {}", path.display()))?;
+        output::write_grid(&mut outputs, path, &masked(&posterior.mean))?;
     }
     if let Some(png) = &args.png {
-        experiments::figures::scenario_figure(png, "posterior mean energy per metre", &masked(&posterior.mean), &[])
-            .with_context(|| format!("writing --png {}", png.display()))?;
+        let bytes =
+            experiments::figures::scenario_figure("posterior mean energy per metre", &masked(&posterior.mean), &[])?;
+        outputs.write_bytes(png, &bytes)?;
     }
     if let Some(png) = &args.std_png {
         let std = masked(&posterior.variance.map(|v| v.sqrt()));
-        experiments::figures::scenario_figure(png, "posterior standard deviation", &std, &[])
-            .with_context(|| format!("writing --std-png {}", png.display()))?;
+        let bytes = experiments::figures::scenario_figure("posterior standard deviation", &std, &[])?;
+        outputs.write_bytes(png, &bytes)?;
     }
-    Ok(())
+    outputs.commit()
 }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use experiments::field::{Field, FieldReport, field_figures};
 
-use crate::output;
+use experiments::output::Outputs;
 
 /// Arguments of `terrawatt field`.
 #[derive(Debug, Args)]
@@ -25,35 +25,56 @@ pub struct FieldArgs {
     /// bootstrap interval in table.md, per seed in seeds.csv.
     #[arg(long, value_name = "A..B")]
     seeds: Option<String>,
+    #[command(flatten)]
+    limits: crate::limits::CellLimit,
+    #[command(flatten)]
+    seed_limit: crate::limits::SeedLimit,
 }
 
 /// Runs `terrawatt field`: the simulated field test of a field file.
 pub fn run(args: &FieldArgs) -> Result<()> {
     let seeds = args.seeds.as_deref().map(experiments::study::parse_seeds).transpose().context("--seeds")?;
+    if let Some(r) = &seeds {
+        args.seed_limit.check(r, "--seeds")?;
+    }
+    args.limits.apply();
     let field = Field::load(&args.file)?;
+    // Every output is checked before the work: the tables, one figure per pair, the logs.
+    let mut outputs = Outputs::new([args.file.as_path()]);
+    let mut names: Vec<String> = ["table.md", "table.csv", "table.json"].map(String::from).to_vec();
+    if seeds.is_some() {
+        names.push("seeds.csv".into());
+    }
+    names.extend(field.file.runs.iter().map(|r| format!("field-{}.png", r.file_stem())));
+    if args.logs {
+        for r in &field.file.runs {
+            for m in experiments::field::FIELD_METHODS {
+                names.push(format!("logs/{}-{}.csv", r.file_stem(), m.name()));
+            }
+        }
+    }
+    for name in &names {
+        outputs.plan_in_dir(&args.out.join(name), "--out")?;
+    }
     let report = FieldReport::run(&field, seeds)?;
     let runs = &report.runs;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating --out {}", args.out.display()))?;
     let files = report.files(&field.file.name)?;
     for (name, text) in &files {
-        let path = args.out.join(name);
-        output::write_atomically(&path, |w| Ok(w.write_all(text.as_bytes())?))
-            .with_context(|| format!("writing {}", path.display()))?;
+        outputs.write_bytes(&args.out.join(name), text.as_bytes())?;
     }
-    field_figures(&field, runs, &args.out)?;
+    for (name, png) in field_figures(&field, runs)? {
+        outputs.write_bytes(&args.out.join(name), &png)?;
+    }
     if args.logs {
-        let dir = args.out.join("logs");
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let sensor = field.sensor()?;
         for run in runs {
             for t in &run.trajectories {
                 let log = sensor.log(&field.world, 0, &t.episode.cells)?;
-                let path = dir.join(format!("{}-{}.csv", run.spec.name.replace(' ', "-"), t.method.name()));
-                output::write_atomically(&path, |w| Ok(energy::telemetry::write_telemetry_csv(w, &log)?))
-                    .with_context(|| format!("writing {}", path.display()))?;
+                let path = args.out.join(format!("logs/{}-{}.csv", run.spec.file_stem(), t.method.name()));
+                outputs.write(&path, |w| Ok(energy::telemetry::write_telemetry_csv(w, &log)?))?;
             }
         }
     }
-    print!("{}", files[0].1);
-    Ok(())
+    outputs.commit()?;
+    crate::stdout::print(&files[0].1)
 }

@@ -5,8 +5,8 @@ use anyhow::Context as _;
 
 /// Checks `--cell-size`.
 pub fn check_cell_size(cell_size_m: f64) -> anyhow::Result<()> {
-    if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
-        anyhow::bail!("--cell-size must be a positive number of metres, got {cell_size_m}");
+    if !(cell_size_m.is_finite() && (terrain::MIN_CELL_SIZE_M..=terrain::MAX_CELL_SIZE_M).contains(&cell_size_m)) {
+        anyhow::bail!("--cell-size must be a number of metres in [1e-6, 1e6], got {cell_size_m}");
     }
     Ok(())
 }
@@ -52,12 +52,13 @@ pub fn ros_map(
 }
 
 /// Reads `--elevation` (CSV grid or GeoTIFF); a GeoTIFF's pixel size must equal the cell size.
-pub fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrain::Grid<f64>> {
+/// Nodata pixels are NaN in the result's grid (see `terrain::Elevation`); the caller decides.
+pub fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrain::Elevation> {
     let e = terrain::read_elevation(path).context("reading the elevation grid (--elevation)")?;
     if let Some(size) = e.pixel_size_m {
         check_pixel_size(path, "--elevation", size, cell_size_m)?;
     }
-    Ok(e.grid)
+    Ok(e)
 }
 
 /// Checks that a GeoTIFF's pixel size (given with `option`) is the cell size.

@@ -10,10 +10,12 @@
 mod estimate;
 mod field;
 mod inputs;
+mod limits;
 mod measure;
 mod output;
 mod plan;
 mod simulate;
+mod stdout;
 mod study;
 
 use std::process::ExitCode;
@@ -60,9 +62,59 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<stdout::ClosedPipe>().is_some() => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            use std::io::Write as _;
+            // If even stderr is gone there is nobody to tell.
+            let _ = writeln!(std::io::stderr(), "error: {}", report(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes in one paragraph: `context: cause: cause`, each cause once (a
+/// cause whose text its parent already quotes is left out), OS error numbers dropped.
+fn report(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let mut text = cause.to_string();
+        if let Some(io) = cause.downcast_ref::<std::io::Error>() {
+            text = experiments::output::io_message(io);
+        }
+        let text = strip_os_error(&text);
+        if text.is_empty() || out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+/// `… (os error 21)` → `…`, wherever it stands.
+fn strip_os_error(text: &str) -> String {
+    let mut s = text.to_owned();
+    while let Some(i) = s.find(" (os error ") {
+        let end = s[i..].find(')').map_or(s.len(), |j| i + j + 1);
+        s.replace_range(i..end, "");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn causes_once_without_os_error_numbers() {
+        let io = std::io::Error::from_raw_os_error(21);
+        let e = anyhow::Error::new(io).context("cannot read x.csv").context("reading --energy");
+        let r = report(&e);
+        assert_eq!(r.matches("Is a directory").count(), 1, "{r}");
+        assert!(!r.contains("os error"), "{r}");
+        assert!(r.starts_with("reading --energy: cannot read x.csv"), "{r}");
+        assert_eq!(strip_os_error("a (os error 2): b (os error 2)"), "a: b");
     }
 }

@@ -7,7 +7,7 @@ use clap::Args;
 use energy::telemetry::{Gravity, TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
 use serde::Serialize;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// Arguments of `terrawatt measure`.
 #[derive(Debug, Args)]
@@ -49,6 +49,8 @@ pub struct MeasureArgs {
     /// Output measurements CSV (x,y,energy).
     #[arg(long, value_name = "MEAS.csv")]
     out: PathBuf,
+    #[command(flatten)]
+    limits: crate::limits::CellLimit,
 }
 
 #[derive(Serialize)]
@@ -61,16 +63,32 @@ struct Row {
 /// Runs `terrawatt measure`.
 pub fn run(args: &MeasureArgs) -> Result<()> {
     crate::inputs::check_cell_size(args.cell_size)?;
+    args.limits.apply();
     if !(args.max_gap_s.is_finite() && args.max_gap_s > 0.0) {
         bail!("--max-gap-s must be a positive number of seconds, got {}", args.max_gap_s);
     }
+    if let Some(d) = args.min_distance_m
+        && !(d.is_finite() && d >= 0.0)
+    {
+        bail!("--min-distance-m must be a number of metres >= 0, got {d}");
+    }
+    let inputs = [
+        Some(&args.telemetry),
+        Some(&args.classes),
+        args.palette.as_ref(),
+        args.elevation.as_ref(),
+        args.ros_frame.as_ref(),
+    ];
+    let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
+    outputs.plan(&args.out, "--out")?;
     let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref(), args.cell_size)?;
     let elevation = match (&args.elevation, args.mass_kg) {
         (Some(path), Some(mass)) => {
             if !(mass.is_finite() && mass > 0.0) {
                 bail!("--mass-kg must be a positive number, got {mass}");
             }
-            let h = crate::inputs::elevation(path, args.cell_size)?;
+            // The gravity correction interpolates heights: every cell needs one.
+            let h = crate::inputs::elevation(path, args.cell_size)?.complete().context("--elevation")?;
             classes.check_same_shape(&h, "elevation").with_context(|| format!("--elevation {}", path.display()))?;
             if !(args.drivetrain_efficiency > 0.0 && args.drivetrain_efficiency <= 1.0) {
                 bail!("--drivetrain-efficiency must be in (0, 1], got {}", args.drivetrain_efficiency);
@@ -100,13 +118,17 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         gravity,
     };
     let m = measurements_from_telemetry(&samples, &opts)?;
+    if let Some(bad) = m.measurements.iter().find(|me| !me.energy_j_per_m.is_finite()) {
+        bail!("the measurement of cell {} is not finite; the log's values are out of range", bad.cell);
+    }
     // A log that crosses no cell still gives a valid (empty) measurements file.
     output::write_csv_with_header(
+        &mut outputs,
         &args.out,
         &["x", "y", "energy"],
         m.measurements.iter().map(|me| Row { x: me.cell.x, y: me.cell.y, energy: me.energy_j_per_m }),
-    )
-    .with_context(|| format!("writing --out {}", args.out.display()))?;
+    )?;
+    outputs.commit()?;
     eprintln!(
         "{} measurements from {} samples; {:.1} J idle (stationary), {:.1} J outside the map",
         m.measurements.len(),

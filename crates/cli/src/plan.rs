@@ -9,7 +9,7 @@ use planners::GridGraph;
 use serde::Serialize;
 use terrain::Cell;
 
-use crate::output;
+use crate::output::{self, Outputs};
 
 /// Arguments of `terrawatt plan`.
 #[derive(Debug, Args)]
@@ -50,6 +50,8 @@ pub struct PlanArgs {
     /// Exact search algorithm (both give the optimal cost).
     #[arg(long, value_enum, default_value_t = Algorithm::Dijkstra)]
     algorithm: Algorithm,
+    #[command(flatten)]
+    limits: crate::limits::CellLimit,
 }
 
 /// The exact search to run.
@@ -80,12 +82,37 @@ struct PlanJson {
 /// Runs `terrawatt plan`.
 pub fn run(args: &PlanArgs) -> Result<()> {
     crate::inputs::check_cell_size(args.cell_size)?;
-    let energy = EnergyGrid::read_csv(&args.energy).context("reading the energy grid (--energy)")?;
-    let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
+    args.limits.apply();
+    let inputs = [Some(&args.energy), args.elevation.as_ref(), args.ros_frame.as_ref(), args.geo_frame.as_ref()];
+    let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
+    if let Some(out) = &args.out {
+        outputs.plan(out, "--out")?;
+    }
+    if let Some(out) = &args.geojson {
+        outputs.plan(out, "--geojson")?;
+    }
+    let mut energy = EnergyGrid::read_csv(&args.energy).context("reading the energy grid (--energy)")?;
+    let mut elevation = None;
     if let (Some(path), Some(mass_kg)) = (&args.elevation, args.mass_kg) {
-        let elevation = crate::inputs::elevation(path, args.cell_size)?;
+        let e = crate::inputs::elevation(path, args.cell_size)?;
+        if e.nodata_cells > 0 {
+            // Nodata cells have no height, so no move into or out of them has an energy.
+            let cells: Vec<Cell> = e.grid.iter_cells().filter(|(_, h)| h.is_nan()).map(|(c, _)| c).collect();
+            eprintln!(
+                "note: {} cells of --elevation {} are nodata (value {}); they are impassable",
+                cells.len(),
+                path.display(),
+                e.nodata.as_deref().unwrap_or("?")
+            );
+            energy = energy.with_impassable_cells(cells);
+        }
+        let heights = e.grid.map(|h| if h.is_nan() { 0.0 } else { *h });
+        elevation = Some((heights, mass_kg, path));
+    }
+    let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
+    if let Some((heights, mass_kg, path)) = &elevation {
         graph = graph
-            .with_elevation(&elevation, mass_kg)
+            .with_elevation(heights, *mass_kg)
             .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;
     }
     // Read before planning, so that a bad map leaves no output at all.
@@ -100,14 +127,21 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         Algorithm::Astar => planners::astar(&graph, args.from, args.to),
     }
     .with_context(|| format!("planning on {}", args.energy.display()))?;
+    if !(path.cost_j.is_finite() && path.length_m.is_finite()) {
+        anyhow::bail!("the path's energy or length is not finite (costs or cell size too large)");
+    }
     if let Some(out) = &args.out {
         #[derive(Serialize)]
         struct Row {
             x: usize,
             y: usize,
         }
-        output::write_csv(out, path.cells.iter().map(|c| Row { x: c.x, y: c.y }))
-            .with_context(|| format!("writing the path (--out {})", out.display()))?;
+        output::write_csv_with_header(
+            &mut outputs,
+            out,
+            &["x", "y"],
+            path.cells.iter().map(|c| Row { x: c.x, y: c.y }),
+        )?;
     }
     if let Some(out) = &args.geojson {
         let coordinates: Vec<[f64; 2]> = path
@@ -130,11 +164,17 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         } else {
             "map: origin at the top-left corner of cell (0, 0), x along columns, y along rows, metres".to_owned()
         };
+        // RFC 7946 §3.1.4: a LineString has two or more positions; a path of one cell (start =
+        // goal) is a Point.
+        let geometry = match coordinates.as_slice() {
+            [only] => serde_json::json!({ "type": "Point", "coordinates": only }),
+            _ => serde_json::json!({ "type": "LineString", "coordinates": coordinates }),
+        };
         let mut feature = serde_json::json!({
             "type": "FeatureCollection",
             "features": [{
                 "type": "Feature",
-                "geometry": { "type": "LineString", "coordinates": coordinates },
+                "geometry": geometry,
                 "properties": {
                     "cost_j": path.cost_j,
                     "length_m": path.length_m,
@@ -146,25 +186,18 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             // The GeoJSON 2008 `crs` member (RFC 7946 dropped it, GIS tools still read it).
             feature["crs"] = serde_json::json!({ "type": "name", "properties": { "name": format!("urn:ogc:def:crs:EPSG::{code}") } });
         }
-        output::write_atomically(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))
-            .with_context(|| format!("writing the path (--geojson {})", out.display()))?;
+        outputs.write(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))?;
     }
     let json = PlanJson { cost_j: path.cost_j, length_m: path.length_m, cells: path.cells };
-    println!("{}", serde_json::to_string(&json)?);
-    Ok(())
+    let text = serde_json::to_string(&json)?;
+    outputs.commit()?;
+    crate::stdout::println(&text)
 }
 
 /// Reads `--geo-frame`: a GeoTIFF with a georeference, its pixel size the cell size and its
 /// shape the energy grid's.
 fn geo_frame(path: &std::path::Path, cell_size_m: f64, shape: (usize, usize)) -> Result<terrain::GeoReference> {
     let e = terrain::read_elevation_geotiff(path).context("reading --geo-frame")?;
-    let Some(g) = e.georef else {
-        anyhow::bail!(
-            "--geo-frame {}: the GeoTIFF has no georeference (ModelTiepointTag and ModelPixelScaleTag)",
-            path.display()
-        );
-    };
-    crate::inputs::check_pixel_size(path, "--geo-frame", g.pixel_size, cell_size_m)?;
     if e.grid.shape() != shape {
         let (w, h) = e.grid.shape();
         anyhow::bail!(
@@ -174,6 +207,13 @@ fn geo_frame(path: &std::path::Path, cell_size_m: f64, shape: (usize, usize)) ->
             shape.1
         );
     }
+    let Some(g) = e.georef else {
+        anyhow::bail!(
+            "--geo-frame {}: the GeoTIFF has no georeference (ModelTiepointTag and ModelPixelScaleTag)",
+            path.display()
+        );
+    };
+    crate::inputs::check_pixel_size(path, "--geo-frame", g.pixel_size, cell_size_m)?;
     Ok(g)
 }
 

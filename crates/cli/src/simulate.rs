@@ -17,6 +17,8 @@ pub struct SimulateArgs {
     /// Which method to run: ours, local, shortest, optimal or all.
     #[arg(long, value_name = "METHOD", default_value = "all")]
     method: String,
+    #[command(flatten)]
+    limits: crate::limits::CellLimit,
 }
 
 #[derive(Serialize)]
@@ -38,6 +40,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 .with_context(|| format!("--method {name:?} is not one of ours, local, shortest, optimal, all"))?,
         ],
     };
+    args.limits.apply();
     let scenario = Scenario::load(&args.scenario)?;
     let mut out = Vec::new();
     for m in methods {
@@ -54,6 +57,5 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             cells: e.cells,
         });
     }
-    println!("{}", serde_json::to_string(&out)?);
-    Ok(())
+    crate::stdout::println(&serde_json::to_string(&out)?)
 }

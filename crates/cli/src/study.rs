@@ -9,7 +9,7 @@ use experiments::study::{
     summary_markdown,
 };
 
-use crate::output;
+use crate::output::Outputs;
 
 /// Arguments of `terrawatt study`.
 #[derive(Debug, Args)]
@@ -26,9 +26,13 @@ pub struct StudyArgs {
     /// Map side in cells (default: the preset's).
     #[arg(long, value_name = "N")]
     size: Option<usize>,
-    /// Output directory: episodes.csv and summary.md.
+    /// Output directory: episodes.csv, summary.md, plot.png and study.json (what was run).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    #[command(flatten)]
+    limits: crate::limits::CellLimit,
+    #[command(flatten)]
+    seed_limit: crate::limits::SeedLimit,
 }
 
 /// Arguments of `terrawatt study-merge`.
@@ -42,11 +46,45 @@ pub struct MergeArgs {
     shards: Vec<PathBuf>,
 }
 
-fn write_outputs(out: &Path, rows: &[EpisodeRow]) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    output::write_csv(&out.join("episodes.csv"), rows.iter())?;
-    let summary = summary_markdown(rows);
-    output::write_atomically(&out.join("summary.md"), |w| Ok(w.write_all(summary.as_bytes())?))?;
+/// What one `study` run (or a merge) was: written as `DIR/study.json` beside the episodes, read
+/// back by `study-merge` to check that the shards belong together and are all there.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    /// The preset's name.
+    preset: String,
+    /// Map side, cells.
+    size: usize,
+    /// The whole seed range `[A, B)` of the study (not only this shard's).
+    seeds: [u64; 2],
+    /// `[K, N]` for shard K of N, absent for a whole run or a merge.
+    shard: Option<[u64; 2]>,
+    /// terrawatt's version.
+    version: String,
+    /// Rows in episodes.csv.
+    rows: usize,
+}
+
+const MANIFEST: &str = "study.json";
+
+/// Plans the outputs of a study directory.
+fn plan_outputs(outputs: &mut Outputs, out: &Path) -> Result<()> {
+    for f in ["episodes.csv", "summary.md", "plot.png", MANIFEST] {
+        outputs.plan_in_dir(&out.join(f), "--out")?;
+    }
+    Ok(())
+}
+
+fn write_outputs(mut outputs: Outputs, out: &Path, rows: &[EpisodeRow], manifest: &Manifest) -> Result<()> {
+    outputs.write(&out.join("episodes.csv"), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        for row in rows {
+            csv.serialize(row)?;
+        }
+        csv.flush()?;
+        Ok(())
+    })?;
+    outputs.write_bytes(&out.join("summary.md"), summary_markdown(rows).as_bytes())?;
     if let Some(first) = rows.first() {
         let title = format!(
             "study {} ({}, {}×{}), {} environments",
@@ -56,9 +94,11 @@ fn write_outputs(out: &Path, rows: &[EpisodeRow]) -> Result<()> {
             first.size,
             rows.iter().filter(|r| r.method == "ours").count()
         );
-        experiments::figures::study_plot(&out.join("plot.png"), &title, &experiments::study::method_stats(rows))?;
+        let png = experiments::figures::study_plot(&title, &experiments::study::method_stats(rows))?;
+        outputs.write_bytes(&out.join("plot.png"), &png)?;
     }
-    Ok(())
+    outputs.write_bytes(&out.join(MANIFEST), (serde_json::to_string_pretty(manifest)? + "\n").as_bytes())?;
+    outputs.commit()
 }
 
 /// Runs `terrawatt study`.
@@ -67,13 +107,18 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         let names: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
         bail!("--preset {:?} is not known; presets: {}", args.preset, names.join(", "));
     };
-    let seeds = parse_seeds(&args.seeds)?;
+    let range = parse_seeds(&args.seeds)?;
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let size = args.size.unwrap_or(p.size);
     if size < 8 {
         bail!("--size must be at least 8 cells, got {size}");
     }
-    let seeds = shard_seeds(seeds, shard);
+    args.limits.check_side(size, "--size")?;
+    let per_shard = shard.map_or(range.end - range.start, |(_, n)| (range.end - range.start).div_ceil(n));
+    args.seed_limit.check(&(0..per_shard), "--seeds (this shard's part)")?;
+    let mut outputs = Outputs::default();
+    plan_outputs(&mut outputs, &args.out)?;
+    let seeds = shard_seeds(range.clone(), shard);
     let bar = indicatif::ProgressBar::new(seeds.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} environments, {elapsed} (eta {eta})")
@@ -83,7 +128,15 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let rows = merge_rows(run_study(&p, &seeds, size, &|| bar.inc(1))?)?;
     bar.finish_and_clear();
-    write_outputs(&args.out, &rows)?;
+    let manifest = Manifest {
+        preset: p.name.to_owned(),
+        size,
+        seeds: [range.start, range.end],
+        shard: shard.map(|(k, n)| [k, n]),
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+        rows: rows.len(),
+    };
+    write_outputs(outputs, &args.out, &rows, &manifest)?;
     eprintln!(
         "study {}: {} environments × {} methods in {:.1} s; wrote {}",
         p.name,
@@ -95,12 +148,74 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     Ok(())
 }
 
-/// Runs `terrawatt study-merge`.
+/// Runs `terrawatt study-merge`: every shard of one study must be there exactly once (their
+/// `study.json` say which), with the rows their manifests promise.
 pub fn merge(args: &MergeArgs) -> Result<()> {
+    let mut outputs = Outputs::default();
+    plan_outputs(&mut outputs, &args.out)?;
     let mut rows = Vec::new();
+    let mut manifests: Vec<(Manifest, &PathBuf)> = Vec::new();
     for dir in &args.shards {
-        rows.extend(read_episodes(&dir.join("episodes.csv"))?);
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "{}: no {MANIFEST} (written by `terrawatt study` beside episodes.csv); is it a study directory?",
+                dir.display()
+            )
+        })?;
+        let m: Manifest =
+            serde_json::from_str(&text).with_context(|| format!("{} is not a study manifest", path.display()))?;
+        let shard_rows = read_episodes(&dir.join("episodes.csv"))?;
+        if shard_rows.len() != m.rows {
+            bail!(
+                "{}: episodes.csv has {} rows but {MANIFEST} says {}; the shard is incomplete or was edited",
+                dir.display(),
+                shard_rows.len(),
+                m.rows
+            );
+        }
+        if let Some((first, first_dir)) = manifests.first() {
+            let same = (&m.preset, m.size, m.seeds, &m.version, m.shard.map(|s| s[1]))
+                == (&first.preset, first.size, first.seeds, &first.version, first.shard.map(|s| s[1]));
+            if !same {
+                bail!(
+                    "{} and {} are not shards of one study: {} at {} cells, seeds {}..{}, {} shards, version {} vs {} at {}, seeds {}..{}, {} shards, version {}",
+                    first_dir.display(),
+                    dir.display(),
+                    first.preset,
+                    first.size,
+                    first.seeds[0],
+                    first.seeds[1],
+                    first.shard.map_or(1, |s| s[1]),
+                    first.version,
+                    m.preset,
+                    m.size,
+                    m.seeds[0],
+                    m.seeds[1],
+                    m.shard.map_or(1, |s| s[1]),
+                    m.version
+                );
+            }
+        }
+        if let Some((_, other)) = manifests.iter().find(|(o, _)| o.shard == m.shard) {
+            bail!(
+                "shard {} is given twice ({} and {})",
+                m.shard.map_or_else(|| "(whole run)".to_owned(), |[k, n]| format!("{k}/{n}")),
+                other.display(),
+                dir.display()
+            );
+        }
+        rows.extend(shard_rows);
+        manifests.push((m, dir));
+    }
+    let first = manifests.first().map(|(m, _)| m.clone()).context("no shard directories given")?;
+    let n = first.shard.map_or(1, |s| s[1]);
+    let present: Vec<u64> = manifests.iter().map(|(m, _)| m.shard.map_or(1, |s| s[0])).collect();
+    let missing: Vec<String> = (1..=n).filter(|k| !present.contains(k)).map(|k| format!("{k}/{n}")).collect();
+    if !missing.is_empty() {
+        bail!("shards {} of the study are missing; every shard 1..{n} must be given", missing.join(", "));
     }
     let rows = merge_rows(rows)?;
-    write_outputs(&args.out, &rows)
+    let manifest = Manifest { shard: None, rows: rows.len(), ..first };
+    write_outputs(outputs, &args.out, &rows, &manifest)
 }

@@ -156,7 +156,7 @@ fn bad_inputs_are_rejected_cleanly() {
         (vec!["--classes", &classes, "--measurements", &meas, "--gp", &zero_noise], "noise_std"),
         (vec!["--classes", &classes, "--measurements", &meas, "--gp", &matern], "Matern52"),
         (vec!["--classes", &classes, "--measurements", &outside, "--gp", &gp], "line 3: x = 3 is outside the map"),
-        (vec!["--classes", &classes, "--measurements", &nan, "--gp", &gp], "line 2: energy = NaN is not finite"),
+        (vec!["--classes", &classes, "--measurements", &nan, "--gp", &gp], "line 2: energy = nan is out of range"),
         (vec!["--classes", &classes, "--measurements", &header, "--gp", &gp], "`x` is missing"),
         (vec!["--classes", &ragged, "--measurements", &meas, "--gp", &gp], "ragged.csv line 2"),
         (vec!["--classes", &rgb, "--measurements", &meas, "--gp", &gp], "palette"),

@@ -59,7 +59,7 @@ fn a_log_becomes_measurements_ready_for_estimate() {
     for (log, needle) in [
         ("t_s,x_m,y_m,voltage_v\n0,0,0,1\n", "`current_a` is missing"),
         ("t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,20,1\n0,0.6,0.5,20,1\n", "line 3: t_s = 0 does not increase"),
-        ("t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,20,nan\n", "line 2: current_a = nan is not finite"),
+        ("t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,20,nan\n", "line 2: current_a = nan is out of range"),
         ("t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,20,x\n", "not a number"),
     ] {
         std::fs::write(p("bad.csv"), log).unwrap();

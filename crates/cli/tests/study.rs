@@ -34,7 +34,30 @@ fn shards_merge_into_the_single_run_and_bad_arguments_fail() {
     }
     let overlap = terrawatt(&["study-merge", "--out", &d("bad"), &d("s1"), &d("s1")]);
     assert!(!overlap.status.success());
-    assert!(String::from_utf8_lossy(&overlap.stderr).contains("appears twice"));
+    assert!(String::from_utf8_lossy(&overlap.stderr).contains("given twice"));
+    // A missing shard is refused, not merged into a summary of the whole seed range.
+    let missing = terrawatt(&["study-merge", "--out", &d("bad"), &d("s1")]);
+    assert_eq!(missing.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("shards 2/2 of the study are missing"));
+    // Shards of another study are refused.
+    let other = terrawatt(&[
+        "study",
+        "--preset",
+        "uninformative",
+        "--seeds",
+        "3..9",
+        "--size",
+        "20",
+        "--shard",
+        "2/2",
+        "--out",
+        &d("o2"),
+    ]);
+    assert!(other.status.success());
+    let mixed = terrawatt(&["study-merge", "--out", &d("bad"), &d("s1"), &d("o2")]);
+    assert_eq!(mixed.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&mixed.stderr).contains("not shards of one study"));
+    assert!(!dir.path().join("bad").exists(), "a refused merge writes nothing");
     for (args, needle) in [
         (vec!["study", "--preset", "nope", "--seeds", "0..2", "--out", "x"], "presets: informative"),
         (vec!["study", "--preset", "informative", "--seeds", "5..2", "--out", "x"], "empty"),

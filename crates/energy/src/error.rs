@@ -22,6 +22,16 @@ pub enum EnergyError {
         /// The cost.
         value: f64,
     },
+    /// A finite cost above [`crate::MAX_ENERGY_J_PER_M`].
+    #[error(
+        "energy cost at cell {cell} is {value:e} J/m, above the largest accepted 1e12 J/m (inf marks an impassable cell)"
+    )]
+    CostTooLarge {
+        /// The cell.
+        cell: Cell,
+        /// The cost.
+        value: f64,
+    },
     /// A robot-model parameter is out of range.
     #[error("robot model: {field} must be {what}, got {value}")]
     BadParameter {

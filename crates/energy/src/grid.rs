@@ -15,14 +15,22 @@ pub struct EnergyGrid {
     costs: Grid<f64>,
 }
 
-/// Parses one value of an energy CSV grid: a number `>= 0`, or `inf` (impassable).
-/// NaN and negative values (including `-inf`) are rejected.
+/// The largest finite energy per metre accepted anywhere (costs, measurements, GP means),
+/// J/m: `1e12`. Far above any robot's (a Husky spends ~10²–10³ J/m), and low enough that a sum
+/// over any path of a map within the cell limit stays finite and precise.
+pub const MAX_ENERGY_J_PER_M: f64 = 1e12;
+
+/// Parses one value of an energy CSV grid: a number in `[0, 1e12]`, or `inf` (impassable).
+/// NaN, negative values (including `-inf`) and finite values above [`MAX_ENERGY_J_PER_M`] are
+/// rejected.
 pub fn parse_energy(text: &str) -> Result<f64, ValueProblem> {
     let v = terrain::parse_number(text)?;
     if v.is_nan() {
         Err(ValueProblem::NaN)
     } else if v < 0.0 {
         Err(ValueProblem::Negative)
+    } else if v.is_finite() && v > MAX_ENERGY_J_PER_M {
+        Err(ValueProblem::AboveMax(MAX_ENERGY_J_PER_M))
     } else {
         Ok(v)
     }
@@ -38,8 +46,22 @@ impl EnergyGrid {
             if value < 0.0 {
                 return Err(EnergyError::NegativeCost { cell, value });
             }
+            if value.is_finite() && value > MAX_ENERGY_J_PER_M {
+                return Err(EnergyError::CostTooLarge { cell, value });
+            }
         }
         Ok(Self { costs })
+    }
+
+    /// The same costs with `cells` made impassable (`inf`).
+    #[must_use]
+    pub fn with_impassable_cells(mut self, cells: impl IntoIterator<Item = Cell>) -> Self {
+        for c in cells {
+            if let Some(v) = self.costs.get_mut(c) {
+                *v = f64::INFINITY;
+            }
+        }
+        self
     }
 
     /// Reads an energy grid from a headerless CSV file (J/m, `inf` = impassable).

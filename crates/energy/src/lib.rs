@@ -26,7 +26,7 @@ pub mod telemetry;
 pub mod telemetry_sim;
 
 pub use error::EnergyError;
-pub use grid::{EnergyGrid, parse_energy};
+pub use grid::{EnergyGrid, MAX_ENERGY_J_PER_M, parse_energy};
 pub use measurements::{Measurement, read_measurements_csv};
 pub use model::RobotModel;
 pub use move_energy::{STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j};

@@ -33,9 +33,14 @@ pub(crate) fn open_headed_csv<const N: usize>(
     required: [&str; N],
     bad: impl Fn(u64, String) -> EnergyError,
 ) -> Result<(csv::Reader<std::fs::File>, [usize; N]), EnergyError> {
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| match e.into_kind() {
-        csv::ErrorKind::Io(source) => EnergyError::Terrain(terrain::TerrainError::Io { path: path.to_owned(), source }),
-        other => bad(0, format!("{other:?}")),
+    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_path(path).map_err(|e| {
+        let message = e.to_string();
+        match e.into_kind() {
+            csv::ErrorKind::Io(source) => {
+                EnergyError::Terrain(terrain::TerrainError::Io { path: path.to_owned(), source })
+            }
+            _ => bad(0, message),
+        }
     })?;
     let headers = rdr.headers().map_err(|e| bad(1, e.to_string()))?.clone();
     let mut cols = [0usize; N];
@@ -84,9 +89,17 @@ pub fn read_measurements_csv(path: &Path, width: usize, height: usize) -> Result
         let x = coordinate(cx, "x", width)?;
         let y = coordinate(cy, "y", height)?;
         let text = field(ce);
-        let energy: f64 = text.parse().map_err(|_| bad(line, format!("energy = {text:?} is not a number (J/m)")))?;
-        if !energy.is_finite() {
-            return Err(bad(line, format!("energy = {energy} is not finite; a measurement must be a finite J/m")));
+        let energy: f64 = text
+            .parse()
+            .map_err(|_| bad(line, format!("energy = {:?} is not a number (J/m)", terrain::cut_for_message(text))))?;
+        if !(energy.is_finite() && energy.abs() <= crate::MAX_ENERGY_J_PER_M) {
+            return Err(bad(
+                line,
+                format!(
+                    "energy = {} is out of range: a measurement is a finite J/m of magnitude at most 1e12",
+                    terrain::cut_for_message(text)
+                ),
+            ));
         }
         out.push(Measurement { cell: Cell::new(x, y), energy_j_per_m: energy });
     }
@@ -125,8 +138,9 @@ mod tests {
         check_rejected("x,y,energy\n1,3,40\n", "y = 3 is outside");
         check_rejected("x,y,energy\n-1,0,40\n", "not a whole number");
         check_rejected("x,y,energy\n1.5,0,40\n", "not a whole number");
-        check_rejected("x,y,energy\n1,0,nan\n", "line 2: energy = NaN is not finite");
-        check_rejected("x,y,energy\n1,0,inf\n", "not finite");
+        check_rejected("x,y,energy\n1,0,nan\n", "line 2: energy = nan is out of range");
+        check_rejected("x,y,energy\n1,0,1e308\n", "line 2: energy = 1e308 is out of range");
+        check_rejected("x,y,energy\n1,0,inf\n", "finite J/m");
         check_rejected("x,y,energy\n1,0,abc\n", "not a number");
         check_rejected("x,y,energy\n1,0\n", "line 2");
     }

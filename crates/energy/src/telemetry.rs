@@ -82,8 +82,15 @@ pub struct TelemetryMeasurements {
     pub outside_energy_j: f64,
 }
 
+/// The largest magnitude accepted per column of a robot log (`t_s`, `x_m`, `y_m`, `voltage_v`,
+/// `current_a`): 1e15 s, 1e9 m, 1e9 m, 1e4 V, 1e5 A — far beyond any robot, and small enough
+/// that every product and sum the integration makes stays finite.
+pub const SAMPLE_LIMITS: [f64; 5] = [1e15, 1e9, 1e9, 1e4, 1e5];
+const SAMPLE_UNITS: [&str; 5] = ["seconds", "metres", "metres", "volts", "amperes"];
+
 /// Reads a robot log CSV: a header with at least `t_s,x_m,y_m,voltage_v,current_a` (other
-/// columns ignored), one row per sample, finite values, time strictly increasing.
+/// columns ignored), one row per sample, finite values within [`SAMPLE_LIMITS`], time strictly
+/// increasing.
 pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
     let bad = |line: u64, message: String| EnergyError::BadTelemetry { path: path.to_owned(), line, message };
     const COLUMNS: [&str; 5] = ["t_s", "x_m", "y_m", "voltage_v", "current_a"];
@@ -95,9 +102,19 @@ pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
         let mut v = [0.0f64; 5];
         for (k, name) in COLUMNS.iter().enumerate() {
             let text = record.get(cols[k]).unwrap_or("");
-            v[k] = text.parse().map_err(|_| bad(line, format!("{name} = {text:?} is not a number")))?;
-            if !v[k].is_finite() {
-                return Err(bad(line, format!("{name} = {text} is not finite")));
+            v[k] = text
+                .parse()
+                .map_err(|_| bad(line, format!("{name} = {:?} is not a number", terrain::cut_for_message(text))))?;
+            if !(v[k].is_finite() && v[k].abs() <= SAMPLE_LIMITS[k]) {
+                return Err(bad(
+                    line,
+                    format!(
+                        "{name} = {} is out of range: |{name}| must be at most {:e} ({})",
+                        terrain::cut_for_message(text),
+                        SAMPLE_LIMITS[k],
+                        SAMPLE_UNITS[k]
+                    ),
+                ));
             }
         }
         let s = Sample { t_s: v[0], x_m: v[1], y_m: v[2], voltage_v: v[3], current_a: v[4] };
@@ -196,13 +213,37 @@ pub fn measurements_from_telemetry(
             out.idle_energy_j += energy;
             continue;
         }
-        // Parameters where the segment crosses a cell border.
+        // Parameters where the segment crosses a cell border: the part inside the map's
+        // rectangle is cut at the borders it crosses (at most width + height of them, however
+        // far off the map the samples lie); what lies outside is one part on each side.
         let mut cuts = vec![0.0, 1.0];
-        for (p0, d) in [(a.x_m, dx), (a.y_m, dy)] {
-            if d.abs() > 0.0 {
-                let (lo, hi) = if d > 0.0 { (p0, p0 + d) } else { (p0 + d, p0) };
-                let mut k = (lo / s).floor() + 1.0;
-                while k * s < hi {
+        #[allow(clippy::cast_precision_loss, reason = "map sides are far below 2^52")]
+        let sides = [(a.x_m, dx, opts.width as f64), (a.y_m, dy, opts.height as f64)];
+        let (mut u_in, mut u_out) = (0.0f64, 1.0f64);
+        let on_map = |x: f64, y: f64| sides.iter().zip([x, y]).all(|(&(_, _, n), p)| (0.0..=n * s).contains(&p));
+        let clip = !(on_map(a.x_m, a.y_m) && on_map(b.x_m, b.y_m));
+        for &(p0, d, n) in sides.iter().filter(|_| clip) {
+            if d == 0.0 {
+                if p0 < 0.0 || p0 > n * s {
+                    (u_in, u_out) = (1.0, 0.0);
+                }
+            } else {
+                let (t0, t1) = ((0.0 - p0) / d, (n * s - p0) / d);
+                u_in = u_in.max(t0.min(t1));
+                u_out = u_out.min(t0.max(t1));
+            }
+        }
+        if u_in < u_out {
+            cuts.extend([u_in, u_out]);
+            for &(p0, d, n) in &sides {
+                if d == 0.0 {
+                    continue;
+                }
+                let (e0, e1) = (p0 + u_in * d, p0 + u_out * d);
+                let (lo, hi) = (e0.min(e1), e0.max(e1));
+                // Interior borders k·s (1 <= k <= n - 1) between lo and hi.
+                let mut k = ((lo / s).floor() + 1.0).max(1.0);
+                while k * s < hi && k <= n - 1.0 {
                     cuts.push((k * s - p0) / d);
                     k += 1.0;
                 }

@@ -48,6 +48,9 @@ enum Ground<'a> {
     Costs(&'a Grid<f64>),
 }
 
+/// The most samples one simulated drive logs.
+pub const MAX_LOG_SAMPLES: usize = 50_000_000;
+
 impl TelemetrySimulator {
     /// The log of driving `path` (consecutive cells) on `map`, from the first cell's centre to
     /// the last's; empty for a path of fewer than two cells. Fails on settings that
@@ -79,23 +82,24 @@ impl TelemetrySimulator {
     /// Checks the settings: speed, sampling rate, voltage and turn duration positive and finite,
     /// turning energy and the two noise stds finite and `>= 0`.
     pub fn validate(&self) -> Result<(), EnergyError> {
-        for (field, v) in [
-            ("speed_m_per_s", self.speed_m_per_s),
-            ("rate_hz", self.rate_hz),
-            ("voltage_v", self.voltage_v),
-            ("turn_duration_s", self.turn_duration_s),
+        // (name, value, largest accepted): far beyond any ground robot and its logger.
+        for (field, v, max, what) in [
+            ("speed_m_per_s", self.speed_m_per_s, 100.0, "positive and at most 100 m/s"),
+            ("rate_hz", self.rate_hz, 10_000.0, "positive and at most 10 000 Hz"),
+            ("voltage_v", self.voltage_v, 1e4, "positive and at most 1e4 V"),
+            ("turn_duration_s", self.turn_duration_s, 3600.0, "positive and at most 3600 s"),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(EnergyError::BadParameter { field, what: "positive and finite", value: v });
+            if !(v.is_finite() && v > 0.0 && v <= max) {
+                return Err(EnergyError::BadParameter { field, what, value: v });
             }
         }
-        for (field, v) in [
-            ("turn_energy_j_per_rad", self.turn_energy_j_per_rad),
-            ("voltage_noise_std", self.voltage_noise_std),
-            ("current_noise_std", self.current_noise_std),
+        for (field, v, max, what) in [
+            ("turn_energy_j_per_rad", self.turn_energy_j_per_rad, 1e9, "in [0, 1e9] J/rad"),
+            ("voltage_noise_std", self.voltage_noise_std, 1e4, "in [0, 1e4] V"),
+            ("current_noise_std", self.current_noise_std, 1e5, "in [0, 1e5] A"),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(EnergyError::BadParameter { field, what: "finite and >= 0", value: v });
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(EnergyError::BadParameter { field, what, value: v });
             }
         }
         Ok(())
@@ -117,6 +121,17 @@ impl TelemetrySimulator {
         let total_m = along.last().copied().unwrap_or(0.0);
         let v = self.speed_m_per_s;
         let duration_s = total_m / v;
+        // The log's length, before it is allocated: at most MAX_LOG_SAMPLES samples.
+        #[allow(clippy::cast_precision_loss, reason = "an estimate")]
+        let samples = (duration_s + path.len() as f64 * self.turn_duration_s) * self.rate_hz;
+        #[allow(clippy::cast_precision_loss, reason = "a limit")]
+        if samples.is_nan() || samples > MAX_LOG_SAMPLES as f64 {
+            return Err(EnergyError::BadParameter {
+                field: "rate_hz",
+                what: "such that a drive's log has at most 50 million samples (lower the rate or shorten the drive)",
+                value: self.rate_hz,
+            });
+        }
         let heading = |i: usize| (points[i + 1].1 - points[i].1).atan2(points[i + 1].0 - points[i].0);
         let turns: Vec<(f64, f64)> = (1..points.len().saturating_sub(1))
             .map(|i| {

@@ -87,6 +87,29 @@ pub struct FieldRunSpec {
     pub paper: Option<PaperNumbers>,
 }
 
+impl FieldRunSpec {
+    /// The run's name as used in file names: spaces become dashes.
+    pub fn file_stem(&self) -> String {
+        self.name.replace(' ', "-")
+    }
+}
+
+/// A run name becomes part of file names (`field-<name>.png`, `logs/<name>-<method>.csv`): it
+/// must be 1–64 characters of letters, digits, spaces, `-`, `_` and `.`, and not start with `.`.
+pub fn check_run_name(name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && name.chars().count() <= 64
+        && !name.starts_with('.')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, ' ' | '-' | '_' | '.'));
+    if !ok {
+        bail!(
+            "run name {:?} is not accepted: names become file names, so they are 1–64 characters of letters, digits, spaces, '-', '_' and '.', not starting with '.'",
+            crate::output::cut(name, 80)
+        );
+    }
+    Ok(())
+}
+
 /// A field file (`fixtures/field/field.ron`), paths relative to it.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -218,7 +241,20 @@ impl Field {
         if has_slope {
             world = world.with_slope(robot.mass_kg())?;
         }
+        let mut names = std::collections::BTreeSet::new();
         for run in &file.runs {
+            check_run_name(&run.name).with_context(|| ctx("runs"))?;
+            if !names.insert(run.file_stem()) {
+                bail!("{}: two runs are named {:?} (names become file names)", ctx("runs"), run.name);
+            }
+            if run.start == run.goal {
+                bail!(
+                    "{}: run {:?}: start and goal are the same cell {:?}; a pair needs two cells",
+                    ctx("runs"),
+                    run.name,
+                    run.start
+                );
+            }
             let label = |which: &str| format!("{}: run {:?}: {which}", ctx("runs"), run.name);
             crate::scenario::check_endpoints(&world, run.start, run.goal, &label)
                 .with_context(|| format!("{}: run {:?}", ctx("runs"), run.name))?;
@@ -628,12 +664,11 @@ pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &
     failures
 }
 
-/// Draws one figure per pair into `dir` (`field-<pair>.png`, spaces as dashes): the map with
-/// the shortest path (green), ours (red) and the optimum (light blue), and the J/m measured along
-/// each, like the paper's field figure.
-pub fn field_figures(field: &Field, runs: &[FieldRun], dir: &Path) -> Result<Vec<PathBuf>> {
+/// Draws one figure per pair, returned as `(file name, PNG)` (`field-<pair>.png`, spaces as
+/// dashes): the map with the shortest path (green), ours (red) and the optimum (light blue),
+/// and the J/m measured along each, like the paper's field figure.
+pub fn field_figures(field: &Field, runs: &[FieldRun]) -> Result<Vec<(String, Vec<u8>)>> {
     use plotters::style::RGBColor;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let colour_of = |c: ClassId| -> RGBColor {
         field
             .palette
@@ -666,15 +701,14 @@ pub fn field_figures(field: &Field, runs: &[FieldRun], dir: &Path) -> Result<Vec
                 )
             })
             .collect();
-        let file = dir.join(format!("field-{}.png", run.spec.name.replace(' ', "-")));
+        let file = format!("field-{}.png", run.spec.file_stem());
         let title = format!(
             "{} {}: ours saves {:.1}% against the shortest path",
             field.file.name,
             run.spec.name,
             run.saved_percent()
         );
-        crate::figures::field_figure(&file, &title, field.world.map.classes(), &colour_of, &traces)?;
-        written.push(file);
+        written.push((file, crate::figures::field_figure(&title, field.world.map.classes(), &colour_of, &traces)?));
     }
     Ok(written)
 }

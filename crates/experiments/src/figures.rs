@@ -3,7 +3,11 @@
 //! trajectories over the estimate at the end).
 //!
 //! Drawn with plotters into an RGB buffer (text with the bundled DejaVu Sans Mono, so no
-//! system fonts are needed) and encoded as PNG with the `image` crate, written atomically.
+//! system fonts are needed) and encoded as PNG with the `image` crate. Every function returns
+//! the PNG's bytes; the caller writes them (with [`crate::output`], so a failed command leaves
+//! no figure behind). A map of any shape fits: panels are at most [`MAX_PANEL_PX`] pixels on
+//! their long side (a large map is sampled, one cell per pixel at the pixel's centre), and a
+//! map whose values are all equal (or none finite) draws in one colour.
 
 use std::path::Path;
 use std::sync::Once;
@@ -18,11 +22,125 @@ use terrain::{Cell, Grid};
 static FONT: Once = Once::new();
 const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSansMono.ttf");
 
-fn font() {
+fn font() -> Result<()> {
+    static FAILED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
     FONT.call_once(|| {
-        // The bundled font is valid; if registration failed, text would be missing, not wrong.
-        let _ = register_font("sans-serif", FontStyle::Normal, FONT_BYTES);
+        if register_font("sans-serif", FontStyle::Normal, FONT_BYTES).is_err() {
+            FAILED.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
     });
+    if FAILED.load(std::sync::atomic::Ordering::Relaxed) {
+        anyhow::bail!("the bundled figure font could not be registered");
+    }
+    Ok(())
+}
+
+/// Writes a figure's PNG bytes to `path` atomically.
+pub fn save(path: &Path, png: &[u8]) -> Result<()> {
+    crate::output::write_atomically(path, |w| Ok(w.write_all(png)?))
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// The long side of a map panel, pixels, at most.
+pub const MAX_PANEL_PX: u32 = 1200;
+
+/// How a map of `w × h` cells is laid out in pixels: `scale` pixels per cell (4 for maps up to
+/// 300 cells a side, less for larger ones) and the panel's size.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    scale: f64,
+    pw: u32,
+    ph: u32,
+}
+
+impl Layout {
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "pixel sizes"
+    )]
+    fn of(w: usize, h: usize) -> Self {
+        let long = w.max(h) as f64;
+        let scale = f64::from(SCALE).min(f64::from(MAX_PANEL_PX) / long);
+        let px = |n: usize| ((n as f64 * scale).round() as u32).max(1);
+        Self { scale, pw: px(w), ph: px(h) }
+    }
+
+    /// The pixel of a cell's centre, relative to the panel's corner.
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, reason = "pixel positions")]
+    fn centre(&self, c: &Cell) -> (i32, i32) {
+        (((c.x as f64 + 0.5) * self.scale) as i32, ((c.y as f64 + 0.5) * self.scale) as i32)
+    }
+
+    /// Paints the panel's pixels into an RGB buffer `width` pixels wide at `(x0, y0)`: each
+    /// pixel takes the colour of the cell under its centre.
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "pixel positions"
+    )]
+    fn paint<T>(
+        &self,
+        buf: &mut [u8],
+        width: u32,
+        (x0, y0): (u32, u32),
+        grid: &Grid<T>,
+        colour: impl Fn(&T) -> RGBColor,
+    ) {
+        let (w, h) = grid.shape();
+        for py in 0..self.ph {
+            let y = (((f64::from(py) + 0.5) / self.scale) as usize).min(h - 1);
+            for px in 0..self.pw {
+                let x = (((f64::from(px) + 0.5) / self.scale) as usize).min(w - 1);
+                let RGBColor(r, g, b) = colour(&grid[Cell::new(x, y)]);
+                let i = 3 * ((y0 + py) as usize * width as usize + (x0 + px) as usize);
+                buf[i..i + 3].copy_from_slice(&[r, g, b]);
+            }
+        }
+    }
+}
+
+/// The colour range of a set of values: finite min and max, widened when they are (nearly)
+/// equal, `(0, 1)` when no value is finite.
+fn value_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let pad = 1e-6 * lo.abs().max(hi.abs()).max(1.0);
+    if hi - lo < pad { (lo - pad, hi + pad) } else { (lo, hi) }
+}
+
+/// Viridis at `v` on `[lo, hi]` (clamped), dark grey for non-finite values.
+fn viridis(v: f64, lo: f64, hi: f64) -> RGBColor {
+    if !v.is_finite() {
+        return RGBColor(40, 40, 40);
+    }
+    #[allow(clippy::cast_possible_truncation, reason = "a colour position in [0, 1]")]
+    let t = ((v - lo) / (hi - lo)).clamp(0.0, 1.0) as f32;
+    ViridisRGB.get_color_normalized(t, 0.0, 1.0)
+}
+
+/// A colour-bar label: three significant digits, no exponent for ordinary magnitudes.
+fn tick_label(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e6).contains(&a) {
+        format!("{v:.2e}")
+    } else if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 10.0 {
+        format!("{v:.1}")
+    } else if a >= 1.0 {
+        format!("{v:.2}")
+    } else {
+        format!("{v:.3}")
+    }
 }
 
 /// One trajectory to overlay.
@@ -50,51 +168,48 @@ const SCALE: u32 = 4;
 const MARGIN: u32 = 30;
 const BAR: u32 = 90;
 
-/// Draws panels side by side, with one shared colour bar on the right, into a PNG.
-fn draw(path: &Path, panels: &[Panel<'_>], unit: &str) -> Result<()> {
-    font();
+/// Draws panels side by side, with one shared colour bar on the right; returns the PNG.
+#[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, reason = "pixel positions of a bounded figure")]
+fn draw(panels: &[Panel<'_>], unit: &str) -> Result<Vec<u8>> {
+    font()?;
     let Some(first) = panels.first() else {
-        anyhow::bail!("a figure needs at least one panel ({})", path.display());
+        anyhow::bail!("a figure needs at least one panel");
     };
     let (w, h) = first.costs.shape();
-    let (pw, ph) = (w as u32 * SCALE, h as u32 * SCALE);
-    let width = MARGIN + panels.len() as u32 * (pw + MARGIN) + BAR;
+    let layout = Layout::of(w, h);
+    let (pw, ph) = (layout.pw, layout.ph.max(60));
+    let n = u32::try_from(panels.len()).context("too many panels")?;
+    let width = MARGIN + n * (pw.max(200) + MARGIN) + BAR;
     let height = MARGIN + ph + 70;
-    let finite = |g: &Grid<f64>| g.as_slice().iter().copied().filter(|v| v.is_finite()).collect::<Vec<_>>();
-    let all: Vec<f64> = panels.iter().flat_map(|p| finite(p.costs)).collect();
-    let lo = all.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = all.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(lo + 1e-9);
-    let mut buf = vec![0u8; (width * height * 3) as usize];
+    let (lo, hi) = value_range(panels.iter().flat_map(|p| p.costs.as_slice().iter().copied()));
+    let colour = |v: f64| viridis(v, lo, hi);
+    let mut buf = vec![255u8; (width * height * 3) as usize];
+    let panel_x = |k: usize| MARGIN + k as u32 * (pw.max(200) + MARGIN);
+    for (k, p) in panels.iter().enumerate() {
+        if p.costs.shape() != (w, h) {
+            anyhow::bail!("the panels of a figure must have one shape");
+        }
+        layout.paint(&mut buf, width, (panel_x(k), MARGIN), p.costs, |v| colour(*v));
+    }
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let colour = |v: f64| -> RGBColor {
-            if v.is_finite() {
-                ViridisRGB.get_color_normalized(v as f32, lo as f32, hi as f32)
-            } else {
-                RGBColor(40, 40, 40)
-            }
-        };
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
         for (k, p) in panels.iter().enumerate() {
-            let x0 = (MARGIN + k as u32 * (pw + MARGIN)) as i32;
+            let x0 = panel_x(k) as i32;
             let y0 = MARGIN as i32;
             root.draw(&Text::new(p.title.clone(), (x0, 8), ("sans-serif", 15).into_font())).map_err(|e| err(&e))?;
-            for (cell, &v) in p.costs.iter_cells() {
-                let (cx, cy) = (x0 + (cell.x as u32 * SCALE) as i32, y0 + (cell.y as u32 * SCALE) as i32);
-                root.draw(&Rectangle::new([(cx, cy), (cx + SCALE as i32, cy + SCALE as i32)], colour(v).filled()))
-                    .map_err(|e| err(&e))?;
-            }
-            let centre =
-                |c: &Cell| (x0 + (c.x as u32 * SCALE + SCALE / 2) as i32, y0 + (c.y as u32 * SCALE + SCALE / 2) as i32);
+            let centre = |c: &Cell| {
+                let (x, y) = layout.centre(c);
+                (x0 + x, y0 + y)
+            };
             // The first trace is drawn last (on top) and thinnest, so overlapping paths stay visible.
             for (i, t) in p.traces.iter().enumerate().rev() {
                 let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
                 polyline(&root, &points, t.colour, 2 + 2 * i as u32).map_err(|e| err(&e))?;
             }
             for (i, t) in p.traces.iter().enumerate() {
-                let ly = y0 + ph as i32 + 12 + 16 * (i as i32 / 2);
-                let lx = x0 + (i as i32 % 2) * (pw as i32 / 2);
+                let ly = y0 + layout.ph as i32 + 12 + 16 * (i as i32 / 2);
+                let lx = x0 + (i as i32 % 2) * (pw.max(200) as i32 / 2);
                 root.draw(&PathElement::new(vec![(lx, ly + 6), (lx + 18, ly + 6)], t.colour.stroke_width(3)))
                     .map_err(|e| err(&e))?;
                 root.draw(&PathElement::new(vec![(lx, ly + 9), (lx + 18, ly + 9)], BLACK.stroke_width(1)))
@@ -115,7 +230,7 @@ fn draw(path: &Path, panels: &[Panel<'_>], unit: &str) -> Result<()> {
         }
         // Colour bar.
         let bx = (width - BAR + 10) as i32;
-        let steps = ph as i32;
+        let steps = layout.ph.max(2) as i32;
         for i in 0..steps {
             let v = hi - (hi - lo) * f64::from(i) / f64::from(steps - 1);
             root.draw(&Rectangle::new([(bx, MARGIN as i32 + i), (bx + 18, MARGIN as i32 + i + 1)], colour(v).filled()))
@@ -124,29 +239,29 @@ fn draw(path: &Path, panels: &[Panel<'_>], unit: &str) -> Result<()> {
         for k in 0..=4 {
             let v = hi - (hi - lo) * f64::from(k) / 4.0;
             let y = MARGIN as i32 + (f64::from(steps - 1) * f64::from(k) / 4.0) as i32;
-            root.draw(&Text::new(format!("{v:.0}"), (bx + 22, y - 6), ("sans-serif", 12).into_font()))
+            root.draw(&Text::new(tick_label(v), (bx + 22, y - 6), ("sans-serif", 12).into_font()))
                 .map_err(|e| err(&e))?;
         }
         root.draw(&Text::new(unit.to_owned(), (bx, MARGIN as i32 + steps + 6), ("sans-serif", 12).into_font()))
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    save_png(path, width, height, buf)
+    encode_png(width, height, buf)
 }
 
 /// The scenario figure: ground truth with every method's trajectory.
-pub fn scenario_figure(path: &Path, title: &str, truth: &Grid<f64>, traces: &[Trace<'_>]) -> Result<()> {
-    draw(path, &[Panel { title: title.to_owned(), costs: truth, traces }], "J/m")
+pub fn scenario_figure(title: &str, truth: &Grid<f64>, traces: &[Trace<'_>]) -> Result<Vec<u8>> {
+    draw(&[Panel { title: title.to_owned(), costs: truth, traces }], "J/m")
 }
 
 /// A map of any per-cell quantity (`unit` under the colour bar, e.g. `"m"` for elevation) with
 /// trajectories.
-pub fn map_figure(path: &Path, title: &str, values: &Grid<f64>, unit: &str, traces: &[Trace<'_>]) -> Result<()> {
-    draw(path, &[Panel { title: title.to_owned(), costs: values, traces }], unit)
+pub fn map_figure(title: &str, values: &Grid<f64>, unit: &str, traces: &[Trace<'_>]) -> Result<Vec<u8>> {
+    draw(&[Panel { title: title.to_owned(), costs: values, traces }], unit)
 }
 
 /// The initialisation figure: for each case (label, estimate at the end, trajectory), a panel.
-pub fn init_figure(path: &Path, cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Result<()> {
+pub fn init_figure(cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Result<Vec<u8>> {
     let traces: Vec<[Trace<'_>; 1]> =
         cases.iter().map(|(_, _, t)| [Trace { label: t.label, cells: t.cells, colour: t.colour }]).collect();
     let panels: Vec<Panel<'_>> = cases
@@ -154,13 +269,13 @@ pub fn init_figure(path: &Path, cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Resu
         .zip(&traces)
         .map(|((title, costs, _), t)| Panel { title: (*title).to_owned(), costs, traces: t })
         .collect();
-    draw(path, &panels, "J/m")
+    draw(&panels, "J/m")
 }
 
 /// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
 /// and the optimum (1.0) as a line.
-pub fn study_plot(path: &Path, title: &str, stats: &[crate::study::MethodStats]) -> Result<()> {
-    font();
+pub fn study_plot(title: &str, stats: &[crate::study::MethodStats]) -> Result<Vec<u8>> {
+    font()?;
     let (width, height) = (120 + 90 * stats.len() as u32, 420u32);
     let lo = stats.iter().map(|s| s.ci.0.min(s.mean)).fold(1.0f64, f64::min);
     let hi = stats.iter().map(|s| s.ci.1.max(s.mean)).fold(1.0f64, f64::max);
@@ -168,7 +283,7 @@ pub fn study_plot(path: &Path, title: &str, stats: &[crate::study::MethodStats])
     let mut buf = vec![0u8; (width * height * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let names: Vec<String> = stats.iter().map(|s| s.method.clone()).collect();
         let mut chart = ChartBuilder::on(&root)
@@ -214,7 +329,7 @@ pub fn study_plot(path: &Path, title: &str, stats: &[crate::study::MethodStats])
         }
         root.present().map_err(|e| err(&e))?;
     }
-    save_png(path, width, height, buf)
+    encode_png(width, height, buf)
 }
 
 /// A thick polyline with round joins: one segment per move and a disc at every vertex (a single
@@ -236,45 +351,41 @@ fn polyline<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Encodes an RGB buffer as PNG, written to a temporary file and renamed into place.
-fn save_png(path: &Path, width: u32, height: u32, buf: Vec<u8>) -> Result<()> {
+/// Encodes an RGB buffer as PNG.
+fn encode_png(width: u32, height: u32, buf: Vec<u8>) -> Result<Vec<u8>> {
     let image = image::RgbImage::from_raw(width, height, buf).context("figure buffer has the wrong size")?;
-    let tmp = path.with_extension("png.tmp");
-    image.save_with_format(&tmp, image::ImageFormat::Png).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    let mut out = std::io::Cursor::new(Vec::new());
+    image.write_to(&mut out, image::ImageFormat::Png).context("encoding a figure as PNG")?;
+    Ok(out.into_inner())
 }
 
 /// The field figure of one start/goal pair, like the paper's: left, the segmented map (class
 /// colours from `class_colour`) with the trajectories; right, the measured J/m along each
 /// trajectory against the distance driven (the turning peaks show there).
 pub fn field_figure(
-    path: &Path,
     title: &str,
     classes: &Grid<terrain::ClassId>,
     class_colour: &dyn Fn(terrain::ClassId) -> RGBColor,
     traces: &[(Trace<'_>, &[(f64, f64)])],
-) -> Result<()> {
-    font();
+) -> Result<Vec<u8>> {
+    font()?;
     let (w, h) = classes.shape();
-    let (pw, ph) = (w as u32 * SCALE, h as u32 * SCALE);
+    let layout = Layout::of(w, h);
+    let (pw, ph) = (layout.pw, layout.ph);
     let chart_w = 560u32;
     let (width, height) = (MARGIN + pw + MARGIN + chart_w + MARGIN, MARGIN + ph.max(300) + 60);
-    let mut buf = vec![0u8; (width * height * 3) as usize];
+    let mut buf = vec![255u8; (width * height * 3) as usize];
+    layout.paint(&mut buf, width, (MARGIN, MARGIN), classes, |c| class_colour(*c));
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
-        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
         root.draw(&Text::new(title.to_owned(), (MARGIN as i32, 8), ("sans-serif", 15).into_font()))
             .map_err(|e| err(&e))?;
         let (x0, y0) = (MARGIN as i32, MARGIN as i32);
-        for (cell, &c) in classes.iter_cells() {
-            let (cx, cy) = (x0 + (cell.x as u32 * SCALE) as i32, y0 + (cell.y as u32 * SCALE) as i32);
-            root.draw(&Rectangle::new([(cx, cy), (cx + SCALE as i32, cy + SCALE as i32)], class_colour(c).filled()))
-                .map_err(|e| err(&e))?;
-        }
-        let centre =
-            |c: &Cell| (x0 + (c.x as u32 * SCALE + SCALE / 2) as i32, y0 + (c.y as u32 * SCALE + SCALE / 2) as i32);
+        let centre = |c: &Cell| {
+            let (x, y) = layout.centre(c);
+            (x0 + x, y0 + y)
+        };
         for (i, (t, _)) in traces.iter().enumerate().rev() {
             let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
             polyline(&root, &points, t.colour, 2 + i as u32).map_err(|e| err(&e))?;
@@ -326,5 +437,5 @@ pub fn field_figure(
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    save_png(path, width, height, buf)
+    encode_png(width, height, buf)
 }

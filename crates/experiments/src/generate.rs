@@ -40,12 +40,15 @@ impl GeneratedTruth {
         if !(self.variation.is_finite() && self.variation >= 0.0) {
             bail!("variation must be a finite number >= 0, got {}", self.variation);
         }
-        if !(self.length_scale_m.is_finite() && self.length_scale_m > 0.0) {
-            bail!("length_scale_m must be a finite number > 0, got {}", self.length_scale_m);
+        if !(self.length_scale_m.is_finite() && self.length_scale_m > 0.0 && self.length_scale_m <= 1e9) {
+            bail!("length_scale_m must be a number in (0, 1e9] m, got {}", self.length_scale_m);
+        }
+        if self.variation > 1e6 {
+            bail!("variation must be at most 1e6, got {}", self.variation);
         }
         for (c, &v) in &self.levels {
-            if !(v.is_finite() && v >= 0.0) {
-                bail!("levels: class {c} has level {v}; levels must be finite J/m >= 0");
+            if !(v.is_finite() && (0.0..=1e6).contains(&v)) {
+                bail!("levels: class {c} has level {v}; levels must be J/m in [0, 1e6]");
             }
         }
         let field = smooth_field(map.width(), map.height(), self.length_scale_m / map.cell_size_m(), self.seed);
@@ -69,7 +72,9 @@ fn smooth_field(width: usize, height: usize, sigma_cells: f64, seed: u64) -> Vec
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut a: Vec<f64> = (0..width * height).map(|_| StandardNormal.sample(&mut rng)).collect();
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a small positive radius")]
-    let radius = (3.0 * sigma_cells).ceil().max(1.0) as usize;
+    // Beyond the map's longest side no weight meets a cell, so the radius is capped there (the
+    // blur is the same, and a huge length scale does not allocate a huge kernel).
+    let radius = (3.0 * sigma_cells).ceil().clamp(1.0, width.max(height) as f64) as usize;
     #[allow(clippy::cast_precision_loss, reason = "small offsets")]
     let kernel: Vec<f64> = (0..=2 * radius)
         .map(|k| {

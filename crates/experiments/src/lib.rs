@@ -10,6 +10,7 @@ pub mod families;
 pub mod field;
 pub mod figures;
 mod generate;
+pub mod output;
 mod scenario;
 pub mod stats;
 pub mod study;

@@ -347,7 +347,8 @@ impl MapFiles<'_> {
     }
 }
 
-/// Reads an elevation grid (CSV grid or GeoTIFF); a GeoTIFF's pixel size must be the cell size.
+/// Reads an elevation grid (CSV grid or GeoTIFF); a GeoTIFF's pixel size must be the cell size
+/// and every pixel must have a height (no nodata: the simulation drives on every cell).
 fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
     let e = terrain::read_elevation(path)?;
     if let Some((sx, sy)) = e.pixel_size_m
@@ -355,7 +356,7 @@ fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
     {
         bail!("{}: the GeoTIFF's pixels are {sx} × {sy} m, the cell size {cell_size_m} m", path.display());
     }
-    Ok(e.grid)
+    Ok(e.complete()?)
 }
 
 /// Checks a start and a goal: inside the map, passable, and the goal reachable on the truth;

@@ -33,6 +33,14 @@ pub enum GpError {
         /// The value.
         value: f64,
     },
+    /// More measurements than one exact GP holds ([`crate::MAX_MEASUREMENTS`]).
+    #[error("{n} measurements in one GP, more than the {max} an exact GP holds (its factor is 8·n² bytes)")]
+    TooLarge {
+        /// Measurements it would hold.
+        n: usize,
+        /// The limit.
+        max: usize,
+    },
     /// `K + σ_ε² I` could not be factorised even with the largest jitter.
     #[error(
         "the kernel matrix is not positive definite even with jitter {jitter:e} on the diagonal; \

@@ -15,21 +15,31 @@ pub struct Hyperparameters {
     pub offset_std: f64,
 }
 
+/// The largest prior mean, signal, offset and noise std accepted, J/m: `1e12` (their squares
+/// and sums over thousands of measurements stay finite).
+pub const MAX_STD: f64 = 1e12;
+/// The shortest length scale accepted, m (`1/(2σ_d²)` stays finite).
+pub const MIN_LENGTH_SCALE_M: f64 = 1e-6;
+/// The longest length scale accepted, m.
+pub const MAX_LENGTH_SCALE_M: f64 = 1e9;
+
 impl Hyperparameters {
     /// Checks ranges: finite mean, `σ_f >= 0`, `σ_d > 0`, `σ_b >= 0`, all finite.
     pub fn validate(&self) -> Result<(), GpError> {
         let bad = |field, what, value| Err(GpError::BadHyperparameter { field, what, value });
-        if !self.mean.is_finite() {
-            return bad("mean", "finite", self.mean);
+        if !(self.mean.is_finite() && self.mean.abs() <= MAX_STD) {
+            return bad("mean", "finite, |mean| <= 1e12", self.mean);
         }
-        if !(self.signal_std.is_finite() && self.signal_std >= 0.0) {
-            return bad("signal_std", "finite and >= 0", self.signal_std);
+        if !(self.signal_std.is_finite() && (0.0..=MAX_STD).contains(&self.signal_std)) {
+            return bad("signal_std", "in [0, 1e12]", self.signal_std);
         }
-        if !(self.length_scale_m.is_finite() && self.length_scale_m > 0.0) {
-            return bad("length_scale_m", "finite and > 0", self.length_scale_m);
+        if !(self.length_scale_m.is_finite()
+            && (MIN_LENGTH_SCALE_M..=MAX_LENGTH_SCALE_M).contains(&self.length_scale_m))
+        {
+            return bad("length_scale_m", "in [1e-6, 1e9] m", self.length_scale_m);
         }
-        if !(self.offset_std.is_finite() && self.offset_std >= 0.0) {
-            return bad("offset_std", "finite and >= 0", self.offset_std);
+        if !(self.offset_std.is_finite() && (0.0..=MAX_STD).contains(&self.offset_std)) {
+            return bad("offset_std", "in [0, 1e12]", self.offset_std);
         }
         Ok(())
     }

@@ -31,8 +31,8 @@ mod single;
 pub use block::ClassBlockGp;
 pub use error::GpError;
 pub use fit::{FitGrid, fit_hyperparameters};
-pub use kernel::Hyperparameters;
-pub use single::{Gp, Posterior};
+pub use kernel::{Hyperparameters, MAX_LENGTH_SCALE_M, MAX_STD, MIN_LENGTH_SCALE_M};
+pub use single::{Gp, MAX_MEASUREMENTS, Posterior};
 
 /// A position in metres, `[x_m, y_m]`.
 pub type Point = [f64; 2];

@@ -49,8 +49,8 @@ impl Gp {
     /// A GP with no measurements. `noise_std` must be finite and `> 0`.
     pub fn new(hyper: Hyperparameters, noise_std: f64) -> Result<Self, GpError> {
         hyper.validate()?;
-        if !(noise_std.is_finite() && noise_std > 0.0) {
-            return Err(GpError::BadHyperparameter { field: "noise_std", what: "finite and > 0", value: noise_std });
+        if !(noise_std.is_finite() && noise_std > 0.0 && noise_std <= crate::MAX_STD) {
+            return Err(GpError::BadHyperparameter { field: "noise_std", what: "in (0, 1e12]", value: noise_std });
         }
         Ok(Self {
             hyper,
@@ -139,6 +139,12 @@ impl Gp {
             return Ok(());
         }
         let (n, m) = (self.len(), points.len());
+        // The factor is (n + m)² doubles: refuse what no machine holds instead of aborting in
+        // the allocator.
+        let total = n + m;
+        if total > MAX_MEASUREMENTS {
+            return Err(GpError::TooLarge { n: total, max: MAX_MEASUREMENTS });
+        }
         let h = self.hyper;
         let mut z = Mat::from_fn(n, m, |i, j| h.kernel(self.points[i], points[j]));
         solve_lower_triangular_in_place(self.factor.as_ref(), z.as_mut(), Par::Seq);
@@ -306,6 +312,10 @@ impl Clone for Gp {
     }
 }
 
+/// The most measurements one exact GP accepts: 2¹⁸ = 262 144 (a factor of 550 GB; callers set
+/// their own, lower limits from the memory they have).
+pub const MAX_MEASUREMENTS: usize = 1 << 18;
+
 /// Lower Cholesky factor of a symmetric matrix, retrying with jitter on the diagonal
 /// (`10⁻¹⁰ · mean(diag)`, ×10 per try, up to `10⁻⁴ · mean(diag)`). Returns the factor and the
 /// jitter used (0 if none was needed).
@@ -316,8 +326,12 @@ fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
     let n = a.nrows();
     #[allow(clippy::cast_precision_loss, reason = "n is far below 2^52")]
     let mean_diag = ((0..n).map(|i| a[(i, i)].abs()).sum::<f64>() / n as f64).max(f64::MIN_POSITIVE);
+    if !mean_diag.is_finite() {
+        return Err(GpError::NotPositiveDefinite { jitter: mean_diag });
+    }
     let mut jitter = 1e-10 * mean_diag;
-    while jitter <= 1e-4 * mean_diag * (1.0 + 1e-12) {
+    // Seven tries: 1e-10 … 1e-4 of the mean diagonal.
+    for _ in 0..7 {
         let mut b = a.clone();
         for i in 0..n {
             b[(i, i)] += jitter;

@@ -79,8 +79,11 @@ impl GpConfig {
         let check = |name: String, p: &ClassPrior| {
             gp::Hyperparameters::from(*p).validate().map_err(|e| NavError::Config(format!("{name}: {e}")))
         };
-        if !(self.noise_std.is_finite() && self.noise_std > 0.0) {
-            return Err(NavError::Config(format!("noise_std must be finite and > 0, got {}", self.noise_std)));
+        if !(self.noise_std.is_finite() && self.noise_std > 0.0 && self.noise_std <= gp::MAX_STD) {
+            return Err(NavError::Config(format!(
+                "noise_std must be finite, > 0 and at most 1e12 J/m, got {}",
+                self.noise_std
+            )));
         }
         check("default".into(), &self.default)?;
         for (class, p) in &self.classes {
@@ -141,8 +144,13 @@ mod tests {
         let with = |s: &str| EXAMPLE.replace("length_scale_m: 8.0", s);
         check_rejected(&with("length_scale_m: 0.0"), "classes[2]: GP hyperparameter length_scale_m");
         check_rejected(&with("length_scale_m: -3.0"), "length_scale_m");
-        check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: 0.0"), "noise_std must be finite and > 0");
+        check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: 0.0"), "noise_std must be finite, > 0");
         check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: -1.0"), "noise_std");
+        // Values whose squares overflow, or whose jitter loop would never end (issue 10).
+        check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: 1.5e154"), "at most 1e12");
+        check_rejected(&EXAMPLE.replace("signal_std: 5.0", "signal_std: 1e200"), "signal_std must be in [0, 1e12]");
+        check_rejected(&with("length_scale_m: 1e300"), "length_scale_m must be in [1e-6, 1e9]");
+        check_rejected(&EXAMPLE.replace("mean: 40.0", "mean: 1e308"), "mean must be finite");
         check_rejected(&EXAMPLE.replace("PerClass", "Matern"), "Matern");
         check_rejected(
             &EXAMPLE.replace("kernel: PerClass,", "kernel: DistanceOnly,"),

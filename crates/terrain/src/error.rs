@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 /// What is wrong with one value of a grid file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ValueProblem {
     /// Not a number at all.
     NotNumeric,
@@ -17,6 +17,9 @@ pub enum ValueProblem {
     NotInteger,
     /// A class id above [`crate::ClassId::MAX`].
     TooLarge,
+    /// A finite number above the largest value the layer accepts (e.g. an energy above
+    /// `1e12` J/m, where sums over a path would lose all precision or overflow).
+    AboveMax(f64),
 }
 
 impl std::fmt::Display for ValueProblem {
@@ -28,6 +31,7 @@ impl std::fmt::Display for ValueProblem {
             Self::Negative => "is negative (only values >= 0 are accepted here)",
             Self::NotInteger => "is not an integer (class ids are whole numbers)",
             Self::TooLarge => "is too large for a class id (at most 65535)",
+            Self::AboveMax(max) => return write!(f, "is above the largest accepted value {max:e}"),
         })
     }
 }
@@ -65,7 +69,7 @@ pub enum TerrainError {
         found: usize,
     },
     /// One value of a grid file is not acceptable.
-    #[error("{} line {line}, column {column}: value {value:?} {problem}", path.display())]
+    #[error("{} line {line}, column {column}: value {} {problem}", path.display(), quote(value))]
     BadValue {
         /// The file.
         path: PathBuf,
@@ -147,6 +151,36 @@ pub enum TerrainError {
         /// What is wrong.
         message: String,
     },
+    /// A file declares or holds more cells than the readers accept ([`crate::limits`]).
+    #[error(
+        "{} is {width}×{height} = {} cells, more than the limit of {limit} cells; raise it with --max-cells (library: terrain::limits::set_max_cells) if the machine has the memory",
+        path.display(), width.saturating_mul(*height)
+    )]
+    TooManyCells {
+        /// The file.
+        path: PathBuf,
+        /// Columns (as declared or read so far).
+        width: u64,
+        /// Rows (as declared or read so far).
+        height: u64,
+        /// The limit in force.
+        limit: u64,
+    },
+    /// Elevation pixels hold the file's nodata value (GDAL_NODATA) where a complete DEM is needed.
+    #[error(
+        "{} has {count} nodata pixels (value {nodata}), the first at pixel ({}, {}); heights are needed at every cell here: fill them (e.g. gdal_fillnodata.py) or crop the DEM and the class map to the covered area",
+        path.display(), first.x, first.y
+    )]
+    Nodata {
+        /// The DEM.
+        path: PathBuf,
+        /// How many pixels are nodata.
+        count: usize,
+        /// The first one (row-major).
+        first: crate::Cell,
+        /// The declared nodata value, as written in the file.
+        nodata: String,
+    },
     /// A grid was built with a zero dimension.
     #[error("a grid must have at least one row and one column, got {width}×{height}")]
     EmptyGrid {
@@ -187,7 +221,7 @@ pub enum TerrainError {
         found: (usize, usize),
     },
     /// The cell size is not a positive finite number of metres.
-    #[error("cell size must be a positive finite number of metres, got {0}")]
+    #[error("cell size must be a number of metres in [1e-6, 1e6], got {0}")]
     BadCellSize(f64),
     /// An elevation value is not finite (only from in-memory construction; files give `BadValue`).
     #[error("elevation at cell {cell} is {value}; elevations must be finite metres")]
@@ -197,4 +231,21 @@ pub enum TerrainError {
         /// Its value.
         value: f64,
     },
+}
+
+/// A value from a file quoted for a message: at most 60 characters.
+fn quote(value: &str) -> String {
+    format!("{:?}", cut_for_message(value))
+}
+
+/// Text from a file cut for an error message: at most 60 characters, with the length of what
+/// was cut.
+pub fn cut_for_message(value: &str) -> String {
+    let n = value.chars().count();
+    if n <= 60 {
+        value.to_owned()
+    } else {
+        let head: String = value.chars().take(60).collect();
+        format!("{head}… ({n} characters)")
+    }
 }

@@ -1,8 +1,26 @@
-//! Elevation grids from GeoTIFF (pure Rust, the `tiff` crate): a single-band image of any
-//! integer or float sample type, pixel `(x, y)` = cell `(x, y)`, values in metres, with the pixel
-//! size read from the GeoTIFF `ModelPixelScaleTag` (33550) when present, and the georeference
-//! (where the image lies in its coordinate reference system) from `ModelTiepointTag` (33922)
-//! and the `GeoKeyDirectoryTag` (34735: raster type, EPSG code of the CRS) when present.
+//! Elevation grids from GeoTIFF (the `tiff` crate): a single-band image of any integer or float
+//! sample type, pixel `(x, y)` = cell `(x, y)`, values in metres, with the pixel size read from
+//! the GeoTIFF `ModelPixelScaleTag` (33550) — or an axis-aligned `ModelTransformationTag`
+//! (34264) — when present, and the georeference (where the image lies in its coordinate
+//! reference system) from `ModelTiepointTag` (33922) and the `GeoKeyDirectoryTag` (34735:
+//! model type, raster type, EPSG code of the CRS, linear units) when present.
+//!
+//! Rules, so that no DEM is read wrong without a word (docs/formats.md):
+//! - **nodata**: the pixels equal to the `GDAL_NODATA` value (tag 42113, e.g. `-9999`, SRTM's
+//!   `-32768`, or `nan`) are nodata: they are NaN in [`Elevation::grid`] and counted in
+//!   [`Elevation::nodata_cells`]. [`Elevation::complete`] refuses a DEM with nodata where
+//!   heights are needed everywhere (`measure`, scenario and field files); `plan` makes those
+//!   cells impassable and says so. NaN or infinite pixels that are not the declared nodata value
+//!   are refused.
+//! - **units**: a geographic CRS (`GTModelTypeGeoKey` = 2, or a `GeographicTypeGeoKey` without
+//!   a projected CRS: degrees, as SRTM and Copernicus ship) and projected CRSs in feet are
+//!   refused with the fix (reproject to a metric projected CRS with `gdalwarp`).
+//! - **geometry**: a pixel scale that is not positive and finite, a rotated or sheared
+//!   `ModelTransformationTag`, and several full-resolution images (pages) are refused;
+//!   reduced-resolution overviews and masks after the first image (COGs) are ignored.
+//! - **compression**: none, LZW, Deflate, PackBits, ZSTD and JPEG are read (with the horizontal
+//!   and floating-point predictors); anything else (LERC, LZMA, WebP, JPEG-XL) is refused by
+//!   name with a `gdal_translate` command that converts it.
 
 use std::path::Path;
 
@@ -14,8 +32,15 @@ use crate::{Grid, TerrainError, ValueProblem};
 /// An elevation grid and, if the file says, its pixel size `(x, y)` in metres.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Elevation {
-    /// Elevation per cell, metres (finite).
+    /// Elevation per cell, metres: finite, or NaN at the [`Elevation::nodata_cells`] nodata
+    /// pixels.
     pub grid: Grid<f64>,
+    /// The declared nodata value (`GDAL_NODATA`) as written in the file, if any.
+    pub nodata: Option<String>,
+    /// How many pixels are nodata (NaN in `grid`).
+    pub nodata_cells: usize,
+    /// The file it came from.
+    pub path: std::path::PathBuf,
     /// Pixel size from the GeoTIFF's `ModelPixelScaleTag`, metres, if present.
     pub pixel_size_m: Option<(f64, f64)>,
     /// Where the image lies in its CRS, if the file has a tiepoint and a pixel scale.
@@ -36,6 +61,22 @@ pub struct GeoReference {
     pub epsg: Option<u16>,
 }
 
+impl Elevation {
+    /// The grid, if every pixel has a height; else [`TerrainError::Nodata`].
+    pub fn complete(self) -> Result<Grid<f64>, TerrainError> {
+        if self.nodata_cells == 0 {
+            return Ok(self.grid);
+        }
+        let first = self.grid.iter_cells().find(|(_, v)| v.is_nan()).map_or(crate::Cell::new(0, 0), |(c, _)| c);
+        Err(TerrainError::Nodata {
+            path: self.path,
+            count: self.nodata_cells,
+            first,
+            nodata: self.nodata.unwrap_or_default(),
+        })
+    }
+}
+
 impl GeoReference {
     /// CRS coordinates of a map-frame point (metres from the top-left corner of cell (0, 0),
     /// y down) on a grid of `cell_size_m` cells.
@@ -45,42 +86,170 @@ impl GeoReference {
     }
 }
 
-/// The georeference of a decoded GeoTIFF, from its tiepoint, pixel scale and GeoKeys.
-fn georeference<R: std::io::Read + std::io::Seek>(
-    dec: &mut Decoder<R>,
-    pixel_size: Option<(f64, f64)>,
-) -> Option<GeoReference> {
-    let (sx, sy) = pixel_size?;
-    let tie = dec.get_tag_f64_vec(Tag::ModelTiepointTag).ok()?;
-    let [i, j, _, x, y, ..] = tie[..] else { return None };
-    if ![i, j, x, y].iter().all(|v| v.is_finite()) {
-        return None;
+/// The GeoKeys of a GeoTIFF: a header of 4 shorts, then `(key, location, count, value)` per key.
+struct GeoKeys(Vec<u16>);
+
+impl GeoKeys {
+    /// A key stored inline (location 0).
+    fn get(&self, id: u16) -> Option<u16> {
+        self.0.get(4..).unwrap_or(&[]).chunks_exact(4).find(|k| k[0] == id && k[1] == 0).map(|k| k[3])
     }
-    // GeoKeyDirectory: a header of 4 shorts, then (key, location, count, value) per key.
-    let keys = dec.get_tag_u16_vec(Tag::GeoKeyDirectoryTag).unwrap_or_default();
-    let key = |id: u16| keys.get(4..).unwrap_or(&[]).chunks_exact(4).find(|k| k[0] == id && k[1] == 0).map(|k| k[3]);
-    // Raster space: 1 PixelIsArea (the default: the tiepoint is a pixel's corner), 2 PixelIsPoint
-    // (its centre).
-    let half = if key(1025) == Some(2) { 0.5 } else { 0.0 };
-    let epsg = key(3072).or_else(|| key(2048)).filter(|&c| c != 0 && c != 32767);
-    Some(GeoReference { top_left_x: x - (i + half) * sx, top_left_y: y + (j + half) * sy, pixel_size: (sx, sy), epsg })
 }
 
-/// Reads an elevation GeoTIFF.
+/// The georeference of a decoded GeoTIFF, from its tiepoint (or transformation), pixel scale
+/// and GeoKeys.
+fn georeference(
+    tie: Option<Vec<f64>>,
+    transform_origin: Option<(f64, f64)>,
+    pixel_size: Option<(f64, f64)>,
+    keys: &GeoKeys,
+) -> Option<GeoReference> {
+    let (sx, sy) = pixel_size?;
+    // Raster space: 1 PixelIsArea (the default: the tiepoint is a pixel's corner), 2 PixelIsPoint
+    // (its centre).
+    let half = if keys.get(1025) == Some(2) { 0.5 } else { 0.0 };
+    let epsg = keys.get(3072).or_else(|| keys.get(2048)).filter(|&c| c != 0 && c != 32767);
+    let (top_left_x, top_left_y) = match (tie, transform_origin) {
+        (Some(tie), _) => {
+            let [i, j, _, x, y, ..] = tie[..] else { return None };
+            if ![i, j, x, y].iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            (x - (i + half) * sx, y + (j + half) * sy)
+        }
+        (None, Some((x, y))) => (x - half * sx, y + half * sy),
+        (None, None) => return None,
+    };
+    Some(GeoReference { top_left_x, top_left_y, pixel_size: (sx, sy), epsg })
+}
+
+/// Compression codes the reader decodes, and names for the ones it does not.
+fn check_compression(code: u16) -> Result<(), String> {
+    let name = match code {
+        1 | 5 | 6 | 7 | 8 | 32773 | 32946 | 50000 => return Ok(()),
+        2 => "CCITT Huffman",
+        3 | 4 => "CCITT fax",
+        34887 => "LERC",
+        34925 => "LZMA",
+        50001 => "WebP",
+        50002 | 52546 => "JPEG-XL",
+        _ => "unknown",
+    };
+    Err(format!(
+        "compression {name} (code {code}) is not supported; supported are none, LZW, Deflate, PackBits, ZSTD and JPEG: convert with `gdal_translate -co COMPRESS=DEFLATE in.tif out.tif`"
+    ))
+}
+
+/// Whether a sample equals the nodata value (compared in the sample type's precision).
+fn is_nodata(v: f64, nodata: Option<f64>, single: bool) -> bool {
+    match nodata {
+        None => false,
+        Some(n) if n.is_nan() => v.is_nan(),
+        #[allow(clippy::cast_possible_truncation, reason = "comparing in the file's f32 precision")]
+        Some(n) if single => (v as f32).to_bits() == (n as f32).to_bits(),
+        #[allow(clippy::float_cmp, reason = "nodata is an exact sample value")]
+        Some(n) => v == n,
+    }
+}
+
+/// Reads an elevation GeoTIFF (see the module docs for the rules).
 pub fn read_elevation_geotiff(path: &Path) -> Result<Elevation, TerrainError> {
     let bad = |message: String| TerrainError::Tiff { path: path.to_owned(), message };
+    let tiff_error = |e: tiff::TiffError| match e {
+        tiff::TiffError::IoError(source) if source.kind() != std::io::ErrorKind::UnexpectedEof => {
+            TerrainError::Io { path: path.to_owned(), source }
+        }
+        tiff::TiffError::IoError(_) => bad("the file ends early: truncated, or not a TIFF".into()),
+        other => bad(other.to_string()),
+    };
     let file = std::fs::File::open(path).map_err(|source| TerrainError::Io { path: path.to_owned(), source })?;
-    let mut dec = Decoder::new(std::io::BufReader::new(file)).map_err(|e| bad(e.to_string()))?;
-    let (w, h) = dec.dimensions().map_err(|e| bad(e.to_string()))?;
-    let colour = dec.colortype().map_err(|e| bad(e.to_string()))?;
+    let mut dec = Decoder::new(std::io::BufReader::new(file)).map_err(tiff_error)?;
+    let (w, h) = dec.dimensions().map_err(tiff_error)?;
+    crate::limits::check_cells(path, u64::from(w), u64::from(h))?;
+    let colour = dec.colortype().map_err(tiff_error)?;
     if !matches!(colour, tiff::ColorType::Gray(_)) {
-        return Err(bad(format!("the image is {colour:?}; an elevation GeoTIFF must have one band")));
+        return Err(bad(format!(
+            "the image has {} bands; an elevation GeoTIFF has one band (extract it with `gdal_translate -b 1`)",
+            match colour {
+                tiff::ColorType::RGB(_) | tiff::ColorType::YCbCr(_) | tiff::ColorType::Lab(_) =>
+                    "3 (colour)".to_owned(),
+                tiff::ColorType::RGBA(_) | tiff::ColorType::CMYK(_) | tiff::ColorType::GrayA(_) => "several".to_owned(),
+                _ => "several or a palette of".to_owned(),
+            }
+        )));
     }
-    let pixel_size_m = dec.get_tag_f64_vec(Tag::ModelPixelScaleTag).ok().and_then(|v| {
-        (v.len() >= 2 && v[0] > 0.0 && v[1] > 0.0 && v[0].is_finite() && v[1].is_finite()).then(|| (v[0], v[1]))
-    });
-    let georef = georeference(&mut dec, pixel_size_m);
-    let values: Vec<f64> = match dec.read_image().map_err(|e| bad(e.to_string()))? {
+    if let Some(code) = dec.find_tag_unsigned::<u16>(Tag::Compression).map_err(tiff_error)? {
+        check_compression(code).map_err(bad)?;
+    }
+    let keys = GeoKeys(dec.find_tag_unsigned_vec::<u16>(Tag::GeoKeyDirectoryTag).ok().flatten().unwrap_or_default());
+    // Units: a geographic model (degrees) or a projected CRS in feet cannot be metres.
+    let geographic = keys.get(1024) == Some(2) || (keys.get(3072).is_none() && keys.get(2048).is_some());
+    if geographic {
+        let code = keys.get(2048).map_or_else(String::new, |c| format!(" (EPSG:{c})"));
+        return Err(bad(format!(
+            "the DEM is in a geographic CRS{code}: its pixels are degrees, not metres. Reproject it to a projected CRS in metres first, e.g. `gdalwarp -t_srs EPSG:326ZZ -tr 0.5 0.5 in.tif out.tif` with the UTM zone ZZ of the site"
+        )));
+    }
+    if let Some(unit @ (9002 | 9003)) = keys.get(3076) {
+        return Err(bad(format!(
+            "the CRS's linear unit is feet (GeoKey ProjLinearUnits = {unit}); reproject it to a CRS in metres (`gdalwarp -t_srs EPSG:…`)"
+        )));
+    }
+    let scale = dec
+        .find_tag(Tag::ModelPixelScaleTag)
+        .map_err(tiff_error)?
+        .map(|v| v.into_f64_vec())
+        .transpose()
+        .map_err(tiff_error)?;
+    let transform = dec
+        .find_tag(Tag::ModelTransformationTag)
+        .map_err(tiff_error)?
+        .map(|v| v.into_f64_vec())
+        .transpose()
+        .map_err(tiff_error)?;
+    let mut pixel_size_m = match &scale {
+        Some(v) => match v[..] {
+            [sx, sy, ..] if sx.is_finite() && sy.is_finite() && sx > 0.0 && sy > 0.0 => Some((sx, sy)),
+            _ => {
+                return Err(bad(format!(
+                    "ModelPixelScaleTag {v:?} is not a pair of positive finite pixel sizes; the file's georeference is broken"
+                )));
+            }
+        },
+        None => None,
+    };
+    let mut transform_origin = None;
+    if let Some(t) = &transform {
+        // x = a·i + b·j + d, y = e·i + f·j + h: north-up needs b = e = 0, a > 0, f < 0.
+        let [a, b, _, d, e, f, _, hh, ..] = t[..] else {
+            return Err(bad(format!("ModelTransformationTag has {} values, 16 expected", t.len())));
+        };
+        #[allow(clippy::float_cmp, reason = "a north-up raster has exact zeros there")]
+        let north_up = b == 0.0 && e == 0.0 && a > 0.0 && f < 0.0 && [a, d, f, hh].iter().all(|v| v.is_finite());
+        if !north_up {
+            return Err(bad(
+                "ModelTransformationTag describes a rotated or sheared raster; warp it north-up first (`gdalwarp in.tif out.tif`)".into(),
+            ));
+        }
+        pixel_size_m = pixel_size_m.or(Some((a, -f)));
+        transform_origin = Some((d, hh));
+    }
+    let tie = dec
+        .find_tag(Tag::ModelTiepointTag)
+        .map_err(tiff_error)?
+        .map(|v| v.into_f64_vec())
+        .transpose()
+        .map_err(tiff_error)?;
+    let georef = georeference(tie, transform_origin, pixel_size_m, &keys);
+    let nodata_text = dec.find_tag(Tag::GdalNodata).ok().flatten().and_then(|v| v.into_string().ok());
+    let nodata_text = nodata_text.map(|t| t.trim_matches(char::from(0)).trim().to_owned());
+    let nodata = match &nodata_text {
+        None => None,
+        Some(t) => Some(t.parse::<f64>().map_err(|_| bad(format!("GDAL_NODATA {t:?} is not a number")))?),
+    };
+    let decoded = dec.read_image().map_err(tiff_error)?;
+    let single = matches!(decoded, DecodingResult::F32(_));
+    let mut values: Vec<f64> = match decoded {
         DecodingResult::U8(v) => v.into_iter().map(f64::from).collect(),
         DecodingResult::U16(v) => v.into_iter().map(f64::from).collect(),
         DecodingResult::U32(v) => v.into_iter().map(f64::from).collect(),
@@ -89,22 +258,48 @@ pub fn read_elevation_geotiff(path: &Path) -> Result<Elevation, TerrainError> {
         DecodingResult::I32(v) => v.into_iter().map(f64::from).collect(),
         DecodingResult::F32(v) => v.into_iter().map(f64::from).collect(),
         DecodingResult::F64(v) => v,
-        other => return Err(bad(format!("unsupported sample type {:?}", std::mem::discriminant(&other)))),
+        _ => return Err(bad("64-bit integer or 16-bit float samples are not supported; save as float32".into())),
     };
+    // Further images: overviews (NewSubfileType bit 0) and masks (bit 2) are fine, pages are not.
+    let mut page = 1;
+    while dec.more_images() {
+        dec.next_image().map_err(tiff_error)?;
+        let kind = dec.find_tag_unsigned::<u32>(Tag::NewSubfileType).ok().flatten().unwrap_or(0);
+        if kind & 0b101 == 0 {
+            return Err(bad(format!(
+                "the file holds more than one image (image {} is a full page, not an overview); an elevation GeoTIFF holds one: extract it (`gdal_translate -b 1` or tifffile)",
+                page + 1
+            )));
+        }
+        page += 1;
+    }
     let (w, h) = (w as usize, h as usize);
     if values.len() != w * h {
         return Err(bad(format!("{} samples for a {w}×{h} image", values.len())));
     }
-    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        return Err(TerrainError::BadValue {
-            path: path.to_owned(),
-            line: (i / w + 1) as u64,
-            column: i % w + 1,
-            value: values[i].to_string(),
-            problem: if values[i].is_nan() { ValueProblem::NaN } else { ValueProblem::Infinite },
-        });
+    let mut nodata_cells = 0;
+    for (i, v) in values.iter_mut().enumerate() {
+        if is_nodata(*v, nodata, single) {
+            *v = f64::NAN;
+            nodata_cells += 1;
+        } else if !v.is_finite() {
+            return Err(TerrainError::BadValue {
+                path: path.to_owned(),
+                line: (i / w + 1) as u64,
+                column: i % w + 1,
+                value: v.to_string(),
+                problem: if v.is_nan() { ValueProblem::NaN } else { ValueProblem::Infinite },
+            });
+        }
     }
-    Ok(Elevation { grid: Grid::from_vec(w, h, values)?, pixel_size_m, georef })
+    Ok(Elevation {
+        grid: Grid::from_vec(w, h, values)?,
+        nodata: nodata_text,
+        nodata_cells,
+        path: path.to_owned(),
+        pixel_size_m,
+        georef,
+    })
 }
 
 /// Reads an elevation grid from a GeoTIFF (`.tif`, `.tiff`) or a CSV grid (anything else).
@@ -113,7 +308,14 @@ pub fn read_elevation(path: &Path) -> Result<Elevation, TerrainError> {
     if is_tiff {
         read_elevation_geotiff(path)
     } else {
-        Ok(Elevation { grid: crate::read_elevation_csv(path)?, pixel_size_m: None, georef: None })
+        Ok(Elevation {
+            grid: crate::read_elevation_csv(path)?,
+            nodata: None,
+            nodata_cells: 0,
+            path: path.to_owned(),
+            pixel_size_m: None,
+            georef: None,
+        })
     }
 }
 
@@ -203,5 +405,116 @@ mod tests {
         let mut enc = TiffEncoder::new(std::fs::File::create(&rgb).unwrap()).unwrap();
         enc.write_image::<colortype::RGB8>(1, 1, &[1, 2, 3]).unwrap();
         assert!(read_elevation(&rgb).unwrap_err().to_string().contains("one band"));
+    }
+
+    /// A one-band float32 TIFF with optional extra tags written by `tags`.
+    fn write_tagged(
+        path: &Path,
+        w: u32,
+        h: u32,
+        data: &[f32],
+        tags: impl FnOnce(&mut tiff::encoder::DirectoryEncoder<'_, std::fs::File, tiff::encoder::TiffKindStandard>),
+    ) {
+        let mut enc = TiffEncoder::new(std::fs::File::create(path).unwrap()).unwrap();
+        let mut img = enc.new_image::<colortype::Gray32Float>(w, h).unwrap();
+        tags(img.encoder());
+        img.write_data(data).unwrap();
+    }
+
+    #[test]
+    fn gdal_nodata_pixels_are_nan_and_counted() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("dem.tif");
+        write_tagged(&p, 3, 1, &[10.0, -9999.0, 12.0], |e| e.write_tag(Tag::GdalNodata, "-9999").unwrap());
+        let e = read_elevation(&p).unwrap();
+        assert_eq!((e.nodata_cells, e.nodata.as_deref()), (1, Some("-9999")));
+        assert!(e.grid.as_slice()[1].is_nan() && e.grid.as_slice()[0].to_bits() == 10.0f64.to_bits());
+        let err = e.complete().unwrap_err().to_string();
+        assert!(err.contains("1 nodata pixels") && err.contains("(1, 0)") && err.contains("-9999"), "{err}");
+        // SRTM's -32768 in int16 and float32's lowest value as GDAL writes it.
+        let q = dir.path().join("f32min.tif");
+        write_tagged(&q, 2, 1, &[f32::MIN, 3.0], |e| e.write_tag(Tag::GdalNodata, "-3.4028234663852886e+38").unwrap());
+        assert_eq!(read_elevation(&q).unwrap().nodata_cells, 1);
+        // nan as nodata: NaN pixels are nodata, not an error.
+        let n = dir.path().join("nan.tif");
+        write_tagged(&n, 2, 1, &[f32::NAN, 3.0], |e| e.write_tag(Tag::GdalNodata, "nan").unwrap());
+        assert_eq!(read_elevation(&n).unwrap().nodata_cells, 1);
+        // Without a declaration, the same value is a height.
+        let plain = dir.path().join("plain.tif");
+        write_tagged(&plain, 1, 1, &[-9999.0], |_| {});
+        assert_eq!(read_elevation(&plain).unwrap().complete().unwrap().as_slice(), &[-9999.0]);
+    }
+
+    #[test]
+    fn geographic_and_feet_crs_are_refused_with_the_fix() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("srtm.tif");
+        // GTModelType 2 (geographic), GeographicType 4326, pixel 1 arc-second.
+        write_tagged(&p, 2, 2, &[0.0; 4], |e| {
+            e.write_tag(Tag::ModelPixelScaleTag, &[0.000_277_777_8f64, 0.000_277_777_8, 0.0][..]).unwrap();
+            e.write_tag(Tag::GeoKeyDirectoryTag, &[1u16, 1, 0, 2, 1024, 0, 1, 2, 2048, 0, 1, 4326][..]).unwrap();
+        });
+        let err = read_elevation(&p).unwrap_err().to_string();
+        assert!(err.contains("geographic CRS (EPSG:4326)") && err.contains("gdalwarp"), "{err}");
+        let f = dir.path().join("feet.tif");
+        write_tagged(&f, 1, 1, &[0.0], |e| {
+            e.write_tag(Tag::GeoKeyDirectoryTag, &[1u16, 1, 0, 2, 3072, 0, 1, 2227, 3076, 0, 1, 9003][..]).unwrap();
+        });
+        assert!(read_elevation(&f).unwrap_err().to_string().contains("feet"));
+    }
+
+    #[test]
+    fn broken_pixel_scales_and_rotations_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        for scale in [[0.0f64, 1.0, 0.0], [-1.0, 1.0, 0.0], [f64::NAN, 1.0, 0.0]] {
+            let p = dir.path().join("s.tif");
+            write_tagged(&p, 1, 1, &[0.0], |e| e.write_tag(Tag::ModelPixelScaleTag, &scale[..]).unwrap());
+            let err = read_elevation(&p).unwrap_err().to_string();
+            assert!(err.contains("ModelPixelScaleTag"), "{scale:?}: {err}");
+        }
+        let r = dir.path().join("rot.tif");
+        let rotated = [0.5f64, 0.1, 0.0, 100.0, 0.1, -0.5, 0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        write_tagged(&r, 1, 1, &[0.0], |e| e.write_tag(Tag::ModelTransformationTag, &rotated[..]).unwrap());
+        assert!(read_elevation(&r).unwrap_err().to_string().contains("rotated"));
+        // An axis-aligned transformation gives the pixel size and the corner.
+        let a = dir.path().join("aligned.tif");
+        let aligned = [0.5f64, 0.0, 0.0, 100.0, 0.0, -0.5, 0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        write_tagged(&a, 1, 1, &[0.0], |e| e.write_tag(Tag::ModelTransformationTag, &aligned[..]).unwrap());
+        let e = read_elevation(&a).unwrap();
+        assert_eq!(e.pixel_size_m, Some((0.5, 0.5)));
+        let g = e.georef.unwrap();
+        assert_eq!((g.top_left_x, g.top_left_y), (100.0, 200.0));
+    }
+
+    #[test]
+    fn second_pages_are_refused_and_unsupported_compression_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("pages.tif");
+        let mut enc = TiffEncoder::new(std::fs::File::create(&p).unwrap()).unwrap();
+        enc.write_image::<colortype::Gray32Float>(1, 1, &[1.0]).unwrap();
+        enc.write_image::<colortype::Gray32Float>(1, 1, &[2.0]).unwrap();
+        drop(enc);
+        let err = read_elevation(&p).unwrap_err().to_string();
+        assert!(err.contains("more than one image"), "{err}");
+        // An overview after the first image is fine.
+        let o = dir.path().join("cog.tif");
+        let mut enc = TiffEncoder::new(std::fs::File::create(&o).unwrap()).unwrap();
+        enc.write_image::<colortype::Gray32Float>(2, 2, &[1.0; 4]).unwrap();
+        let mut ov = enc.new_image::<colortype::Gray32Float>(1, 1).unwrap();
+        ov.encoder().write_tag(Tag::NewSubfileType, 1u32).unwrap();
+        ov.write_data(&[1.0]).unwrap();
+        drop(enc);
+        assert_eq!(read_elevation(&o).unwrap().grid.shape(), (2, 2));
+        let l = dir.path().join("lerc.tif");
+        write_tagged(&l, 1, 1, &[0.0], |_| {});
+        // Patch the Compression tag's value (1, none) to 34887 (LERC) in the written IFD.
+        let mut bytes = std::fs::read(&l).unwrap();
+        let ifd = u32::from_le_bytes(bytes[4..8].try_into().unwrap()) as usize;
+        let n = u16::from_le_bytes(bytes[ifd..ifd + 2].try_into().unwrap()) as usize;
+        let entry = (0..n).map(|k| ifd + 2 + 12 * k).find(|&e| bytes[e..e + 2] == 259u16.to_le_bytes()).unwrap();
+        bytes[entry + 8..entry + 10].copy_from_slice(&34887u16.to_le_bytes());
+        std::fs::write(&l, bytes).unwrap();
+        let err = read_elevation(&l).unwrap_err().to_string();
+        assert!(err.contains("LERC") && err.contains("gdal_translate"), "{err}");
     }
 }

@@ -17,6 +17,7 @@ mod csv_grid;
 mod error;
 mod geotiff;
 mod grid;
+pub mod limits;
 mod map;
 mod png;
 pub mod ros_map;
@@ -24,9 +25,9 @@ pub mod ros_map;
 pub use csv_grid::{
     parse_class, parse_finite, parse_number, read_class_csv, read_csv_grid, read_csv_grid_from, read_elevation_csv,
 };
-pub use error::{TerrainError, ValueProblem};
+pub use error::{TerrainError, ValueProblem, cut_for_message};
 pub use geotiff::{Elevation, GeoReference, read_elevation, read_elevation_geotiff};
 pub use grid::{Cell, Grid};
-pub use map::{ClassId, TerrainMap, cell_centre_m};
+pub use map::{ClassId, MAX_CELL_SIZE_M, MIN_CELL_SIZE_M, TerrainMap, cell_centre_m};
 pub use png::{Palette, PaletteEntry, decode_class_png, read_class_map, read_class_png};
-pub use ros_map::{RosMap, read_ros_map};
+pub use ros_map::{RosMap, RosMapMode, read_ros_map};

@@ -22,6 +22,11 @@ impl std::fmt::Display for ClassId {
     }
 }
 
+/// The smallest cell side accepted, m (1 µm).
+pub const MIN_CELL_SIZE_M: f64 = 1e-6;
+/// The largest cell side accepted, m (1000 km).
+pub const MAX_CELL_SIZE_M: f64 = 1e6;
+
 /// A segmented map: a class per cell, the cell size, which classes cannot be driven on and,
 /// optionally, an elevation per cell.
 ///
@@ -35,9 +40,10 @@ pub struct TerrainMap {
 }
 
 impl TerrainMap {
-    /// A map with every class passable and no elevation. `cell_size_m` must be positive and finite.
+    /// A map with every class passable and no elevation. `cell_size_m` must be in
+    /// `[1e-6, 1e6]` m.
     pub fn new(classes: Grid<ClassId>, cell_size_m: f64) -> Result<Self, TerrainError> {
-        if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
+        if !(cell_size_m.is_finite() && (MIN_CELL_SIZE_M..=MAX_CELL_SIZE_M).contains(&cell_size_m)) {
             return Err(TerrainError::BadCellSize(cell_size_m));
         }
         Ok(Self { classes, cell_size_m, impassable: BTreeSet::new(), elevation_m: None })

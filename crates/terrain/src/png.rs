@@ -1,10 +1,15 @@
 //! Class masks from PNG images, and the palette file that maps RGB colours to class ids.
 //!
-//! - An 8- or 16-bit grayscale PNG (with or without alpha) needs no palette: the gray value is
-//!   the class id.
-//! - An RGB or RGBA PNG (a segmentation network's colour output) needs a palette. Alpha is
-//!   ignored. Every pixel's colour must be listed in the palette.
-//! - With a palette, a grayscale pixel of value `v` is looked up as the colour `(v, v, v)`.
+//! PNG modes (Pillow's names in brackets), decoded with the `png` crate without any expansion:
+//! - grayscale of 1, 2, 4, 8 or 16 bits, with or without alpha (`1`, `L`, `LA`, `I;16`), and no
+//!   palette file: the stored sample is the class id (a 1-bit mask is classes 0 and 1).
+//! - indexed (`P`, the Pascal VOC / ADE20K / Cityscapes convention) and no palette file: the
+//!   index is the class id, whatever colours the PNG's own palette shows.
+//! - RGB or RGBA of 8 bits (`RGB`, `RGBA`, a segmentation network's colour output) needs a
+//!   palette file; alpha is ignored; every pixel's colour must be listed in it.
+//! - With a palette file, every 8-bit-or-less mode is looked up by the colour a viewer shows:
+//!   a gray value `v` as `(v, v, v)` (scaled to 8 bits), an index as its PLTE colour. 16-bit
+//!   modes with a palette file are refused.
 //!
 //! The palette is a CSV file with the header `class,r,g,b` (any other column, e.g. `name`,
 //! is allowed and kept as the class name if it is called `name`):
@@ -19,7 +24,6 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use image::DynamicImage;
 use serde::Deserialize;
 
 use crate::{ClassId, Grid, TerrainError};
@@ -69,11 +73,12 @@ impl Palette {
     pub fn read(path: &Path) -> Result<Self, TerrainError> {
         let bad = |line: u64, message: String| TerrainError::Palette { path: path.to_owned(), line, message };
         let mut rdr =
-            csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_path(path).map_err(|e| match e
-                .into_kind()
-            {
-                csv::ErrorKind::Io(source) => TerrainError::Io { path: path.to_owned(), source },
-                other => bad(0, format!("{other:?}")),
+            csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_path(path).map_err(|e| {
+                let message = e.to_string();
+                match e.into_kind() {
+                    csv::ErrorKind::Io(source) => TerrainError::Io { path: path.to_owned(), source },
+                    _ => bad(0, message),
+                }
             })?;
         let headers = rdr.headers().map_err(|e| bad(1, e.to_string()))?.clone();
         for required in ["class", "r", "g", "b"] {
@@ -117,51 +122,106 @@ pub fn read_class_png(path: &Path, palette: Option<&Palette>) -> Result<Grid<Cla
 
 /// Decodes a PNG class mask from bytes; `path` is used only in error messages.
 pub fn decode_class_png(bytes: &[u8], path: &Path, palette: Option<&Palette>) -> Result<Grid<ClassId>, TerrainError> {
-    let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
-        .map_err(|e| TerrainError::Png { path: path.to_owned(), message: e.to_string() })?;
-    let (width, height) = (image.width() as usize, image.height() as usize);
+    use png::{BitDepth, ColorType};
+    let png_error = |e: png::DecodingError| TerrainError::Png { path: path.to_owned(), message: e.to_string() };
     let colour_error = |message: String| TerrainError::PngColour { path: path.to_owned(), message };
-    let cells = match (palette, &image) {
-        (None, DynamicImage::ImageLuma8(_) | DynamicImage::ImageLumaA8(_)) => {
-            image.to_luma8().into_raw().into_iter().map(|v| ClassId(u16::from(v))).collect()
+    let budget = usize::try_from(crate::limits::max_cells().saturating_mul(8)).unwrap_or(usize::MAX);
+    let mut dec =
+        png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: budget.max(64 << 20) });
+    dec.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = dec.read_info().map_err(png_error)?;
+    let (colour, depth, plte) = {
+        let info = reader.info();
+        crate::limits::check_cells(path, u64::from(info.width), u64::from(info.height))?;
+        (info.color_type, info.bit_depth, info.palette.as_ref().map(|p| p.to_vec()))
+    };
+    let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| colour_error("the image is too large".into()))?];
+    let frame = reader.next_frame(&mut buf).map_err(png_error)?;
+    let (width, height) = (frame.width as usize, frame.height as usize);
+    let bits = depth as usize;
+    let channels = match colour {
+        ColorType::Grayscale | ColorType::Indexed => 1,
+        ColorType::GrayscaleAlpha => 2,
+        ColorType::Rgb => 3,
+        ColorType::Rgba => 4,
+    };
+    // Sample `ch` of pixel `x` in row `y`, as stored.
+    let sample = |x: usize, y: usize, ch: usize| -> u16 {
+        let row = &buf[y * frame.line_size..(y + 1) * frame.line_size];
+        let i = x * channels + ch;
+        match depth {
+            BitDepth::Sixteen => u16::from_be_bytes([row[2 * i], row[2 * i + 1]]),
+            BitDepth::Eight => u16::from(row[i]),
+            _ => {
+                let bit = i * bits;
+                let shift = 8 - bits - bit % 8;
+                u16::from((row[bit / 8] >> shift) & ((1u8 << bits) - 1))
+            }
         }
-        (None, DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_)) => {
-            image.to_luma16().into_raw().into_iter().map(ClassId).collect()
+    };
+    let pixels = || (0..height).flat_map(move |y| (0..width).map(move |x| (x, y)));
+    let name = |c: ColorType| match c {
+        ColorType::Grayscale => "grayscale",
+        ColorType::GrayscaleAlpha => "grayscale with alpha",
+        ColorType::Indexed => "indexed (palette)",
+        ColorType::Rgb => "RGB",
+        ColorType::Rgba => "RGBA",
+    };
+    let cells: Vec<ClassId> = match (palette, colour) {
+        (None, ColorType::Grayscale | ColorType::GrayscaleAlpha | ColorType::Indexed) => {
+            pixels().map(|(x, y)| ClassId(sample(x, y, 0))).collect()
         }
         (None, _) => {
             return Err(colour_error(format!(
-                "the PNG is {:?}; a class mask without a palette must be grayscale (pixel value = class id). \
-                 Give a palette file (class,r,g,b) to read an RGB segmentation",
-                image.color()
+                "the PNG is {} ({bits} bits per channel); a class mask without a palette file must be grayscale or indexed \
+                 (pixel value = class id). Give a palette file (--palette, CSV class,r,g,b) to read an RGB segmentation",
+                name(colour)
             )));
         }
-        (
-            Some(_),
-            DynamicImage::ImageRgb16(_)
-            | DynamicImage::ImageRgba16(_)
-            | DynamicImage::ImageLuma16(_)
-            | DynamicImage::ImageLumaA16(_),
-        ) => {
+        (Some(_), _) if depth == BitDepth::Sixteen => {
             return Err(colour_error(format!(
-                "the PNG is {:?} (16 bits per channel); a palette maps 8-bit colours, so save the mask with 8 bits per channel",
-                image.color()
+                "the PNG is {} with 16 bits per channel; a palette maps 8-bit colours, so save the mask with 8 bits per channel",
+                name(colour)
             )));
         }
-        (Some(palette), _) => lookup_colours(&image.to_rgb8(), palette, path)?,
+        (Some(palette), _) => {
+            let scale = 255 / ((1u16 << bits) - 1);
+            let plte = plte.unwrap_or_default();
+            let colour_at = |x: usize, y: usize| -> [u8; 3] {
+                let s = |ch| u8::try_from(sample(x, y, ch)).unwrap_or(u8::MAX);
+                match colour {
+                    ColorType::Grayscale | ColorType::GrayscaleAlpha => {
+                        let v = u8::try_from(sample(x, y, 0) * scale).unwrap_or(u8::MAX);
+                        [v, v, v]
+                    }
+                    ColorType::Indexed => {
+                        let i = 3 * usize::from(sample(x, y, 0));
+                        plte.get(i..i + 3).map_or([0, 0, 0], |c| [c[0], c[1], c[2]])
+                    }
+                    ColorType::Rgb | ColorType::Rgba => [s(0), s(1), s(2)],
+                }
+            };
+            lookup_colours(pixels().map(|(x, y)| (x, y, colour_at(x, y))), width * height, palette, path)?
+        }
     };
     Grid::from_vec(width, height, cells)
 }
 
-fn lookup_colours(rgb: &image::RgbImage, palette: &Palette, path: &Path) -> Result<Vec<ClassId>, TerrainError> {
-    let mut cells = Vec::with_capacity(rgb.as_raw().len() / 3);
+fn lookup_colours(
+    pixels: impl Iterator<Item = (usize, usize, [u8; 3])>,
+    n: usize,
+    palette: &Palette,
+    path: &Path,
+) -> Result<Vec<ClassId>, TerrainError> {
+    let mut cells = Vec::with_capacity(n);
     let mut first_unknown: Option<(usize, usize, [u8; 3])> = None;
     let mut unknown = 0usize;
-    for (x, y, pixel) in rgb.enumerate_pixels() {
-        match palette.class_of(pixel.0) {
+    for (x, y, rgb) in pixels {
+        match palette.class_of(rgb) {
             Some(class) => cells.push(class),
             None => {
                 unknown += 1;
-                first_unknown.get_or_insert((x as usize, y as usize, pixel.0));
+                first_unknown.get_or_insert((x, y, rgb));
                 cells.push(ClassId(0));
             }
         }
@@ -190,6 +250,8 @@ pub fn read_class_map(path: &Path, palette: Option<&Palette>) -> Result<Grid<Cla
 mod tests {
     use super::*;
 
+    use image::DynamicImage;
+
     fn png_bytes(image: DynamicImage) -> Vec<u8> {
         let mut out = std::io::Cursor::new(Vec::new());
         image.write_to(&mut out, image::ImageFormat::Png).unwrap();
@@ -210,6 +272,66 @@ mod tests {
         let g = decode_class_png(&png_bytes(img.into()), Path::new("m.png"), None).unwrap();
         assert_eq!(g.shape(), (3, 2));
         assert_eq!(g.as_slice().iter().map(|c| c.0).collect::<Vec<_>>(), vec![0, 1, 2, 7, 8, 255]);
+    }
+
+    /// A PNG written with the `png` crate's encoder in any mode.
+    fn encode(
+        w: u32,
+        h: u32,
+        colour: png::ColorType,
+        depth: png::BitDepth,
+        plte: Option<&[u8]>,
+        data: &[u8],
+    ) -> Vec<u8> {
+        let mut out = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut out, w, h);
+            enc.set_color(colour);
+            enc.set_depth(depth);
+            if let Some(p) = plte {
+                enc.set_palette(p.to_vec());
+            }
+            let mut wr = enc.write_header().unwrap();
+            wr.write_image_data(data).unwrap();
+        }
+        out
+    }
+
+    fn classes(bytes: &[u8], palette: Option<&Palette>) -> Vec<u16> {
+        decode_class_png(bytes, Path::new("m.png"), palette).unwrap().as_slice().iter().map(|c| c.0).collect()
+    }
+
+    #[test]
+    fn one_bit_masks_are_zero_and_one() {
+        // Pillow mode "1": 1 bit per pixel, packed MSB first; 10 pixels need 2 bytes per row.
+        let bytes = encode(10, 1, png::ColorType::Grayscale, png::BitDepth::One, None, &[0b1010_0000, 0b0100_0000]);
+        assert_eq!(classes(&bytes, None), vec![1, 0, 1, 0, 0, 0, 0, 0, 0, 1]);
+        let bytes = encode(3, 1, png::ColorType::Grayscale, png::BitDepth::Four, None, &[0x3f, 0x20]);
+        assert_eq!(classes(&bytes, None), vec![3, 15, 2]);
+    }
+
+    #[test]
+    fn indexed_pngs_read_the_index_as_class() {
+        // Pascal VOC style: index 0 background, 1 aeroplane… shown with colours from PLTE.
+        let plte = [0, 0, 0, 128, 0, 0, 0, 128, 0];
+        let bytes = encode(3, 1, png::ColorType::Indexed, png::BitDepth::Eight, Some(&plte), &[2, 0, 1]);
+        assert_eq!(classes(&bytes, None), vec![2, 0, 1]);
+        // With a palette file the PLTE colour is looked up instead.
+        let p = Palette::new(vec![
+            PaletteEntry { class: ClassId(7), name: None, r: 128, g: 0, b: 0 },
+            PaletteEntry { class: ClassId(9), name: None, r: 0, g: 128, b: 0 },
+            PaletteEntry { class: ClassId(4), name: None, r: 0, g: 0, b: 0 },
+        ])
+        .unwrap();
+        assert_eq!(classes(&bytes, Some(&p)), vec![9, 4, 7]);
+        let bytes = encode(4, 1, png::ColorType::Indexed, png::BitDepth::Two, Some(&plte), &[0b0001_1000]);
+        assert_eq!(classes(&bytes, None), vec![0, 1, 2, 0]);
+    }
+
+    #[test]
+    fn sixteen_bit_gray_is_the_stored_value() {
+        let bytes = encode(2, 1, png::ColorType::Grayscale, png::BitDepth::Sixteen, None, &[0x01, 0x02, 0xff, 0xff]);
+        assert_eq!(classes(&bytes, None), vec![258, 65535]);
     }
 
     #[test]

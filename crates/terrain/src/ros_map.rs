@@ -2,10 +2,21 @@
 //! (PGM, or PNG) with its `resolution` (m/pixel), `origin` `[x, y, yaw]` (the pose of the image's
 //! lower-left pixel in the world frame), `negate`, `occupied_thresh` and `free_thresh`.
 //!
-//! Rules (those of `map_server`'s trinary mode, documented in docs/formats.md): a pixel's
-//! occupancy is `p = (255 − v)/255` (`p = v/255` with `negate: 1`), `v` the gray value (the mean
-//! of the channels of a colour image); `p > occupied_thresh` is [`OCCUPIED`], `p < free_thresh`
-//! is [`FREE`], anything between is [`UNKNOWN`]. `mode: trinary` is the only mode accepted.
+//! Rules (those of Nav2's `map_server`, `map_io.cpp`, documented in docs/formats.md): a
+//! pixel's shade is `v/255`, `v` the mean of its gray (or R, G, B) samples — in `trinary` mode
+//! with the alpha channel averaged in as well, as map_server does; its occupancy is
+//! `p = 1 − shade` (`p = shade` with `negate: 1`).
+//! - `mode: trinary` (the default): `p > occupied_thresh` is [`OCCUPIED`], `p < free_thresh` is
+//!   [`FREE`], anything between is [`UNKNOWN`].
+//! - `mode: scale`: a pixel that is not opaque is unknown; `p > occupied_thresh` is 100,
+//!   `p < free_thresh` is 0, between is `rint((p − free)/(occupied − free) · 100)`.
+//! - `mode: raw`: `round(shade · 255)`, the stored value; 0–100 is that value, above is unknown.
+//!
+//! In `scale` and `raw` modes the class id is the `OccupancyGrid` value map_server publishes:
+//! 0–100, and [`SCALED_UNKNOWN`] (255, the byte of ROS's −1) for unknown.
+//!
+//! The YAML is read with `yaml-rust2`; a map file is a flat mapping, so anchors and aliases
+//! (which expand exponentially: "billion laughs") are refused, and so is a file over 1 MiB.
 //!
 //! The class grid is the image as it is stored (row 0 at the top), so cell `(x, y)` is pixel
 //! `(x, y)` and the cell size is the resolution. Positions convert between the ROS world frame
@@ -25,6 +36,20 @@ pub const OCCUPIED: ClassId = ClassId(1);
 /// Class of a pixel of unknown occupancy.
 pub const UNKNOWN: ClassId = ClassId(2);
 
+/// Class of an unknown pixel in `scale` and `raw` modes (ROS's −1 as an unsigned byte).
+pub const SCALED_UNKNOWN: ClassId = ClassId(255);
+
+/// How map_server turns pixels into occupancy (the YAML's `mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RosMapMode {
+    /// Free, occupied, unknown: classes [`FREE`], [`OCCUPIED`], [`UNKNOWN`].
+    Trinary,
+    /// Occupancy 0–100 scaled between the thresholds; class = the value, [`SCALED_UNKNOWN`].
+    Scale,
+    /// The stored value 0–100; class = the value, [`SCALED_UNKNOWN`] above 100.
+    Raw,
+}
+
 /// A ROS map read from its YAML file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RosMap {
@@ -36,6 +61,8 @@ pub struct RosMap {
     pub origin: (f64, f64, f64),
     /// The image file the YAML names.
     pub image: PathBuf,
+    /// The YAML's `mode`.
+    pub mode: RosMapMode,
 }
 
 impl RosMap {
@@ -65,7 +92,25 @@ impl RosMap {
 /// Reads a ROS `map_server` YAML file and the image it names (relative to the YAML's directory).
 pub fn read_ros_map(path: &Path) -> Result<RosMap, TerrainError> {
     let bad = |message: String| TerrainError::RosMap { path: path.to_owned(), message };
-    let text = std::fs::read_to_string(path).map_err(|source| TerrainError::Io { path: path.to_owned(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| TerrainError::Io { path: path.to_owned(), source })?;
+    if bytes.len() > 1 << 20 {
+        return Err(bad(format!("the file is {} bytes; a map YAML is a few lines (at most 1 MiB)", bytes.len())));
+    }
+    let text = String::from_utf8(bytes).map_err(|_| bad("the file is not UTF-8 text".into()))?;
+    let mut parser = yaml_rust2::parser::Parser::new_from_str(&text);
+    loop {
+        match parser.next_token() {
+            Ok((yaml_rust2::Event::StreamEnd, _)) => break,
+            Ok((yaml_rust2::Event::Alias(_), mark)) => {
+                return Err(bad(format!(
+                    "line {}: YAML aliases (*name) are not accepted in a map file (they can expand without bound)",
+                    mark.line()
+                )));
+            }
+            Ok(_) => {}
+            Err(e) => return Err(bad(format!("not valid YAML: {e}"))),
+        }
+    }
     let docs = YamlLoader::load_from_str(&text).map_err(|e| bad(format!("not valid YAML: {e}")))?;
     let doc = match docs.as_slice() {
         [d] if d.is_hash() => d,
@@ -114,46 +159,79 @@ pub fn read_ros_map(path: &Path) -> Result<RosMap, TerrainError> {
             "thresholds must satisfy 0 <= free_thresh <= occupied_thresh <= 1, got free_thresh {free}, occupied_thresh {occupied}"
         )));
     }
-    match &doc["mode"] {
-        Yaml::BadValue => {}
-        Yaml::String(m) if m == "trinary" => {}
+    let mode = match &doc["mode"] {
+        Yaml::BadValue => RosMapMode::Trinary,
+        Yaml::String(m) if m == "trinary" => RosMapMode::Trinary,
+        Yaml::String(m) if m == "scale" => RosMapMode::Scale,
+        Yaml::String(m) if m == "raw" => RosMapMode::Raw,
         other => {
-            return Err(bad(format!(
-                "`mode` {} is not supported; only `trinary` (the default) maps to free/occupied/unknown",
-                describe(other)
-            )));
+            return Err(bad(format!("`mode` {} is not one of trinary, scale, raw", describe(other))));
         }
-    }
+    };
     let image_path = path.parent().unwrap_or(Path::new(".")).join(image);
     let bytes = std::fs::read(&image_path).map_err(|source| TerrainError::Io { path: image_path.clone(), source })?;
     let decoded = image::load_from_memory(&bytes)
         .map_err(|e| bad(format!("the image {} cannot be decoded: {e}", image_path.display())))?;
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
-    let gray_only = matches!(decoded.color(), image::ColorType::L8 | image::ColorType::La8);
-    let values: Vec<ClassId> = if gray_only {
-        decoded.to_luma8().pixels().map(|p| classify(f64::from(p.0[0]), negate, free, occupied)).collect()
-    } else {
-        decoded
-            .to_rgb8()
-            .pixels()
-            .map(|p| {
-                let mean = (f64::from(p.0[0]) + f64::from(p.0[1]) + f64::from(p.0[2])) / 3.0;
-                classify(mean, negate, free, occupied)
-            })
-            .collect()
-    };
+    crate::limits::check_cells(&image_path, w as u64, h as u64)?;
+    let has_alpha = decoded.color().has_alpha();
+    let rule = Thresholds { negate, free, occupied, mode };
+    let values: Vec<ClassId> = decoded
+        .to_rgba8()
+        .pixels()
+        .map(|p| {
+            let [r, g, b, a] = p.0.map(f64::from);
+            // map_server averages the colour samples, and in trinary mode the alpha as well.
+            let mean = if has_alpha && mode == RosMapMode::Trinary { (r + g + b + a) / 4.0 } else { (r + g + b) / 3.0 };
+            rule.classify(mean / 255.0, has_alpha && p.0[3] != 255)
+        })
+        .collect();
     let classes = Grid::from_vec(w, h, values)?;
-    Ok(RosMap { classes, resolution_m, origin, image: image_path })
+    Ok(RosMap { classes, resolution_m, origin, image: image_path, mode })
 }
 
-fn classify(v: f64, negate: bool, free: f64, occupied: f64) -> ClassId {
-    let p = if negate { v / 255.0 } else { (255.0 - v) / 255.0 };
-    if p > occupied {
-        OCCUPIED
-    } else if p < free {
-        FREE
-    } else {
-        UNKNOWN
+/// map_server's thresholds and mode.
+struct Thresholds {
+    negate: bool,
+    free: f64,
+    occupied: f64,
+    mode: RosMapMode,
+}
+
+impl Thresholds {
+    /// The class of a pixel of brightness `shade` in [0, 1] (`translucent`: alpha below opaque).
+    fn classify(&self, shade: f64, translucent: bool) -> ClassId {
+        let p = if self.negate { shade } else { 1.0 - shade };
+        match self.mode {
+            RosMapMode::Trinary => {
+                if p > self.occupied {
+                    OCCUPIED
+                } else if p < self.free {
+                    FREE
+                } else {
+                    UNKNOWN
+                }
+            }
+            RosMapMode::Scale => {
+                if translucent {
+                    SCALED_UNKNOWN
+                } else if p > self.occupied {
+                    ClassId(100)
+                } else if p < self.free {
+                    ClassId(0)
+                } else {
+                    // In [0, 100] by the two tests above.
+                    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "in 0..=100")]
+                    let v = ((p - self.free) / (self.occupied - self.free) * 100.0).round_ties_even() as u16;
+                    ClassId(v.min(100))
+                }
+            }
+            RosMapMode::Raw => {
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "in 0..=255")]
+                let v = (shade * 255.0).round() as u16;
+                if v <= 100 { ClassId(v) } else { SCALED_UNKNOWN }
+            }
+        }
     }
 }
 

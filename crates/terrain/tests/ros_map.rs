@@ -105,7 +105,8 @@ fn malformed_maps_are_rejected_with_the_reason() {
         ("image: map.pgm\nresolution: 0.05\norigin: [0, 0]\n", "[x, y, yaw]"),
         ("image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 2\n", "`negate` must be 0 or 1"),
         ("image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nfree_thresh: 0.9\n", "thresholds must satisfy"),
-        ("image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: scale\n", "only `trinary`"),
+        ("image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n", "not one of trinary, scale, raw"),
+        ("a: &x [1, 2]\nb: *x\nimage: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n", "aliases"),
         ("image: missing.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n", "missing.pgm"),
         ("image: 12\nresolution: 0.05\norigin: [0, 0, 0]\n", "`image` must be a file name"),
     ];
@@ -119,4 +120,62 @@ fn malformed_maps_are_rejected_with_the_reason() {
     std::fs::write(dir.path().join("bad.pgm"), b"P5\n4 4\n255\n\x00\x00").unwrap();
     let err = read_ros_map(&yaml(dir.path(), "image: bad.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")).unwrap_err();
     assert!(err.to_string().contains("cannot be decoded"), "{err}");
+}
+
+#[test]
+fn billion_laughs_is_refused_before_expanding() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text =
+        String::from("a0: &a0 [\"lol\", \"lol\", \"lol\", \"lol\", \"lol\", \"lol\", \"lol\", \"lol\", \"lol\"]\n");
+    for i in 1..12 {
+        let refs: Vec<String> = (0..9).map(|_| format!("*a{}", i - 1)).collect();
+        text.push_str(&format!("a{i}: &a{i} [{}]\n", refs.join(", ")));
+    }
+    let t0 = std::time::Instant::now();
+    let err = read_ros_map(&yaml(dir.path(), &text)).unwrap_err().to_string();
+    assert!(err.contains("aliases"), "{err}");
+    assert!(t0.elapsed().as_secs() < 5);
+}
+
+/// An 8-bit PNG map image written with the image crate.
+fn png(dir: &Path, name: &str, img: image::DynamicImage) {
+    img.save(dir.join(name)).unwrap();
+}
+
+#[test]
+fn scale_and_raw_modes_give_the_occupancy_grid_values() {
+    let dir = tempfile::tempdir().unwrap();
+    // Gray 254 (p 0.004), 205 (p 0.196), 128 (p 0.498), 89 (p 0.651), 0 (p 1).
+    pgm(dir.path(), "map.pgm", 5, 1, &[254, 205, 128, 89, 0]);
+    let base = "image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+    let m = read_ros_map(&yaml(dir.path(), &format!("{base}mode: scale\n"))).unwrap();
+    // 205: p = 50/255 = 0.19608 > 0.196 → rint((0.19608 − 0.196)/0.454·100) = 0; 128: p =
+    // 127/255 → rint(66.54) = 67.
+    let v: Vec<u16> = m.classes.as_slice().iter().map(|c| c.0).collect();
+    assert_eq!(v, [0, 0, 67, 100, 100]);
+    assert_eq!(m.mode, terrain::RosMapMode::Scale);
+    // raw: the stored value, 0–100, else unknown (255).
+    pgm(dir.path(), "raw.pgm", 4, 1, &[0, 37, 100, 101]);
+    let m =
+        read_ros_map(&yaml(dir.path(), "image: raw.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: raw\n")).unwrap();
+    let v: Vec<u16> = m.classes.as_slice().iter().map(|c| c.0).collect();
+    assert_eq!(v, [0, 37, 100, 255]);
+    // scale: a translucent pixel is unknown.
+    let rgba = image::RgbaImage::from_raw(2, 1, vec![0, 0, 0, 255, 0, 0, 0, 128]).unwrap();
+    png(dir.path(), "a.png", rgba.into());
+    let m =
+        read_ros_map(&yaml(dir.path(), "image: a.png\nresolution: 0.05\norigin: [0, 0, 0]\nmode: scale\n")).unwrap();
+    assert_eq!(m.classes.as_slice(), &[terrain::ClassId(100), terrain::ros_map::SCALED_UNKNOWN]);
+}
+
+#[test]
+fn alpha_is_averaged_in_trinary_mode_like_map_server() {
+    let dir = tempfile::tempdir().unwrap();
+    // White but fully transparent: shade (255·3 + 0)/4/255 = 0.75, p = 0.25 → unknown (not
+    // free, as ignoring alpha would say). Opaque white: free. Transparent black: shade 0 → p 1
+    // occupied.
+    let rgba = image::RgbaImage::from_raw(3, 1, vec![255, 255, 255, 0, 255, 255, 255, 255, 0, 0, 0, 0]).unwrap();
+    png(dir.path(), "m.png", rgba.into());
+    let m = read_ros_map(&yaml(dir.path(), "image: m.png\nresolution: 0.05\norigin: [0, 0, 0]\n")).unwrap();
+    assert_eq!(m.classes.as_slice(), &[UNKNOWN, FREE, OCCUPIED]);
 }
