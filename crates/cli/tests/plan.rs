@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -285,7 +287,9 @@ fn writes_the_path_as_geojson_in_metres() {
         gj.to_str().unwrap(),
     ]);
     let v = json(&out);
-    let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&gj).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&gj).unwrap();
+    common::validate_geojson(&text).unwrap();
+    let g: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(g["type"], "FeatureCollection");
     let f = &g["features"][0];
     assert_eq!(f["geometry"]["type"], "LineString");
@@ -358,7 +362,9 @@ fn geojson_in_the_crs_of_a_georeferenced_geotiff() {
     };
     let out = run("2", &dem);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&gj).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&gj).unwrap();
+    common::validate_geojson(&text).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let coords = &v["features"][0]["geometry"]["coordinates"];
     // Cell (0, 0)'s centre is 1 m east and 1 m south of the corner; the goal (2, 1) 5 m and 3 m.
     assert_eq!(coords[0], serde_json::json!([480_001.0, 4_979_999.0]));

@@ -3,6 +3,8 @@
 //! measurements, an estimated energy map (PNG and grid) and a planned path (GeoJSON). Also a ROS
 //! map as the class map.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -137,6 +139,7 @@ fn segmentation_dem_and_log_to_a_planned_path() {
     let on_dirt =
         cells.iter().filter(|c| classes[c[1].as_u64().unwrap() as usize][c[0].as_u64().unwrap() as usize] == 0).count();
     assert!(on_dirt * 4 > cells.len() * 3, "{on_dirt} of {} cells on dirt", cells.len());
+    common::validate_geojson(&std::fs::read_to_string(&geojson).unwrap()).unwrap();
     let gj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&geojson).unwrap()).unwrap();
     let coords = gj["features"][0]["geometry"]["coordinates"].as_array().unwrap();
     assert_eq!(coords.len(), cells.len());
@@ -245,6 +248,7 @@ fn logs_and_paths_in_the_ros_world_frame() {
         &p("map.yaml"),
     ]);
     ok(&out);
+    common::validate_geojson(&std::fs::read_to_string(p("path.geojson")).unwrap()).unwrap();
     let gj: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p("path.geojson")).unwrap()).unwrap();
     let coords = &gj["features"][0]["geometry"]["coordinates"];
     assert_eq!(coords[0], serde_json::json!([10.25, 20.75]));

@@ -123,7 +123,7 @@ pub fn read_class_png(path: &Path, palette: Option<&Palette>) -> Result<Grid<Cla
 /// Decodes a PNG class mask from bytes; `path` is used only in error messages.
 pub fn decode_class_png(bytes: &[u8], path: &Path, palette: Option<&Palette>) -> Result<Grid<ClassId>, TerrainError> {
     use png::{BitDepth, ColorType};
-    let png_error = |e: png::DecodingError| TerrainError::Png { path: path.to_owned(), message: e.to_string() };
+    let png_error = |e: png::DecodingError| TerrainError::Png { path: path.to_owned(), message: decoder_message(&e) };
     let colour_error = |message: String| TerrainError::PngColour { path: path.to_owned(), message };
     let budget = usize::try_from(crate::limits::max_cells().saturating_mul(8)).unwrap_or(usize::MAX);
     let mut dec =
@@ -205,6 +205,20 @@ pub fn decode_class_png(bytes: &[u8], path: &Path, palette: Option<&Palette>) ->
         }
     };
     Grid::from_vec(width, height, cells)
+}
+
+/// A decoder's message with the `png` crate's Debug-formatted chunk types
+/// (`ChunkType { type: IHDR, critical: true, … }`) shortened to their names (`IHDR`).
+pub(crate) fn decoder_message(e: &dyn std::fmt::Display) -> String {
+    let mut s = e.to_string();
+    while let Some(i) = s.find("ChunkType { type: ") {
+        let name_start = i + "ChunkType { type: ".len();
+        let name_end = s[name_start..].find([',', ' ', '}']).map_or(s.len(), |j| name_start + j);
+        let end = s[i..].find('}').map_or(s.len(), |j| i + j + 1);
+        let name = s[name_start..name_end].to_owned();
+        s.replace_range(i..end, &name);
+    }
+    s
 }
 
 fn lookup_colours(
@@ -332,6 +346,12 @@ mod tests {
     fn sixteen_bit_gray_is_the_stored_value() {
         let bytes = encode(2, 1, png::ColorType::Grayscale, png::BitDepth::Sixteen, None, &[0x01, 0x02, 0xff, 0xff]);
         assert_eq!(classes(&bytes, None), vec![258, 65535]);
+    }
+
+    #[test]
+    fn chunk_types_are_named_not_debug_printed() {
+        let m = decoder_message(&"Chunk length wrong: ChunkType { type: IHDR, critical: true, private: false }");
+        assert_eq!(m, "Chunk length wrong: IHDR");
     }
 
     #[test]

@@ -170,8 +170,9 @@ pub fn read_ros_map(path: &Path) -> Result<RosMap, TerrainError> {
     };
     let image_path = path.parent().unwrap_or(Path::new(".")).join(image);
     let bytes = std::fs::read(&image_path).map_err(|source| TerrainError::Io { path: image_path.clone(), source })?;
-    let decoded = image::load_from_memory(&bytes)
-        .map_err(|e| bad(format!("the image {} cannot be decoded: {e}", image_path.display())))?;
+    let decoded = image::load_from_memory(&bytes).map_err(|e| {
+        bad(format!("the image {} cannot be decoded: {}", image_path.display(), crate::png::decoder_message(&e)))
+    })?;
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
     crate::limits::check_cells(&image_path, w as u64, h as u64)?;
     let has_alpha = decoded.color().has_alpha();
