@@ -404,7 +404,13 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         let elevation = s.world.map.elevation_m().context("a slope scenario needs an elevation grid")?;
         experiments::figures::save(
             &out.join(format!("{}.png", s.file.name)),
-            &map_figure(&format!("{}: elevation and trajectories", s.file.name), elevation, "m", &traces)?,
+            &map_figure(
+                &format!("{}: elevation and trajectories", s.file.name),
+                elevation,
+                s.world.map.cell_size_m(),
+                "m",
+                &traces,
+            )?,
         )?;
     }
     let expected_path =
@@ -505,7 +511,7 @@ fn figures(
         let title = format!("{}: ground truth and trajectories", s.file.name);
         experiments::figures::save(
             &dir.join(format!("{}.png", s.file.name)),
-            &scenario_figure(&title, s.world.truth.grid(), &traces)?,
+            &scenario_figure(&title, s.world.truth.grid(), s.world.map.cell_size_m(), &traces)?,
         )?;
     }
     let init_path = root.join("fixtures/init/scenario.ron");
@@ -516,26 +522,29 @@ fn figures(
     let (a, h) = (admissible.run(experiments::Method::Ours, true)?, high.run(experiments::Method::Ours, true)?);
     let last = |e: &nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
     let (ea, eh) = (last(&a)?, last(&h)?);
-    let png = init_figure(&[
-        (
-            "high initial cost (150 J/m): estimate at the goal",
-            &eh,
-            Trace {
-                label: &format!("ours, high init: {:.0} J", h.energy_j),
-                cells: &h.cells,
-                colour: METHOD_COLOURS[0],
-            },
-        ),
-        (
-            "admissible initial cost (30 J/m): estimate at the goal",
-            &ea,
-            Trace {
-                label: &format!("ours, admissible init: {:.0} J", a.energy_j),
-                cells: &a.cells,
-                colour: METHOD_COLOURS[0],
-            },
-        ),
-    ])?;
+    let png = init_figure(
+        &[
+            (
+                "high initial cost (150 J/m): estimate at the goal",
+                &eh,
+                Trace {
+                    label: &format!("ours, high init: {:.0} J", h.energy_j),
+                    cells: &h.cells,
+                    colour: METHOD_COLOURS[0],
+                },
+            ),
+            (
+                "admissible initial cost (30 J/m): estimate at the goal",
+                &ea,
+                Trace {
+                    label: &format!("ours, admissible init: {:.0} J", a.energy_j),
+                    cells: &a.cells,
+                    colour: METHOD_COLOURS[0],
+                },
+            ),
+        ],
+        admissible.world.map.cell_size_m(),
+    )?;
     experiments::figures::save(&dir.join("initialisation.png"), &png)?;
     eprintln!("figures in {}", dir.display());
     Ok(())

@@ -119,13 +119,17 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         output::write_grid(&mut outputs, path, &masked(&posterior.mean))?;
     }
     if let Some(png) = &args.png {
-        let bytes =
-            experiments::figures::scenario_figure("posterior mean energy per metre", &masked(&posterior.mean), &[])?;
+        let bytes = experiments::figures::scenario_figure(
+            "posterior mean energy per metre",
+            &masked(&posterior.mean),
+            args.cell_size,
+            &[],
+        )?;
         outputs.write_bytes(png, &bytes)?;
     }
     if let Some(png) = &args.std_png {
         let std = masked(&posterior.variance.map(|v| v.sqrt()));
-        let bytes = experiments::figures::scenario_figure("posterior standard deviation", &std, &[])?;
+        let bytes = experiments::figures::scenario_figure("posterior standard deviation", &std, args.cell_size, &[])?;
         outputs.write_bytes(png, &bytes)?;
     }
     outputs.commit()

@@ -81,7 +81,7 @@ fn report(e: &anyhow::Error) -> String {
         if let Some(io) = cause.downcast_ref::<std::io::Error>() {
             text = experiments::output::io_message(io);
         }
-        let text = strip_os_error(&text);
+        let text = experiments::output::cut(&strip_os_error(&text), 1000);
         if text.is_empty() || out.contains(&text) {
             continue;
         }

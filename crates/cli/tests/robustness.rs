@@ -354,6 +354,13 @@ fn runaway_requests_are_refused_before_the_work() {
         assert_clean_failure(&terrawatt(&args), needle, &args);
     }
     assert!(!Path::new(&out).exists() && !d.join("escaped").exists());
+    // `DIR/logs` is a file: refused before the run, and nothing of the tables is left behind.
+    std::fs::create_dir(&out).unwrap();
+    write(Path::new(&out), "logs", "not a directory");
+    let f = write(d, "f.ron", &field);
+    let args = ["field", "--file", &f, "--out", &out, "--logs"];
+    assert_clean_failure(&terrawatt(&args), "logs is not a directory", &args);
+    assert_eq!(listing(Path::new(&out)), ["logs"]);
     assert!(t0.elapsed() < Duration::from_secs(60));
 }
 

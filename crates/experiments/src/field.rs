@@ -681,6 +681,24 @@ pub fn field_figures(field: &Field, runs: &[FieldRun]) -> Result<Vec<(String, Ve
         Method::Shortest => RGBColor(20, 200, 20),
         _ => RGBColor(0, 200, 255),
     };
+    // One legend row per class of the map: its palette name (or id), and whether the robot may
+    // enter it.
+    let legend: Vec<(String, RGBColor)> = field
+        .world
+        .map
+        .classes_present()
+        .iter()
+        .map(|&c| {
+            let name = field
+                .palette
+                .as_ref()
+                .and_then(|p| p.entries().iter().find(|e| e.class == c))
+                .and_then(|e| e.name.clone())
+                .unwrap_or_else(|| format!("class {c}"));
+            let blocked = if field.world.map.impassable_classes().contains(&c) { " (impassable)" } else { "" };
+            (format!("{name}{blocked}"), colour_of(c))
+        })
+        .collect();
     let mut written = Vec::new();
     for run in runs {
         let labels: Vec<String> = run
@@ -708,7 +726,11 @@ pub fn field_figures(field: &Field, runs: &[FieldRun]) -> Result<Vec<(String, Ve
             run.spec.name,
             run.saved_percent()
         );
-        written.push((file, crate::figures::field_figure(&title, field.world.map.classes(), &colour_of, &traces)?));
+        let map = &field.world.map;
+        written.push((
+            file,
+            crate::figures::field_figure(&title, map.classes(), map.cell_size_m(), &colour_of, &legend, &traces)?,
+        ));
     }
     Ok(written)
 }

@@ -2,7 +2,7 @@
 //! method's trajectory overlaid, and the initialisation figure (high vs admissible initial cost:
 //! trajectories over the estimate at the end).
 //!
-//! Drawn with plotters into an RGB buffer (text with the bundled DejaVu Sans Mono, so no
+//! Drawn with plotters into an RGB buffer (text with the bundled DejaVu Sans, so no
 //! system fonts are needed) and encoded as PNG with the `image` crate. Every function returns
 //! the PNG's bytes; the caller writes them (with [`crate::output`], so a failed command leaves
 //! no figure behind). A map of any shape fits: panels are at most [`MAX_PANEL_PX`] pixels on
@@ -20,7 +20,7 @@ use plotters::style::register_font;
 use terrain::{Cell, Grid};
 
 static FONT: Once = Once::new();
-const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSansMono.ttf");
+const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 fn font() -> Result<()> {
     static FAILED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
@@ -157,7 +157,7 @@ pub struct Trace<'a> {
 pub const METHOD_COLOURS: [RGBColor; 4] =
     [RGBColor(230, 30, 30), RGBColor(255, 255, 255), RGBColor(255, 150, 0), RGBColor(0, 220, 255)];
 
-/// One panel: a cost map (J/m) with traces, `scale` pixels per cell.
+/// One panel: a cost map (J/m) with traces.
 struct Panel<'a> {
     title: String,
     costs: &'a Grid<f64>,
@@ -166,25 +166,106 @@ struct Panel<'a> {
 
 const SCALE: u32 = 4;
 const MARGIN: u32 = 30;
+/// Room left of a map for the y axis's labels.
+const AXIS: u32 = 48;
 const BAR: u32 = 90;
+/// The colour of impassable (non-finite) cells.
+const IMPASSABLE: RGBColor = RGBColor(40, 40, 40);
+
+/// A tick spacing of 1, 2 or 5 × 10^k metres giving four to ten ticks over `extent_m`.
+fn tick_step(extent_m: f64) -> f64 {
+    let raw = (extent_m / 5.0).max(f64::MIN_POSITIVE);
+    let base = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * base).find(|&s| s >= raw).unwrap_or(10.0 * base)
+}
+
+/// A metre value for an axis label: no trailing zeros.
+fn metres(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
+/// Axes in metres along the bottom and the left of a map panel whose top-left corner is at
+/// `(x0, y0)` (the map frame: x along columns, y down the rows, origin at the top-left corner).
+#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss, reason = "pixel positions")]
+fn metre_axes<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    layout: &Layout,
+    (x0, y0): (i32, i32),
+    (w, h): (usize, usize),
+    cell_size_m: f64,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let px_per_m = layout.scale / cell_size_m;
+    let (wm, hm) = (w as f64 * cell_size_m, h as f64 * cell_size_m);
+    let step = tick_step(wm.max(hm));
+    let (pw, ph) = (layout.pw as i32, layout.ph as i32);
+    let font = ("sans-serif", 11).into_font();
+    let mut t = 0.0;
+    while t <= wm * (1.0 + 1e-9) {
+        let x = x0 + (t * px_per_m).round() as i32;
+        root.draw(&PathElement::new(vec![(x, y0 + ph), (x, y0 + ph + 4)], BLACK.stroke_width(1)))?;
+        root.draw(&Text::new(metres(t), (x - 6, y0 + ph + 5), font.clone()))?;
+        t += step;
+    }
+    let mut t = 0.0;
+    while t <= hm * (1.0 + 1e-9) {
+        let y = y0 + (t * px_per_m).round() as i32;
+        root.draw(&PathElement::new(vec![(x0 - 4, y), (x0, y)], BLACK.stroke_width(1)))?;
+        let label = metres(t);
+        root.draw(&Text::new(label.clone(), (x0 - 8 - 6 * label.len() as i32, y - 6), font.clone()))?;
+        t += step;
+    }
+    root.draw(&Rectangle::new([(x0 - 1, y0 - 1), (x0 + pw, y0 + ph)], BLACK.stroke_width(1)))?;
+    root.draw(&Text::new("x (m)".to_owned(), (x0 + pw - 28, y0 + ph + 18), font.clone()))?;
+    root.draw(&Text::new("y (m)".to_owned(), (x0 - AXIS as i32 + 2, y0 - 16), font))?;
+    Ok(())
+}
+
+/// The start and goal markers: white discs with a black ring and the letter.
+fn endpoint_markers<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    points: [(i32, i32); 2],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    for ((x, y), label) in points.into_iter().zip(["S", "G"]) {
+        root.draw(&Circle::new((x, y), 9, BLACK.filled()))?;
+        root.draw(&Circle::new((x, y), 7, WHITE.filled()))?;
+        root.draw(&Text::new(label, (x - 4, y - 7), ("sans-serif", 13).into_font().style(FontStyle::Bold)))?;
+    }
+    Ok(())
+}
+
+/// A legend row: a colour swatch and its label at `(x, y)`.
+fn swatch<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    (x, y): (i32, i32),
+    colour: RGBColor,
+    label: &str,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.draw(&Rectangle::new([(x, y + 1), (x + 14, y + 13)], colour.filled()))?;
+    root.draw(&Rectangle::new([(x, y + 1), (x + 14, y + 13)], BLACK.stroke_width(1)))?;
+    root.draw(&Text::new(label.to_owned(), (x + 20, y), ("sans-serif", 13).into_font()))?;
+    Ok(())
+}
 
 /// Draws panels side by side, with one shared colour bar on the right; returns the PNG.
 #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, reason = "pixel positions of a bounded figure")]
-fn draw(panels: &[Panel<'_>], unit: &str) -> Result<Vec<u8>> {
+fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
     font()?;
     let Some(first) = panels.first() else {
         anyhow::bail!("a figure needs at least one panel");
     };
     let (w, h) = first.costs.shape();
     let layout = Layout::of(w, h);
-    let (pw, ph) = (layout.pw, layout.ph.max(60));
+    let (pw, ph) = (layout.pw.max(200), layout.ph.max(60));
     let n = u32::try_from(panels.len()).context("too many panels")?;
-    let width = MARGIN + n * (pw.max(200) + MARGIN) + BAR;
-    let height = MARGIN + ph + 70;
+    let impassable = panels.iter().any(|p| p.costs.as_slice().iter().any(|v| !v.is_finite()));
+    let legend_rows = panels.iter().map(|p| p.traces.len().div_ceil(2)).max().unwrap_or(0) + usize::from(impassable);
+    let width = n * (AXIS + pw + MARGIN) + BAR;
+    let height = MARGIN + ph + 40 + 18 * legend_rows as u32 + 10;
     let (lo, hi) = value_range(panels.iter().flat_map(|p| p.costs.as_slice().iter().copied()));
-    let colour = |v: f64| viridis(v, lo, hi);
+    let colour = |v: f64| if v.is_finite() { viridis(v, lo, hi) } else { IMPASSABLE };
     let mut buf = vec![255u8; (width * height * 3) as usize];
-    let panel_x = |k: usize| MARGIN + k as u32 * (pw.max(200) + MARGIN);
+    let panel_x = |k: usize| AXIS + k as u32 * (AXIS + pw + MARGIN);
     for (k, p) in panels.iter().enumerate() {
         if p.costs.shape() != (w, h) {
             anyhow::bail!("the panels of a figure must have one shape");
@@ -207,9 +288,11 @@ fn draw(panels: &[Panel<'_>], unit: &str) -> Result<Vec<u8>> {
                 let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
                 polyline(&root, &points, t.colour, 2 + 2 * i as u32).map_err(|e| err(&e))?;
             }
+            metre_axes(&root, &layout, (x0, y0), (w, h), cell_size_m).map_err(|e| err(&e))?;
+            let legend_y = y0 + layout.ph as i32 + 34;
             for (i, t) in p.traces.iter().enumerate() {
-                let ly = y0 + layout.ph as i32 + 12 + 16 * (i as i32 / 2);
-                let lx = x0 + (i as i32 % 2) * (pw.max(200) as i32 / 2);
+                let ly = legend_y + 18 * (i as i32 / 2);
+                let lx = x0 + (i as i32 % 2) * (pw as i32 / 2);
                 root.draw(&PathElement::new(vec![(lx, ly + 6), (lx + 18, ly + 6)], t.colour.stroke_width(3)))
                     .map_err(|e| err(&e))?;
                 root.draw(&PathElement::new(vec![(lx, ly + 9), (lx + 18, ly + 9)], BLACK.stroke_width(1)))
@@ -217,15 +300,14 @@ fn draw(panels: &[Panel<'_>], unit: &str) -> Result<Vec<u8>> {
                 root.draw(&Text::new(t.label.to_string(), (lx + 24, ly), ("sans-serif", 13).into_font()))
                     .map_err(|e| err(&e))?;
             }
+            if impassable {
+                let ly = legend_y + 18 * p.traces.len().div_ceil(2) as i32;
+                swatch(&root, (x0, ly), IMPASSABLE, "impassable").map_err(|e| err(&e))?;
+            }
             if let (Some(s), Some(g)) =
                 (p.traces.first().and_then(|t| t.cells.first()), p.traces.first().and_then(|t| t.cells.last()))
             {
-                for (c, label) in [(s, "S"), (g, "G")] {
-                    let (x, y) = centre(c);
-                    root.draw(&Circle::new((x, y), 5, WHITE.filled())).map_err(|e| err(&e))?;
-                    root.draw(&Text::new(label, (x - 4, y - 7), ("sans-serif", 12).into_font()))
-                        .map_err(|e| err(&e))?;
-                }
+                endpoint_markers(&root, [centre(s), centre(g)]).map_err(|e| err(&e))?;
             }
         }
         // Colour bar.
@@ -249,19 +331,26 @@ fn draw(panels: &[Panel<'_>], unit: &str) -> Result<Vec<u8>> {
     encode_png(width, height, buf)
 }
 
-/// The scenario figure: ground truth with every method's trajectory.
-pub fn scenario_figure(title: &str, truth: &Grid<f64>, traces: &[Trace<'_>]) -> Result<Vec<u8>> {
-    draw(&[Panel { title: title.to_owned(), costs: truth, traces }], "J/m")
+/// The scenario figure: ground truth (J/m) with every method's trajectory, axes in metres for
+/// cells of `cell_size_m`.
+pub fn scenario_figure(title: &str, truth: &Grid<f64>, cell_size_m: f64, traces: &[Trace<'_>]) -> Result<Vec<u8>> {
+    draw(&[Panel { title: title.to_owned(), costs: truth, traces }], "J/m", cell_size_m)
 }
 
 /// A map of any per-cell quantity (`unit` under the colour bar, e.g. `"m"` for elevation) with
 /// trajectories.
-pub fn map_figure(title: &str, values: &Grid<f64>, unit: &str, traces: &[Trace<'_>]) -> Result<Vec<u8>> {
-    draw(&[Panel { title: title.to_owned(), costs: values, traces }], unit)
+pub fn map_figure(
+    title: &str,
+    values: &Grid<f64>,
+    cell_size_m: f64,
+    unit: &str,
+    traces: &[Trace<'_>],
+) -> Result<Vec<u8>> {
+    draw(&[Panel { title: title.to_owned(), costs: values, traces }], unit, cell_size_m)
 }
 
 /// The initialisation figure: for each case (label, estimate at the end, trajectory), a panel.
-pub fn init_figure(cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Result<Vec<u8>> {
+pub fn init_figure(cases: &[(&str, &Grid<f64>, Trace<'_>)], cell_size_m: f64) -> Result<Vec<u8>> {
     let traces: Vec<[Trace<'_>; 1]> =
         cases.iter().map(|(_, _, t)| [Trace { label: t.label, cells: t.cells, colour: t.colour }]).collect();
     let panels: Vec<Panel<'_>> = cases
@@ -269,7 +358,7 @@ pub fn init_figure(cases: &[(&str, &Grid<f64>, Trace<'_>)]) -> Result<Vec<u8>> {
         .zip(&traces)
         .map(|((title, costs, _), t)| Panel { title: (*title).to_owned(), costs, traces: t })
         .collect();
-    draw(&panels, "J/m")
+    draw(&panels, "J/m", cell_size_m)
 }
 
 /// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
@@ -362,10 +451,13 @@ fn encode_png(width: u32, height: u32, buf: Vec<u8>) -> Result<Vec<u8>> {
 /// The field figure of one start/goal pair, like the paper's: left, the segmented map (class
 /// colours from `class_colour`) with the trajectories; right, the measured J/m along each
 /// trajectory against the distance driven (the turning peaks show there).
+#[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, reason = "pixel positions of a bounded figure")]
 pub fn field_figure(
     title: &str,
     classes: &Grid<terrain::ClassId>,
+    cell_size_m: f64,
     class_colour: &dyn Fn(terrain::ClassId) -> RGBColor,
+    class_legend: &[(String, RGBColor)],
     traces: &[(Trace<'_>, &[(f64, f64)])],
 ) -> Result<Vec<u8>> {
     font()?;
@@ -373,15 +465,16 @@ pub fn field_figure(
     let layout = Layout::of(w, h);
     let (pw, ph) = (layout.pw, layout.ph);
     let chart_w = 560u32;
-    let (width, height) = (MARGIN + pw + MARGIN + chart_w + MARGIN, MARGIN + ph.max(300) + 60);
+    let map_h = ph + 40 + 18 * class_legend.len() as u32;
+    let (width, height) = (AXIS + pw + MARGIN + chart_w + MARGIN, MARGIN + map_h.max(300) + 30);
     let mut buf = vec![255u8; (width * height * 3) as usize];
-    layout.paint(&mut buf, width, (MARGIN, MARGIN), classes, |c| class_colour(*c));
+    layout.paint(&mut buf, width, (AXIS, MARGIN), classes, |c| class_colour(*c));
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
-        root.draw(&Text::new(title.to_owned(), (MARGIN as i32, 8), ("sans-serif", 15).into_font()))
+        root.draw(&Text::new(title.to_owned(), (AXIS as i32, 8), ("sans-serif", 15).into_font()))
             .map_err(|e| err(&e))?;
-        let (x0, y0) = (MARGIN as i32, MARGIN as i32);
+        let (x0, y0) = (AXIS as i32, MARGIN as i32);
         let centre = |c: &Cell| {
             let (x, y) = layout.centre(c);
             (x0 + x, y0 + y)
@@ -390,16 +483,16 @@ pub fn field_figure(
             let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
             polyline(&root, &points, t.colour, 2 + i as u32).map_err(|e| err(&e))?;
         }
+        metre_axes(&root, &layout, (x0, y0), (w, h), cell_size_m).map_err(|e| err(&e))?;
+        for (i, (label, colour)) in class_legend.iter().enumerate() {
+            swatch(&root, (x0, y0 + ph as i32 + 34 + 18 * i as i32), *colour, label).map_err(|e| err(&e))?;
+        }
         if let Some((t, _)) = traces.first()
             && let (Some(s), Some(g)) = (t.cells.first(), t.cells.last())
         {
-            for (c, label) in [(s, "s"), (g, "g")] {
-                let (x, y) = centre(c);
-                root.draw(&Circle::new((x, y), 6, WHITE.filled())).map_err(|e| err(&e))?;
-                root.draw(&Text::new(label, (x - 3, y - 8), ("sans-serif", 13).into_font())).map_err(|e| err(&e))?;
-            }
+            endpoint_markers(&root, [centre(s), centre(g)]).map_err(|e| err(&e))?;
         }
-        let chart_area = root.margin(MARGIN, 10, (MARGIN + pw + MARGIN) as i32, 10);
+        let chart_area = root.margin(MARGIN, 10, (AXIS + pw + MARGIN) as i32, 10);
         let x_max = traces.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).fold(1.0f64, f64::max);
         let ys: Vec<f64> = traces.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)).collect();
         let (y_lo, y_hi) = (

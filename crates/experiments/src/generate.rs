@@ -134,6 +134,17 @@ mod tests {
     }
 
     #[test]
+    fn the_blur_radius_is_capped_at_the_map() {
+        // 1e9 m aborted in the kernel allocation before.
+        let g = GeneratedTruth { levels: [(0, 40.0), (1, 80.0)].into(), variation: 0.05, length_scale_m: 1e9, seed: 3 };
+        let t0 = std::time::Instant::now();
+        let e = g.generate(&map()).unwrap();
+        assert!(e.as_slice().iter().all(|v| v.is_finite()));
+        assert!(t0.elapsed().as_secs() < 5);
+        assert!(GeneratedTruth { length_scale_m: 1e300, ..g }.generate(&map()).is_err());
+    }
+
+    #[test]
     fn missing_or_bad_levels_are_rejected() {
         let g = GeneratedTruth { levels: [(0, 40.0)].into(), variation: 0.0, length_scale_m: 4.0, seed: 0 };
         assert!(g.generate(&map()).unwrap_err().to_string().contains("class 1"));

@@ -78,7 +78,8 @@ fn mutate(base: &[u8], ops: &[(u8, u32, u8)]) -> Vec<u8> {
 
 /// Runs `check` on `cases` mutations of `base` with a fixed seed.
 fn fuzz(name: &str, cases: u32, base: &[u8], check: impl Fn(&[u8]) -> Result<(), String>) {
-    let config = Config { cases, rng_seed: RngSeed::Fixed(0x07e5_5a11), failure_persistence: None, ..Config::default() };
+    let config =
+        Config { cases, rng_seed: RngSeed::Fixed(0x07e5_5a11), failure_persistence: None, ..Config::default() };
     let mut runner = TestRunner::new(config);
     let result = runner.run(&mutations(), |ops| {
         let bytes = mutate(base, &ops);

@@ -77,6 +77,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_gp_too_large_for_any_machine_is_refused_before_allocating() {
+        let mut g =
+            crate::Gp::new(Hyperparameters { mean: 0.0, signal_std: 1.0, length_scale_m: 1.0, offset_std: 0.0 }, 1.0)
+                .unwrap();
+        let n = crate::MAX_MEASUREMENTS + 1;
+        let e = g.add(&vec![[0.0, 0.0]; n], &vec![1.0; n]).unwrap_err();
+        assert_eq!(e, crate::GpError::TooLarge { n, max: crate::MAX_MEASUREMENTS });
+        assert_eq!(g.len(), 0);
+    }
+
+    #[test]
     fn exp_neg_is_bit_identical_to_exp() {
         let mut x = 0.0f64;
         while x > -2000.0 {
