@@ -73,7 +73,8 @@ fn main() -> ExitCode {
 }
 
 /// The error and its causes in one paragraph: `context: cause: cause`, each cause once (a
-/// cause whose text its parent already quotes is left out), OS error numbers dropped.
+/// cause whose text its parent already quotes is left out), OS error numbers dropped, control
+/// characters (a file name's line break) escaped, each cause cut at 1000 characters.
 fn report(e: &anyhow::Error) -> String {
     let mut out = String::new();
     for cause in e.chain() {
@@ -81,7 +82,7 @@ fn report(e: &anyhow::Error) -> String {
         if let Some(io) = cause.downcast_ref::<std::io::Error>() {
             text = experiments::output::io_message(io);
         }
-        let text = experiments::output::cut(&strip_os_error(&text), 1000);
+        let text = experiments::output::cut(&experiments::output::one_line(&strip_os_error(&text)), 1000);
         if text.is_empty() || out.contains(&text) {
             continue;
         }

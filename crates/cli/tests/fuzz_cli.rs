@@ -54,11 +54,20 @@ fn mutate(base: &[u8], ops: &[(u8, u32, u8)]) -> Vec<u8> {
     b
 }
 
+/// `TERRAWATT_FUZZ_SCALE=k` runs k times the cases (CI runs the default, 1).
+fn scale() -> u32 {
+    std::env::var("TERRAWATT_FUZZ_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1)
+}
+
 /// Runs `cases` mutations: `setup(dir, mutated bytes)` writes the inputs and returns the
 /// arguments and the output files the command was asked for.
 fn fuzz_command(name: &str, cases: u32, base: &[u8], setup: impl Fn(&Path, &[u8]) -> (Vec<String>, Vec<String>)) {
-    let config =
-        Config { cases, rng_seed: RngSeed::Fixed(0x00c1_1f22), failure_persistence: None, ..Config::default() };
+    let config = Config {
+        cases: cases * scale(),
+        rng_seed: RngSeed::Fixed(0x00c1_1f22),
+        failure_persistence: None,
+        ..Config::default()
+    };
     let mut runner = TestRunner::new(config);
     let strategy = prop::collection::vec((0u8..5, any::<u32>(), any::<u8>()), 1..4);
     let result = runner.run(&strategy, |ops| {

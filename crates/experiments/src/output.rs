@@ -252,6 +252,20 @@ pub fn cut(text: &str, max: usize) -> String {
     }
 }
 
+/// `text` on one line: line breaks, tabs and other control characters (which a file name or a
+/// quoted value from a file may hold) escaped as `\n`, `\t`, `\u{…}`.
+pub fn one_line(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// Writes one file atomically (a set of one output).
 pub fn write_atomically(path: &Path, write: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
     let mut o = Outputs::default();
@@ -262,6 +276,12 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&mut dyn Write) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn messages_are_made_one_line() {
+        assert_eq!(one_line("cannot read /tmp/a\nb.csv:\tx"), "cannot read /tmp/a\\nb.csv:\\tx");
+        assert_eq!(one_line("plain é"), "plain é");
+    }
 
     #[test]
     fn nothing_lands_unless_committed() {

@@ -76,10 +76,19 @@ fn mutate(base: &[u8], ops: &[(u8, u32, u8)]) -> Vec<u8> {
     b
 }
 
+/// `TERRAWATT_FUZZ_SCALE=k` runs k times the cases (CI runs the default, 1).
+fn scale() -> u32 {
+    std::env::var("TERRAWATT_FUZZ_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1)
+}
+
 /// Runs `check` on `cases` mutations of `base` with a fixed seed.
 fn fuzz(name: &str, cases: u32, base: &[u8], check: impl Fn(&[u8]) -> Result<(), String>) {
-    let config =
-        Config { cases, rng_seed: RngSeed::Fixed(0x07e5_5a11), failure_persistence: None, ..Config::default() };
+    let config = Config {
+        cases: cases * scale(),
+        rng_seed: RngSeed::Fixed(0x07e5_5a11),
+        failure_persistence: None,
+        ..Config::default()
+    };
     let mut runner = TestRunner::new(config);
     let result = runner.run(&mutations(), |ops| {
         let bytes = mutate(base, &ops);
@@ -90,8 +99,11 @@ fn fuzz(name: &str, cases: u32, base: &[u8], check: impl Fn(&[u8]) -> Result<(),
     }
 }
 
-/// An error message must be one paragraph: one line, no Debug formatting, not huge.
+/// An error message must be one paragraph: one line (once the control characters that a file
+/// name or a quoted value may hold are escaped, as the command-line program prints it), no
+/// Debug formatting, not huge.
 fn one_paragraph(message: &str) -> Result<(), String> {
+    let message = &experiments::output::one_line(message);
     if message.trim().is_empty() {
         return Err("an empty error message".into());
     }
@@ -134,7 +146,7 @@ fn csv_grids() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("g.csv");
     let base = b"1.000000000000000000e+00,2.5,inf\n# comment\n3,4,5\n6 , 7 , 8\n";
-    fuzz("csv grid", 400, base, |bytes| {
+    fuzz("csv grid", 1200, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome(terrain::read_csv_grid(&p, terrain::parse_number))?;
         outcome(terrain::read_class_csv(&p))?;
@@ -142,7 +154,7 @@ fn csv_grids() {
         outcome(energy::EnergyGrid::read_csv(&p))
     });
     let base = b"1 2 3\n4 5 6\n";
-    fuzz("whitespace grid", 200, base, |bytes| {
+    fuzz("whitespace grid", 600, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome(terrain::read_class_csv(&p))
     });
@@ -153,7 +165,7 @@ fn png_masks_and_palettes() {
     let dir = tempfile::tempdir().unwrap();
     let palette_path = dir.path().join("palette.csv");
     let base = b"class,name,r,g,b\n0,grass,0,128,0\n1,dirt,150,100,50\n";
-    fuzz("palette", 300, base, |bytes| {
+    fuzz("palette", 900, base, |bytes| {
         std::fs::write(&palette_path, bytes).unwrap();
         outcome(terrain::Palette::read(&palette_path))
     });
@@ -162,7 +174,7 @@ fn png_masks_and_palettes() {
     let gray = png_bytes(image::GrayImage::from_raw(4, 3, (0..12).collect()).unwrap().into());
     let rgb = png_bytes(image::RgbImage::from_raw(2, 1, vec![0, 128, 0, 150, 100, 50]).unwrap().into());
     for (name, base) in [("gray png", gray), ("rgb png", rgb)] {
-        fuzz(name, 300, &base, |bytes| {
+        fuzz(name, 900, &base, |bytes| {
             outcome(terrain::decode_class_png(bytes, Path::new("m.png"), None))?;
             outcome(terrain::decode_class_png(bytes, Path::new("m.png"), Some(&palette)))
         });
@@ -181,12 +193,12 @@ fn ros_maps() {
     };
     let yaml_base = b"image: map.pgm\nmode: trinary\nresolution: 0.05\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
     std::fs::write(&pgm, &pgm_base).unwrap();
-    fuzz("ros yaml", 400, yaml_base, |bytes| {
+    fuzz("ros yaml", 1200, yaml_base, |bytes| {
         std::fs::write(&yaml, bytes).unwrap();
         outcome(terrain::read_ros_map(&yaml))
     });
     std::fs::write(&yaml, yaml_base).unwrap();
-    fuzz("ros pgm", 300, &pgm_base, |bytes| {
+    fuzz("ros pgm", 900, &pgm_base, |bytes| {
         std::fs::write(&pgm, bytes).unwrap();
         outcome(terrain::read_ros_map(&yaml))
     });
@@ -208,7 +220,7 @@ fn geotiffs() {
         img.write_data(&[1.0f32, 2.0, -9999.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0]).unwrap();
     }
     let base = std::fs::read(&p).unwrap();
-    fuzz("geotiff", 400, &base, |bytes| {
+    fuzz("geotiff", 1200, &base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome(terrain::read_elevation(&p))
     });
@@ -218,7 +230,7 @@ fn geotiffs() {
 fn measurements_and_robot_logs() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("m.csv");
-    fuzz("measurements", 300, b"x,y,energy\n0,0,40.5\n2,1,-3\n1,1,1e3\n", |bytes| {
+    fuzz("measurements", 900, b"x,y,energy\n0,0,40.5\n2,1,-3\n1,1,1e3\n", |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome(energy::read_measurements_csv(&p, 3, 2))
     });
@@ -231,7 +243,7 @@ fn measurements_and_robot_logs() {
         min_distance_m: 0.1,
         gravity: None,
     };
-    fuzz("robot log", 400, base, |bytes| {
+    fuzz("robot log", 1200, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         match energy::telemetry::read_telemetry_csv(&p) {
             Ok(samples) => outcome(energy::telemetry::measurements_from_telemetry(&samples, &opts)),
@@ -243,7 +255,7 @@ fn measurements_and_robot_logs() {
 #[test]
 fn gp_configs() {
     let base = b"(\n    kernel: PerClass,\n    noise_std: 1.0,\n    default: (mean: 40.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0),\n    classes: { 2: (mean: 45.0, signal_std: 3.0, length_scale_m: 8.0) },\n)\n";
-    fuzz("gp ron", 500, base, |bytes| {
+    fuzz("gp ron", 1500, base, |bytes| {
         let Ok(text) = std::str::from_utf8(bytes) else { return Ok(()) };
         outcome(nav::GpConfig::from_ron_str(text))
     });
@@ -271,7 +283,7 @@ fn scenarios() {
     seed: 1,
 )"#;
     let p = d.join("s.ron");
-    fuzz("scenario ron", 300, base, |bytes| {
+    fuzz("scenario ron", 900, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome_anyhow(experiments::Scenario::load(&p))
     });
@@ -279,13 +291,13 @@ fn scenarios() {
         r#"truth_energy: "energy.csv","#,
         "truth_energy: (levels: {0: 40.0, 1: 60.0}, variation: 0.1, length_scale_m: 6.0, seed: 3),",
     );
-    fuzz("scenario with a generated truth", 200, generated.as_bytes(), |bytes| {
+    fuzz("scenario with a generated truth", 600, generated.as_bytes(), |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome_anyhow(experiments::Scenario::load(&p))
     });
     std::fs::write(&p, base).unwrap();
     let classes = std::fs::read(d.join("classes.csv")).unwrap();
-    fuzz("a scenario's class grid", 200, &classes, |bytes| {
+    fuzz("a scenario's class grid", 600, &classes, |bytes| {
         std::fs::write(d.join("classes.csv"), bytes).unwrap();
         outcome_anyhow(experiments::Scenario::load(&p))
     });
@@ -300,7 +312,7 @@ fn field_files() {
     }
     let base = std::fs::read(root.join("field.ron")).unwrap();
     let p = dir.path().join("field.ron");
-    fuzz("field ron", 60, &base, |bytes| {
+    fuzz("field ron", 180, &base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         outcome_anyhow(experiments::field::Field::load(&p))
     });
@@ -311,7 +323,7 @@ fn study_episodes() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("episodes.csv");
     let base = b"preset,family,seed,size,method,energy_j,optimal_j,ratio,length_m,replans,measured_cells\ninformative,voronoi,0,32,ours,100.5,100,1.005,40.2,5,44\ninformative,voronoi,0,32,optimal,100,100,1,39.9,1,0\n";
-    fuzz("episodes.csv", 300, base, |bytes| {
+    fuzz("episodes.csv", 900, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
         match experiments::study::read_episodes(&p) {
             Ok(rows) => {

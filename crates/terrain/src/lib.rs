@@ -4,12 +4,14 @@
 //! Main types: [`Grid`] (row-major, cell `(x, y)` = column, row, row 0 at the top),
 //! [`Cell`], [`ClassId`], [`TerrainMap`] (class per cell, cell size, impassable classes,
 //! optional elevation) and [`Palette`] (RGB colour → class). Readers: [`read_csv_grid`] with a
-//! per-value parser (so each layer decides what it accepts), [`read_class_csv`],
-//! [`read_elevation_csv`], [`read_elevation_geotiff`] (pixel size from `ModelPixelScaleTag`),
-//! [`read_elevation`] (by extension), [`read_class_png`], [`read_ros_map`] (ROS `map_server`
-//! YAML + PGM: free/occupied/unknown with the origin and resolution) and [`read_class_map`]
-//! (by extension). Every failure is a
-//! [`TerrainError`] that names the file, line and column or the layer at fault.
+//! per-value parser (so each layer decides what it accepts; comma- or whitespace-separated, as
+//! numpy writes them), [`read_class_csv`], [`read_elevation_csv`], [`read_elevation_geotiff`]
+//! (pixel size, georeference, `GDAL_NODATA` pixels as NaN, geographic CRSs refused),
+//! [`read_elevation`] (by extension), [`read_class_png`] (every PNG mode, indexed = class id),
+//! [`read_ros_map`] (ROS `map_server` YAML + PGM in trinary, scale or raw mode, with the origin
+//! and resolution) and [`read_class_map`] (by extension). Every reader refuses a map larger
+//! than [`limits::max_cells`] before allocating it. Every failure is a [`TerrainError`] that
+//! names the file, line and column or the layer at fault; the rules are in docs/formats.md.
 //!
 //! This crate knows nothing of energy, planning or Gaussian processes.
 

@@ -82,6 +82,8 @@ pub fn assert_one_paragraph(err: &str, args: &[&str]) {
     assert!(!err.contains("panicked") && !err.contains("RUST_BACKTRACE"), "{args:?} panicked:\n{err}");
     let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error")).collect();
     assert_eq!(errors.len(), 1, "{args:?}: one error line expected:\n{err}");
+    let other: Vec<&str> = err.lines().filter(|l| !l.starts_with("error: ") && !l.starts_with("note: ")).collect();
+    assert!(other.is_empty(), "{args:?}: lines besides the error and notes: {other:?}");
     let line = errors[0];
     assert!(!line.contains("os error"), "{args:?}: OS error number in {line}");
     assert!(!line.contains(".terrawatt-"), "{args:?}: a temporary path in {line}");
