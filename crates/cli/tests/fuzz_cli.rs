@@ -11,68 +11,19 @@ mod common;
 use std::path::Path;
 use std::time::Duration;
 
+#[path = "../../experiments/tests/mutation/mod.rs"]
+mod mutation;
+
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed, TestRunner};
-
-const TOKENS: &[&[u8]] = &[
-    b"nan",
-    b"inf",
-    b"-1",
-    b"1e308",
-    b"99999999999999999999",
-    b"\n",
-    b",",
-    b" ",
-    b"#",
-    b"(",
-    b")",
-    b"\xff",
-    b"1e-320",
-];
-
-fn mutate(base: &[u8], ops: &[(u8, u32, u8)]) -> Vec<u8> {
-    let mut b = base.to_vec();
-    for &(op, pos, byte) in ops {
-        let n = b.len();
-        let i = pos as usize % (n + 1);
-        match op {
-            0 if i < n => b[i] = byte,
-            1 => b.insert(i, byte),
-            2 => {
-                let end = (i + 1 + usize::from(byte % 8)).min(n);
-                if i < end {
-                    b.drain(i..end);
-                }
-            }
-            3 => b.truncate(i),
-            _ => {
-                let tok = TOKENS[usize::from(byte) % TOKENS.len()];
-                b.splice(i..i, tok.iter().copied());
-            }
-        }
-    }
-    b
-}
-
-/// `TERRAWATT_FUZZ_SCALE=k` runs k times the cases (CI runs the default, 1).
-fn scale() -> u32 {
-    std::env::var("TERRAWATT_FUZZ_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1)
-}
+use proptest::test_runner::TestRunner;
 
 /// Runs `cases` mutations: `setup(dir, mutated bytes)` writes the inputs and returns the
 /// arguments and the output files the command was asked for.
 fn fuzz_command(name: &str, cases: u32, base: &[u8], setup: impl Fn(&Path, &[u8]) -> (Vec<String>, Vec<String>)) {
-    let config = Config {
-        cases: cases * scale(),
-        rng_seed: RngSeed::Fixed(0x00c1_1f22),
-        failure_persistence: None,
-        ..Config::default()
-    };
-    let mut runner = TestRunner::new(config);
-    let strategy = prop::collection::vec((0u8..5, any::<u32>(), any::<u8>()), 1..4);
-    let result = runner.run(&strategy, |ops| {
+    let mut runner = TestRunner::new(mutation::config(cases, 0x00c1_1f22));
+    let result = runner.run(&mutation::mutations(3), |ops| {
         let dir = tempfile::tempdir().unwrap();
-        let bytes = mutate(base, &ops);
+        let bytes = mutation::mutate(base, &ops);
         let (args, outputs) = setup(dir.path(), &bytes);
         let before = common::listing(dir.path());
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -9,89 +9,16 @@
 
 use std::path::Path;
 
+mod mutation;
+
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed, TestRunner};
-
-/// Tokens inserted by the mutator: each broke or could break a reader.
-const TOKENS: &[&[u8]] = &[
-    b"nan",
-    b"inf",
-    b"-inf",
-    b"-1",
-    b"1e308",
-    b"-1e308",
-    b"1e-320",
-    b"99999999999999999999",
-    b"4294967296",
-    b"\"",
-    b"\n",
-    b",",
-    b" ",
-    b"\t",
-    b"#",
-    b"&a [1, 2]",
-    b"*a",
-    b"(",
-    b")",
-    b"{",
-    b"}",
-    b":",
-    b"0x10",
-    b"\xff\xfe",
-    b"\0",
-];
-
-/// One mutation: (kind, position, byte).
-fn mutations() -> impl Strategy<Value = Vec<(u8, u32, u8)>> {
-    prop::collection::vec((0u8..7, any::<u32>(), any::<u8>()), 1..5)
-}
-
-fn mutate(base: &[u8], ops: &[(u8, u32, u8)]) -> Vec<u8> {
-    let mut b = base.to_vec();
-    for &(op, pos, byte) in ops {
-        let n = b.len();
-        let i = pos as usize % (n + 1);
-        match op {
-            0 if i < n => b[i] ^= 1 << (byte % 8),
-            1 if i < n => b[i] = byte,
-            2 => b.insert(i, byte),
-            3 => {
-                let end = (i + 1 + usize::from(byte % 16)).min(n);
-                if i < end {
-                    b.drain(i..end);
-                }
-            }
-            4 => b.truncate(i),
-            5 => {
-                let end = (i + 1 + usize::from(byte % 64)).min(n);
-                let chunk = b[i.min(n)..end.max(i.min(n))].to_vec();
-                b.splice(i..i, chunk);
-            }
-            _ => {
-                let tok = TOKENS[usize::from(byte) % TOKENS.len()];
-                b.splice(i..i, tok.iter().copied());
-            }
-        }
-    }
-    b
-}
-
-/// `TERRAWATT_FUZZ_SCALE=k` runs k times the cases (CI runs the default, 1).
-fn scale() -> u32 {
-    std::env::var("TERRAWATT_FUZZ_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1)
-}
+use proptest::test_runner::TestRunner;
 
 /// Runs `check` on `cases` mutations of `base` with a fixed seed.
 fn fuzz(name: &str, cases: u32, base: &[u8], check: impl Fn(&[u8]) -> Result<(), String>) {
-    let config = Config {
-        cases: cases * scale(),
-        rng_seed: RngSeed::Fixed(0x07e5_5a11),
-        failure_persistence: None,
-        ..Config::default()
-    };
-    let mut runner = TestRunner::new(config);
-    let result = runner.run(&mutations(), |ops| {
-        let bytes = mutate(base, &ops);
+    let mut runner = TestRunner::new(mutation::config(cases, 0x07e5_5a11));
+    let result = runner.run(&mutation::mutations(4), |ops| {
+        let bytes = mutation::mutate(base, &ops);
         check(&bytes).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))
     });
     if let Err(e) = result {
