@@ -49,7 +49,7 @@ enum Ground<'a> {
 }
 
 /// The most samples one simulated drive logs.
-pub const MAX_LOG_SAMPLES: usize = 50_000_000;
+pub const MAX_LOG_SAMPLES: usize = 20_000_000;
 
 impl TelemetrySimulator {
     /// The log of driving `path` (consecutive cells) on `map`, from the first cell's centre to
@@ -128,7 +128,7 @@ impl TelemetrySimulator {
         if samples.is_nan() || samples > MAX_LOG_SAMPLES as f64 {
             return Err(EnergyError::BadParameter {
                 field: "rate_hz",
-                what: "such that a drive's log has at most 50 million samples (lower the rate or shorten the drive)",
+                what: "such that a drive's log has at most 20 million samples (lower the rate or shorten the drive)",
                 value: self.rate_hz,
             });
         }
@@ -382,6 +382,16 @@ mod tests {
             ("turn_duration_s", |s| s.turn_duration_s = 0.0),
             ("turn_energy_j_per_rad", |s| s.turn_energy_j_per_rad = -1.0),
             ("current_noise_std", |s| s.current_noise_std = f64::INFINITY),
+            // Beyond any robot: 1e9 Hz aborted, 1e6 Hz hung before the bounds.
+            ("rate_hz", |s| s.rate_hz = 1e6),
+            ("speed_m_per_s", |s| s.speed_m_per_s = 1e3),
+            ("voltage_v", |s| s.voltage_v = 1e200),
+            // 10⁴ Hz is accepted, but the 1 m drive at 0.1 mm/s would log 10⁸ samples: refused
+            // before the log is allocated.
+            ("rate_hz", |s| {
+                s.rate_hz = 1e4;
+                s.speed_m_per_s = 1e-4;
+            }),
         ] {
             let mut s = sim(1.0, 1.0);
             edit(&mut s);
