@@ -1,0 +1,156 @@
+//! Files as the tools researchers use write them: Pillow's PNG modes, numpy's `savetxt` and
+//! `save`, rasterio/GDAL GeoTIFFs (nodata, SRTM int16, NaN nodata, EPSG:4326, ZSTD, LERC,
+//! Deflate with the float predictor, a COG with overviews, two bands). `scripts/real_files.py`
+//! writes them with those libraries and records what they hold; this test reads them with
+//! terrawatt and compares.
+//!
+//! It needs a Python with numpy, Pillow and rasterio: `TERRAWATT_PYTHON` (set by `.ci/run`,
+//! which installs them in a virtual environment), else `python3` if it has them. With
+//! `TERRAWATT_REQUIRE_PYTHON=1` (CI) a missing Python is a failure, not a skip.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+fn python() -> Option<String> {
+    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok =
+        Command::new(&candidate).args(["-c", "import numpy, PIL, rasterio"]).output().is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(candidate);
+    }
+    assert!(
+        std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
+        "TERRAWATT_REQUIRE_PYTHON is set but {candidate} lacks numpy, Pillow or rasterio"
+    );
+    None
+}
+
+fn close(a: f64, b: f64) -> bool {
+    // expected.json's floats go through serde_json's parser, which may be 1 ulp off.
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
+}
+
+#[test]
+fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
+    let Some(py) = python() else {
+        eprintln!("skipped: no Python with numpy, Pillow and rasterio (set TERRAWATT_PYTHON)");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/real_files.py");
+    let out = Command::new(&py).arg(&script).arg(d).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let expected: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("expected.json")).unwrap()).unwrap();
+    let rows = |v: &serde_json::Value| -> Vec<Vec<f64>> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+            .collect()
+    };
+
+    // Pillow's modes: 1-bit masks are 0/1, LA is the gray value, P is the index, I;16 the value.
+    for (name, want) in expected["masks"].as_object().unwrap() {
+        let g = terrain::read_class_png(&d.join(name), None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let want = rows(want);
+        assert_eq!(g.shape(), (want[0].len(), want.len()), "{name}");
+        for (cell, c) in g.iter_cells() {
+            assert_eq!(f64::from(c.0).to_bits(), want[cell.y][cell.x].to_bits(), "{name} at {cell}");
+        }
+    }
+
+    // numpy's grids, whatever the delimiter.
+    for (name, want) in expected["grids"].as_object().unwrap() {
+        let g = terrain::read_csv_grid(&d.join(name), terrain::parse_number).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let want = rows(want);
+        for (cell, v) in g.iter_cells() {
+            assert!(close(*v, want[cell.y][cell.x]), "{name} at {cell}: {v} vs {}", want[cell.y][cell.x]);
+        }
+    }
+
+    // GDAL's DEMs: values, nodata cells, pixel size, corner, EPSG.
+    let size = expected["pixel_size_m"].as_f64().unwrap();
+    for (name, want) in expected["dems"].as_object().unwrap() {
+        let e = terrain::read_elevation(&d.join(name)).unwrap_or_else(|err| panic!("{name}: {err}"));
+        assert_eq!(e.pixel_size_m, Some((size, size)), "{name}");
+        let g = e.georef.unwrap_or_else(|| panic!("{name}: no georeference"));
+        assert_eq!((g.top_left_x, g.top_left_y, g.epsg), (480_000.0, 4_980_000.0, Some(32615)), "{name}");
+        let nodata: Vec<(usize, usize)> = want["nodata"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| (c[0].as_u64().unwrap() as usize, c[1].as_u64().unwrap() as usize))
+            .collect();
+        assert_eq!(e.nodata_cells, nodata.len(), "{name}");
+        let values = rows(&want["values"]);
+        for (cell, v) in e.grid.iter_cells() {
+            if nodata.contains(&(cell.x, cell.y)) {
+                assert!(v.is_nan(), "{name}: nodata cell {cell} is {v}");
+            } else {
+                assert!(close(*v, values[cell.y][cell.x]), "{name} at {cell}: {v} vs {}", values[cell.y][cell.x]);
+            }
+        }
+    }
+
+    // What is refused, and why.
+    for (name, needle) in expected["refused"].as_object().unwrap() {
+        let path = d.join(name);
+        let err = if name.ends_with(".tif") {
+            terrain::read_elevation(&path).map(|_| ()).unwrap_err().to_string()
+        } else {
+            terrain::read_csv_grid(&path, terrain::parse_number).map(|_| ()).unwrap_err().to_string()
+        };
+        assert!(err.contains(needle.as_str().unwrap()), "{name}: {err}");
+    }
+
+    // A plan on GDAL's DEM with nodata goes around the nodata cells, at finite cost.
+    let energy = common::write(d, "e.csv", "10,10,10,10,10,10\n".repeat(4));
+    let dem = d.join("dem-nodata.tif").to_string_lossy().into_owned();
+    let args = [
+        "plan",
+        "--energy",
+        &energy,
+        "--from",
+        "1,0",
+        "--to",
+        "5,3",
+        "--cell-size",
+        "0.5",
+        "--elevation",
+        &dem,
+        "--mass-kg",
+        "20",
+    ];
+    let o = common::terrawatt(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cells: Vec<(u64, u64)> =
+        v["cells"].as_array().unwrap().iter().map(|c| (c[0].as_u64().unwrap(), c[1].as_u64().unwrap())).collect();
+    assert!(!cells.contains(&(0, 0)) && !cells.contains(&(3, 2)), "{cells:?}");
+    // Heights of 100–110 m and 20 kg: the climb term stays below m·g·10 m = 1962 J.
+    assert!(v["cost_j"].as_f64().unwrap() < 2000.0, "{v}");
+    // The DEM in EPSG:4326 as the CLI user meets it.
+    let geo = d.join("dem-4326.tif").to_string_lossy().into_owned();
+    let args = [
+        "plan",
+        "--energy",
+        &energy,
+        "--from",
+        "1,0",
+        "--to",
+        "5,3",
+        "--cell-size",
+        "0.5",
+        "--elevation",
+        &geo,
+        "--mass-kg",
+        "20",
+    ];
+    common::assert_clean_failure(&common::terrawatt(&args), "gdalwarp", &args);
+}
