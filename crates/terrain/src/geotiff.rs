@@ -168,14 +168,14 @@ pub fn read_elevation_geotiff(path: &Path) -> Result<Elevation, TerrainError> {
     crate::limits::check_cells(path, u64::from(w), u64::from(h))?;
     let colour = dec.colortype().map_err(tiff_error)?;
     if !matches!(colour, tiff::ColorType::Gray(_)) {
+        let kind = match colour {
+            tiff::ColorType::RGB(_) | tiff::ColorType::YCbCr(_) | tiff::ColorType::Lab(_) => "a colour image",
+            tiff::ColorType::RGBA(_) | tiff::ColorType::CMYK(_) => "a colour image with four channels",
+            tiff::ColorType::Palette(_) => "a palette image",
+            _ => "an image of several bands",
+        };
         return Err(bad(format!(
-            "the image has {} bands; an elevation GeoTIFF has one band (extract it with `gdal_translate -b 1`)",
-            match colour {
-                tiff::ColorType::RGB(_) | tiff::ColorType::YCbCr(_) | tiff::ColorType::Lab(_) =>
-                    "3 (colour)".to_owned(),
-                tiff::ColorType::RGBA(_) | tiff::ColorType::CMYK(_) | tiff::ColorType::GrayA(_) => "several".to_owned(),
-                _ => "several or a palette of".to_owned(),
-            }
+            "it is {kind}; an elevation GeoTIFF has one band (extract it with `gdal_translate -b 1 in.tif out.tif`)"
         )));
     }
     if let Some(code) = dec.find_tag_unsigned::<u16>(Tag::Compression).map_err(tiff_error)? {
