@@ -7,6 +7,7 @@
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
 
+mod data;
 mod estimate;
 mod field;
 mod inputs;
@@ -47,6 +48,12 @@ enum Command {
     Study(study::StudyArgs),
     /// Joins study shards into the summary a single run gives.
     StudyMerge(study::MergeArgs),
+    /// Real robot data into energy per metre (`terrawatt data borealtc`).
+    Data {
+        /// The dataset.
+        #[command(subcommand)]
+        dataset: data::DataCommand,
+    },
 }
 
 fn main() -> ExitCode {
@@ -59,6 +66,7 @@ fn main() -> ExitCode {
         Command::Field(args) => field::run(&args),
         Command::Study(args) => study::run(&args),
         Command::StudyMerge(args) => study::merge(&args),
+        Command::Data { dataset } => data::run(&dataset),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

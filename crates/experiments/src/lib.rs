@@ -6,6 +6,7 @@
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
 
+pub mod borealtc;
 pub mod families;
 pub mod field;
 pub mod figures;
