@@ -12,7 +12,8 @@ use experiments::output::Outputs;
 pub enum DataCommand {
     /// BorealTC (a Husky A200's motor currents and wheel speeds on five terrains, CC0;
     /// LaRocque et al., IROS 2024): writes OUT/metres.csv (class, run, metre, J/m) and
-    /// OUT/summary.md (what was skipped, where the time went, the noise, the choices' effect).
+    /// OUT/summary.md (what was skipped, where the time went, the noise, the GP fitted by
+    /// marginal likelihood, the choices' effect), OUT/qq.png and OUT/acf.png.
     Borealtc(BorealtcArgs),
 }
 
@@ -61,10 +62,16 @@ pub fn run(command: &DataCommand) -> Result<()> {
     let (csv_path, md_path) = (args.out.join("metres.csv"), args.out.join("summary.md"));
     outputs.plan_in_dir(&csv_path, "--out")?;
     outputs.plan_in_dir(&md_path, "--out")?;
+    for f in ["qq.png", "acf.png"] {
+        outputs.plan_in_dir(&args.out.join(f), "--out")?;
+    }
     let files = read_dataset(&args.dir)?;
     let (metres, _) = all_metres(&files, &d);
     outputs.write_bytes(&csv_path, metres_csv(&metres)?.as_bytes())?;
     outputs.write_bytes(&md_path, summary_markdown(&files, &d).as_bytes())?;
+    for (name, png) in experiments::borealtc::figures(&metres)? {
+        outputs.write_bytes(&args.out.join(name), &png)?;
+    }
     outputs.commit()?;
     eprintln!("{} metres from {} files; wrote {}", metres.len(), files.len(), args.out.display());
     Ok(())

@@ -429,7 +429,8 @@ pub struct ClassNoise {
     pub excess_kurtosis: f64,
     /// Share of metres beyond 3 robust stds of the median.
     pub beyond_3_robust_std: f64,
-    /// Autocorrelation at metre lags 1..=20, within straight stretches, pooled.
+    /// Autocorrelation at metre lags 1..=20: the correlation coefficient of the pairs of metres
+    /// `k` apart within one straight stretch (NaN with fewer than 10 pairs).
     pub acf: Vec<f64>,
     /// Std of the per-run medians (runs with ≥ 5 metres), J/m.
     pub between_run_std: f64,
@@ -458,19 +459,28 @@ pub fn class_noise(metres: &[Metre]) -> Vec<ClassNoise> {
             let robust_std = 1.4826 * quantile(&dev, 0.5);
             #[allow(clippy::cast_precision_loss, reason = "counts")]
             let beyond = v.iter().filter(|x| (*x - median).abs() > 3.0 * robust_std).count() as f64 / n;
-            // Autocorrelation within stretches: pairs (i, i + k) of one run and one stretch.
+            // Autocorrelation within stretches: the correlation coefficient of the pairs
+            // (metre i, metre i + k) of one run and one straight stretch.
             let acf = (1..=20)
                 .map(|k| {
-                    let (mut num, mut cnt) = (0.0, 0usize);
-                    for w in ms.windows(k + 1) {
-                        let (a, b) = (w[0], w[k]);
-                        if a.run == b.run && a.stretch == b.stretch && b.metre == a.metre + k {
-                            num += (a.energy_j_per_m - mean) * (b.energy_j_per_m - mean);
-                            cnt += 1;
-                        }
+                    let pairs: Vec<(f64, f64)> = ms
+                        .windows(k + 1)
+                        .filter(|w| {
+                            w[0].run == w[k].run && w[0].stretch == w[k].stretch && w[k].metre == w[0].metre + k
+                        })
+                        .map(|w| (w[0].energy_j_per_m, w[k].energy_j_per_m))
+                        .collect();
+                    if pairs.len() < 10 {
+                        return f64::NAN;
                     }
                     #[allow(clippy::cast_precision_loss, reason = "counts")]
-                    if cnt >= 10 { num / cnt as f64 / m2 } else { f64::NAN }
+                    let n = pairs.len() as f64;
+                    let (ma, mb) =
+                        (pairs.iter().map(|p| p.0).sum::<f64>() / n, pairs.iter().map(|p| p.1).sum::<f64>() / n);
+                    let cov = pairs.iter().map(|p| (p.0 - ma) * (p.1 - mb)).sum::<f64>();
+                    let va = pairs.iter().map(|p| (p.0 - ma).powi(2)).sum::<f64>();
+                    let vb = pairs.iter().map(|p| (p.1 - mb).powi(2)).sum::<f64>();
+                    if va > 0.0 && vb > 0.0 { cov / (va * vb).sqrt() } else { f64::NAN }
                 })
                 .collect();
             let mut per_run: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
@@ -511,6 +521,181 @@ pub fn class_noise(metres: &[Metre]) -> Vec<ClassNoise> {
             }
         })
         .collect()
+}
+
+/// The GP model of one class's metres fitted by marginal likelihood: a constant mean (the
+/// class mean), a squared-exponential along the track with `signal_std` and `length_scale_m`,
+/// and white noise `noise_std` — the model "ours" assumes for a class — beside white noise alone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpFit {
+    /// Terrain class.
+    pub class: String,
+    /// Metres fitted.
+    pub n: usize,
+    /// Best `σ_ε`, J/m.
+    pub noise_std: f64,
+    /// Best `σ_f`, J/m.
+    pub signal_std: f64,
+    /// Best length scale along the track, m.
+    pub length_scale_m: f64,
+    /// Its log marginal likelihood.
+    pub lml: f64,
+    /// The best white-noise-only model's log marginal likelihood (σ_f = 0).
+    pub lml_white: f64,
+}
+
+/// The grids of the exhaustive search of [`fit_gp`]: J/m, J/m, m.
+pub const FIT_NOISE: [f64; 7] = [5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0];
+/// Signal stds searched, J/m (0 is the white-noise model).
+pub const FIT_SIGNAL: [f64; 8] = [0.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 640.0];
+/// Length scales searched, m.
+pub const FIT_LENGTH: [f64; 7] = [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
+
+/// Fits [`GpFit`] per class on an exhaustive grid ([`FIT_NOISE`] × [`FIT_SIGNAL`] ×
+/// [`FIT_LENGTH`]). Each straight stretch is an independent series (metres of different
+/// stretches are not adjacent on the ground), so the likelihood is the sum over stretches.
+pub fn fit_gp(metres: &[Metre], window_m: f64) -> Result<Vec<GpFit>> {
+    let mut groups: BTreeMap<&str, BTreeMap<(&str, usize), Vec<&Metre>>> = BTreeMap::new();
+    for m in metres {
+        groups.entry(&m.class).or_default().entry((&m.run, m.stretch)).or_default().push(m);
+    }
+    let mut out = Vec::new();
+    for (class, stretches) in groups {
+        let all: Vec<f64> = stretches.values().flatten().map(|m| m.energy_j_per_m).collect();
+        #[allow(clippy::cast_precision_loss, reason = "counts")]
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        let series: Vec<(Vec<gp::Point>, Vec<f64>)> = stretches
+            .values()
+            .map(|ms| {
+                let first = ms[0].metre;
+                #[allow(clippy::cast_precision_loss, reason = "metre indices")]
+                let points = ms.iter().map(|m| [(m.metre - first) as f64 * window_m, 0.0]).collect();
+                (points, ms.iter().map(|m| m.energy_j_per_m).collect())
+            })
+            .collect();
+        let lml = |signal_std: f64, length_scale_m: f64, noise: f64| -> Result<f64> {
+            let h = gp::Hyperparameters { mean, signal_std, length_scale_m, offset_std: 0.0 };
+            let mut total = 0.0;
+            for (p, v) in &series {
+                let mut g = gp::Gp::new(h, noise)?;
+                g.add(p, v)?;
+                total += g.log_marginal_likelihood();
+            }
+            Ok(total)
+        };
+        let mut best = (f64::NEG_INFINITY, 0.0, 0.0, 0.0);
+        let mut white = f64::NEG_INFINITY;
+        for &noise in &FIT_NOISE {
+            for &signal in &FIT_SIGNAL {
+                for &len in &FIT_LENGTH {
+                    if signal == 0.0 && len > FIT_LENGTH[0] {
+                        continue;
+                    }
+                    let l = lml(signal, len, noise)?;
+                    if signal == 0.0 {
+                        white = white.max(l);
+                    }
+                    if l > best.0 {
+                        best = (l, noise, signal, len);
+                    }
+                }
+            }
+        }
+        out.push(GpFit {
+            class: class.to_owned(),
+            n: all.len(),
+            noise_std: best.1,
+            signal_std: best.2,
+            length_scale_m: best.3,
+            lml: best.0,
+            lml_white: white,
+        });
+    }
+    Ok(out)
+}
+
+/// The standard normal quantile (Acklam's rational approximation, relative error < 1.2e-9),
+/// for the QQ plot.
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.38357751867269e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] =
+        [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p <= 0.0 {
+        f64::NEG_INFINITY
+    } else if p >= 1.0 {
+        f64::INFINITY
+    } else if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+/// The figures of `results/borealtc/`: `qq.png` (each class's metres, standardised by its mean
+/// and std, against Gaussian quantiles: a Gaussian lies on the diagonal) and `acf.png` (the
+/// autocorrelation at metre lags 1–20). Returned as `(file name, PNG)`.
+pub fn figures(metres: &[Metre]) -> Result<Vec<(&'static str, Vec<u8>)>> {
+    let noise = class_noise(metres);
+    let mut qq = Vec::new();
+    for c in &noise {
+        let mut v: Vec<f64> =
+            metres.iter().filter(|m| m.class == c.class).map(|m| (m.energy_j_per_m - c.mean) / c.std).collect();
+        v.sort_by(f64::total_cmp);
+        #[allow(clippy::cast_precision_loss, reason = "counts")]
+        let n = v.len() as f64;
+        #[allow(clippy::cast_precision_loss, reason = "ranks")]
+        let points = v.iter().enumerate().map(|(i, &z)| (normal_quantile((i as f64 + 0.5) / n), z)).collect();
+        qq.push((format!("{} (excess kurtosis {:.1})", c.class, c.excess_kurtosis), points));
+    }
+    let diagonal = [(-3.5, -3.5), (3.5, 3.5)];
+    let qq_png = crate::figures::line_plot(
+        "BorealTC energy per metre against a Gaussian (QQ)",
+        "Gaussian quantile",
+        "standardised J/m",
+        &qq,
+        Some(&diagonal),
+        true,
+    )?;
+    #[allow(clippy::cast_precision_loss, reason = "lags")]
+    let acf: Vec<(String, Vec<(f64, f64)>)> = noise
+        .iter()
+        .map(|c| (c.class.clone(), c.acf.iter().enumerate().map(|(k, &r)| ((k + 1) as f64, r)).collect()))
+        .collect();
+    let zero = [(1.0, 0.0), (20.0, 0.0)];
+    let acf_png = crate::figures::line_plot(
+        "BorealTC energy per metre: autocorrelation along straight stretches",
+        "lag (metres)",
+        "autocorrelation",
+        &acf,
+        Some(&zero),
+        false,
+    )?;
+    Ok(vec![("qq.png", qq_png), ("acf.png", acf_png)])
 }
 
 /// The summary report (Markdown): what was read and skipped, where the time went, the metres
@@ -598,6 +783,39 @@ pub fn summary_markdown(files: &[LogFile], d: &Derivation) -> String {
             c.acf[19],
             c.between_run_std
         );
+    }
+    let _ = writeln!(s, "\n## The GP model fitted by marginal likelihood (per class, along the track)\n");
+    let _ = writeln!(
+        s,
+        "Constant mean (the class mean) + squared exponential (σ_f, ℓ) + white noise σ_ε, each straight stretch an \
+         independent series; exhaustive grid σ_ε ∈ {{5…320}}, σ_f ∈ {{0, 10…640}}, ℓ ∈ {{1…64}} m (powers of 2).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| class | metres | σ_ε (J/m) | σ_f (J/m) | ℓ (m) | log ML | log ML, white noise only | smooth share of the variance |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    match fit_gp(&ms, d.window_m) {
+        Ok(fits) => {
+            for f in fits {
+                let share = f.signal_std.powi(2) / (f.signal_std.powi(2) + f.noise_std.powi(2));
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.0}% |",
+                    f.class,
+                    f.n,
+                    f.noise_std,
+                    f.signal_std,
+                    f.length_scale_m,
+                    f.lml,
+                    f.lml_white,
+                    100.0 * share
+                );
+            }
+        }
+        Err(e) => {
+            let _ = writeln!(s, "(the fit failed: {e:#})");
+        }
     }
     let _ = writeln!(s, "\n## How the choices move the result (metres; median J/m)\n");
     let variants: [(&str, Derivation); 7] = [
@@ -728,6 +946,62 @@ mod tests {
         assert_eq!((f.runs[1].class.as_str(), f.runs[1].run.as_str()), ("SNOW", "MIXED/pro_00#2"));
         std::fs::write(&p, "t,curL\n1,2\n").unwrap();
         assert!(read_log(&p, "ICE").unwrap_err().to_string().contains("lacks `time`"));
+    }
+
+    #[test]
+    fn normal_quantiles() {
+        for (p, z) in [
+            (0.5, 0.0),
+            (0.975, 1.959_963_984_540_054),
+            (0.001, -3.090_232_306_167_813_5),
+            (0.2, -0.841_621_233_572_914_3),
+        ] {
+            assert!((normal_quantile(p) - z).abs() < 1e-8, "{p}: {}", normal_quantile(p));
+        }
+    }
+
+    #[test]
+    #[allow(clippy::needless_range_loop, reason = "a dense Cholesky written out by index")]
+    fn the_fit_finds_the_model_that_made_the_data() {
+        // Two stretches of 60 metres from a GP with σ_f = 80, ℓ = 8 m, σ_ε = 20: the grid point
+        // nearest the truth must win over white noise by a wide margin.
+        use rand::SeedableRng;
+        use rand_distr::Distribution;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let h = gp::Hyperparameters { mean: 0.0, signal_std: 80.0, length_scale_m: 8.0, offset_std: 0.0 };
+        let mut ms = Vec::new();
+        for stretch in 0..2 {
+            let n = 60;
+            // Sample the smooth part through its Cholesky factor (a dense one, written here).
+            let k = |i: usize, j: usize| h.kernel([i as f64, 0.0], [j as f64, 0.0]) + if i == j { 1e-6 } else { 0.0 };
+            let mut l = vec![vec![0.0; n]; n];
+            for i in 0..n {
+                for j in 0..=i {
+                    let s: f64 = (0..j).map(|m| l[i][m] * l[j][m]).sum();
+                    l[i][j] = if i == j { (k(i, i) - s).sqrt() } else { (k(i, j) - s) / l[j][j] };
+                }
+            }
+            let z: Vec<f64> = (0..n).map(|_| rand_distr::StandardNormal.sample(&mut rng)).collect();
+            for i in 0..n {
+                let f: f64 = (0..=i).map(|j| l[i][j] * z[j]).sum();
+                let e: f64 = rand_distr::StandardNormal.sample(&mut rng);
+                ms.push(Metre {
+                    class: "A".into(),
+                    run: "A/r".into(),
+                    metre: stretch * 100 + i,
+                    stretch,
+                    t_start_s: 0.0,
+                    speed_m_per_s: 1.0,
+                    energy_j_per_m: 400.0 + f + 20.0 * e,
+                });
+            }
+        }
+        let fit = &fit_gp(&ms, 1.0).unwrap()[0];
+        assert_eq!(fit.n, 120);
+        assert!((40.0..=160.0).contains(&fit.signal_std), "{fit:?}");
+        assert!((4.0..=16.0).contains(&fit.length_scale_m), "{fit:?}");
+        assert!((10.0..=40.0).contains(&fit.noise_std), "{fit:?}");
+        assert!(fit.lml > fit.lml_white + 50.0, "{fit:?}");
     }
 
     #[test]

@@ -35,6 +35,209 @@ fn font() -> Result<()> {
     Ok(())
 }
 
+/// Text drawn straight into the RGB buffer with `ab_glyph` after plotters has drawn the rest.
+/// (plotters 0.3.7's ab_glyph backend truncates each glyph's vertical offset to whole pixels on
+/// its own, so a `.` sat a pixel or two above the baseline of the digits around it — the
+/// "7ꞏ1%" of the old figures.) Positions follow plotters' convention: `(x, y)` with the
+/// baseline at `y + size/2`; anchored left, centred or right.
+#[derive(Default)]
+struct Labels(Vec<Label>);
+
+struct Label {
+    x: f64,
+    y: f64,
+    size: f32,
+    text: String,
+    colour: RGBColor,
+    align: Align,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Align {
+    Left,
+    Centre,
+    Right,
+}
+
+fn font_ref() -> Result<ab_glyph::FontRef<'static>> {
+    ab_glyph::FontRef::try_from_slice(FONT_BYTES).map_err(|e| anyhow!("the bundled figure font: {e}"))
+}
+
+/// The width of `text` at `size` px.
+fn text_width(font: &ab_glyph::FontRef<'_>, size: f32, text: &str) -> f32 {
+    use ab_glyph::{Font as _, ScaleFont as _};
+    let f = font.as_scaled(size);
+    let mut w = 0.0;
+    let mut prev = None;
+    for c in text.chars() {
+        let id = f.glyph_id(c);
+        if let Some(p) = prev {
+            w += f.kern(p, id);
+        }
+        w += f.h_advance(id);
+        prev = Some(id);
+    }
+    w
+}
+
+impl Labels {
+    fn push(&mut self, (x, y): (i32, i32), size: f32, text: impl Into<String>, align: Align) {
+        self.0.push(Label { x: f64::from(x), y: f64::from(y), size, text: text.into(), colour: BLACK, align });
+    }
+
+    /// Draws every label into `buf` (`width × height` RGB), blending by coverage.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss,
+        reason = "pixel positions"
+    )]
+    fn render(&self, buf: &mut [u8], width: u32, height: u32) -> Result<()> {
+        use ab_glyph::{Font as _, ScaleFont as _, point};
+        let font = font_ref()?;
+        for l in &self.0 {
+            let f = font.as_scaled(l.size);
+            let w = text_width(&font, l.size, &l.text);
+            let mut x = match l.align {
+                Align::Left => l.x as f32,
+                Align::Centre => l.x as f32 - w / 2.0,
+                Align::Right => l.x as f32 - w,
+            };
+            let baseline = l.y as f32 + l.size / 2.0;
+            let mut prev = None;
+            for c in l.text.chars() {
+                let id = f.glyph_id(c);
+                if let Some(p) = prev {
+                    x += f.kern(p, id);
+                }
+                prev = Some(id);
+                let glyph = id.with_scale_and_position(l.size, point(x, baseline));
+                x += f.h_advance(id);
+                let Some(outline) = font.outline_glyph(glyph) else { continue };
+                let b = outline.px_bounds();
+                outline.draw(|gx, gy, cov| {
+                    let (px, py) = (b.min.x as i64 + i64::from(gx), b.min.y as i64 + i64::from(gy));
+                    if px < 0 || py < 0 || px >= i64::from(width) || py >= i64::from(height) {
+                        return;
+                    }
+                    let i = 3 * (py as usize * width as usize + px as usize);
+                    let cov = cov.clamp(0.0, 1.0);
+                    for (k, target) in [l.colour.0, l.colour.1, l.colour.2].into_iter().enumerate() {
+                        let v = f32::from(buf[i + k]) * (1.0 - cov) + f32::from(target) * cov;
+                        buf[i + k] = v.round().clamp(0.0, 255.0) as u8;
+                    }
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Ticks `(value, label)` at a 1/2/5 spacing over `[lo, hi]`, labelled with `format`.
+fn nice_ticks(lo: f64, hi: f64, format: &dyn Fn(f64) -> String) -> Vec<(f64, String)> {
+    let step = tick_step(hi - lo);
+    let mut t = (lo / step).ceil() * step;
+    let mut out = Vec::new();
+    while t <= hi + 1e-9 * step.abs() && out.len() < 50 {
+        // Avoid "-0".
+        let v = if t.abs() < 1e-12 * step { 0.0 } else { t };
+        out.push((v, format(v)));
+        t += step;
+    }
+    out
+}
+
+/// A tick label with as many decimals as the spacing needs.
+fn tick_text(step: f64) -> impl Fn(f64) -> String {
+    let decimals = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize };
+    move |v| format!("{v:.decimals$}")
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A chart's frame drawn by hand: light grid lines and tick labels at `x_ticks` / `y_ticks`,
+/// the axes, and the axis descriptions (the y one above the axis, horizontal).
+#[allow(clippy::cast_possible_truncation, reason = "pixel positions")]
+fn frame(
+    chart: &mut Chart<'_, '_>,
+    labels: &mut Labels,
+    (x_range, y_range): ((f64, f64), (f64, f64)),
+    x_ticks: &[(f64, String)],
+    y_ticks: &[(f64, String)],
+    (x_desc, y_desc): (&str, &str),
+) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
+    let grid = RGBColor(225, 225, 225);
+    for (x, _) in x_ticks {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(*x, y_range.0), (*x, y_range.1)],
+                grid.stroke_width(1),
+            )))
+            .map_err(|e| err(&e))?;
+    }
+    for (y, _) in y_ticks {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(x_range.0, *y), (x_range.1, *y)],
+                grid.stroke_width(1),
+            )))
+            .map_err(|e| err(&e))?;
+    }
+    let axes = vec![(x_range.0, y_range.1), (x_range.0, y_range.0), (x_range.1, y_range.0)];
+    chart.draw_series(std::iter::once(PathElement::new(axes, BLACK.stroke_width(1)))).map_err(|e| err(&e))?;
+    for (x, text) in x_ticks {
+        let (px, py) = chart.backend_coord(&(*x, y_range.0));
+        labels.push((px, py + 6), 11.0, text.clone(), Align::Centre);
+    }
+    for (y, text) in y_ticks {
+        let (px, py) = chart.backend_coord(&(x_range.0, *y));
+        labels.push((px - 6, py - 6), 11.0, text.clone(), Align::Right);
+    }
+    let (right, bottom) = chart.backend_coord(&(x_range.1, y_range.0));
+    let (left, top) = chart.backend_coord(&(x_range.0, y_range.1));
+    labels.push(((left + right) / 2, bottom + 24), 12.0, x_desc, Align::Centre);
+    labels.push((left - 40, top - 20), 12.0, y_desc, Align::Left);
+    Ok(())
+}
+
+/// A legend in the upper-left (`lower = false`) or lower-right corner of a chart: a line or a
+/// dot and a label per entry, on a white box.
+#[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, reason = "pixel positions")]
+fn legend(
+    chart: &Chart<'_, '_>,
+    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    labels: &mut Labels,
+    (x_range, y_range): ((f64, f64), (f64, f64)),
+    entries: &[(String, RGBColor, bool)],
+    lower: bool,
+) -> Result<()> {
+    let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
+    let font = font_ref()?;
+    let w = entries.iter().map(|(t, ..)| text_width(&font, 12.0, t)).fold(0.0f32, f32::max) as i32 + 40;
+    let h = 18 * entries.len() as i32 + 8;
+    let (left, top) = chart.backend_coord(&(x_range.0, y_range.1));
+    let (right, bottom) = chart.backend_coord(&(x_range.1, y_range.0));
+    let (x0, y0) = if lower { (right - w - 8, bottom - h - 8) } else { (left + 8, top + 8) };
+    root.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], WHITE.mix(0.9).filled())).map_err(|e| err(&e))?;
+    root.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], BLACK.stroke_width(1))).map_err(|e| err(&e))?;
+    for (i, (text, colour, dot)) in entries.iter().enumerate() {
+        let y = y0 + 13 + 18 * i as i32;
+        if *dot {
+            root.draw(&Circle::new((x0 + 14, y), 4, colour.filled())).map_err(|e| err(&e))?;
+        } else {
+            root.draw(&PathElement::new(vec![(x0 + 6, y), (x0 + 24, y)], colour.stroke_width(3)))
+                .map_err(|e| err(&e))?;
+        }
+        labels.push((x0 + 30, y - 6), 12.0, text.clone(), Align::Left);
+    }
+    Ok(())
+}
+
 /// Writes a figure's PNG bytes to `path` atomically.
 pub fn save(path: &Path, png: &[u8]) -> Result<()> {
     crate::output::write_atomically(path, |w| Ok(w.write_all(png)?))
@@ -190,6 +393,7 @@ fn metres(v: f64) -> String {
 #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss, reason = "pixel positions")]
 fn metre_axes<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
+    labels: &mut Labels,
     layout: &Layout,
     (x0, y0): (i32, i32),
     (w, h): (usize, usize),
@@ -199,37 +403,36 @@ fn metre_axes<DB: DrawingBackend>(
     let (wm, hm) = (w as f64 * cell_size_m, h as f64 * cell_size_m);
     let step = tick_step(wm.max(hm));
     let (pw, ph) = (layout.pw as i32, layout.ph as i32);
-    let font = ("sans-serif", 11).into_font();
     let mut t = 0.0;
     while t <= wm * (1.0 + 1e-9) {
         let x = x0 + (t * px_per_m).round() as i32;
         root.draw(&PathElement::new(vec![(x, y0 + ph), (x, y0 + ph + 4)], BLACK.stroke_width(1)))?;
-        root.draw(&Text::new(metres(t), (x - 6, y0 + ph + 5), font.clone()))?;
+        labels.push((x, y0 + ph + 6), 11.0, metres(t), Align::Centre);
         t += step;
     }
     let mut t = 0.0;
     while t <= hm * (1.0 + 1e-9) {
         let y = y0 + (t * px_per_m).round() as i32;
         root.draw(&PathElement::new(vec![(x0 - 4, y), (x0, y)], BLACK.stroke_width(1)))?;
-        let label = metres(t);
-        root.draw(&Text::new(label.clone(), (x0 - 8 - 6 * label.len() as i32, y - 6), font.clone()))?;
+        labels.push((x0 - 7, y - 6), 11.0, metres(t), Align::Right);
         t += step;
     }
     root.draw(&Rectangle::new([(x0 - 1, y0 - 1), (x0 + pw, y0 + ph)], BLACK.stroke_width(1)))?;
-    root.draw(&Text::new("x (m)".to_owned(), (x0 + pw - 28, y0 + ph + 18), font.clone()))?;
-    root.draw(&Text::new("y (m)".to_owned(), (x0 - AXIS as i32 + 2, y0 - 16), font))?;
+    labels.push((x0 + pw, y0 + ph + 20), 11.0, "x (m)", Align::Right);
+    labels.push((x0 - AXIS as i32 + 2, y0 - 14), 11.0, "y (m)", Align::Left);
     Ok(())
 }
 
 /// The start and goal markers: white discs with a black ring and the letter.
 fn endpoint_markers<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
+    labels: &mut Labels,
     points: [(i32, i32); 2],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     for ((x, y), label) in points.into_iter().zip(["S", "G"]) {
         root.draw(&Circle::new((x, y), 9, BLACK.filled()))?;
         root.draw(&Circle::new((x, y), 7, WHITE.filled()))?;
-        root.draw(&Text::new(label, (x - 4, y - 7), ("sans-serif", 13).into_font().style(FontStyle::Bold)))?;
+        labels.push((x, y - 7), 13.0, label, Align::Centre);
     }
     Ok(())
 }
@@ -237,13 +440,14 @@ fn endpoint_markers<DB: DrawingBackend>(
 /// A legend row: a colour swatch and its label at `(x, y)`.
 fn swatch<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
+    labels: &mut Labels,
     (x, y): (i32, i32),
     colour: RGBColor,
     label: &str,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.draw(&Rectangle::new([(x, y + 1), (x + 14, y + 13)], colour.filled()))?;
     root.draw(&Rectangle::new([(x, y + 1), (x + 14, y + 13)], BLACK.stroke_width(1)))?;
-    root.draw(&Text::new(label.to_owned(), (x + 20, y), ("sans-serif", 13).into_font()))?;
+    labels.push((x + 20, y), 13.0, label, Align::Left);
     Ok(())
 }
 
@@ -266,6 +470,7 @@ fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
     let colour = |v: f64| if v.is_finite() { viridis(v, lo, hi) } else { IMPASSABLE };
     let mut buf = vec![255u8; (width * height * 3) as usize];
     let panel_x = |k: usize| AXIS + k as u32 * (AXIS + pw + MARGIN);
+    let mut labels = Labels::default();
     for (k, p) in panels.iter().enumerate() {
         if p.costs.shape() != (w, h) {
             anyhow::bail!("the panels of a figure must have one shape");
@@ -278,7 +483,7 @@ fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
         for (k, p) in panels.iter().enumerate() {
             let x0 = panel_x(k) as i32;
             let y0 = MARGIN as i32;
-            root.draw(&Text::new(p.title.clone(), (x0, 8), ("sans-serif", 15).into_font())).map_err(|e| err(&e))?;
+            labels.push((x0, 8), 15.0, p.title.clone(), Align::Left);
             let centre = |c: &Cell| {
                 let (x, y) = layout.centre(c);
                 (x0 + x, y0 + y)
@@ -288,7 +493,7 @@ fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
                 let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
                 polyline(&root, &points, t.colour, 2 + 2 * i as u32).map_err(|e| err(&e))?;
             }
-            metre_axes(&root, &layout, (x0, y0), (w, h), cell_size_m).map_err(|e| err(&e))?;
+            metre_axes(&root, &mut labels, &layout, (x0, y0), (w, h), cell_size_m).map_err(|e| err(&e))?;
             let legend_y = y0 + layout.ph as i32 + 34;
             for (i, t) in p.traces.iter().enumerate() {
                 let ly = legend_y + 18 * (i as i32 / 2);
@@ -297,17 +502,16 @@ fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
                     .map_err(|e| err(&e))?;
                 root.draw(&PathElement::new(vec![(lx, ly + 9), (lx + 18, ly + 9)], BLACK.stroke_width(1)))
                     .map_err(|e| err(&e))?;
-                root.draw(&Text::new(t.label.to_string(), (lx + 24, ly), ("sans-serif", 13).into_font()))
-                    .map_err(|e| err(&e))?;
+                labels.push((lx + 24, ly), 13.0, t.label, Align::Left);
             }
             if impassable {
                 let ly = legend_y + 18 * p.traces.len().div_ceil(2) as i32;
-                swatch(&root, (x0, ly), IMPASSABLE, "impassable").map_err(|e| err(&e))?;
+                swatch(&root, &mut labels, (x0, ly), IMPASSABLE, "impassable").map_err(|e| err(&e))?;
             }
             if let (Some(s), Some(g)) =
                 (p.traces.first().and_then(|t| t.cells.first()), p.traces.first().and_then(|t| t.cells.last()))
             {
-                endpoint_markers(&root, [centre(s), centre(g)]).map_err(|e| err(&e))?;
+                endpoint_markers(&root, &mut labels, [centre(s), centre(g)]).map_err(|e| err(&e))?;
             }
         }
         // Colour bar.
@@ -321,13 +525,12 @@ fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
         for k in 0..=4 {
             let v = hi - (hi - lo) * f64::from(k) / 4.0;
             let y = MARGIN as i32 + (f64::from(steps - 1) * f64::from(k) / 4.0) as i32;
-            root.draw(&Text::new(tick_label(v), (bx + 22, y - 6), ("sans-serif", 12).into_font()))
-                .map_err(|e| err(&e))?;
+            labels.push((bx + 22, y - 6), 12.0, tick_label(v), Align::Left);
         }
-        root.draw(&Text::new(unit.to_owned(), (bx, MARGIN as i32 + steps + 6), ("sans-serif", 12).into_font()))
-            .map_err(|e| err(&e))?;
+        labels.push((bx, MARGIN as i32 + steps + 6), 12.0, unit, Align::Left);
         root.present().map_err(|e| err(&e))?;
     }
+    labels.render(&mut buf, width, height)?;
     encode_png(width, height, buf)
 }
 
@@ -361,43 +564,105 @@ pub fn init_figure(cases: &[(&str, &Grid<f64>, Trace<'_>)], cell_size_m: f64) ->
     draw(&panels, "J/m", cell_size_m)
 }
 
-/// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
-/// and the optimum (1.0) as a line.
-pub fn study_plot(title: &str, stats: &[crate::study::MethodStats]) -> Result<Vec<u8>> {
+/// Colours of up to eight series (classes) in line plots.
+const SERIES: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// A line plot of named series of `(x, y)` points with a legend, and an optional reference line
+/// (`y = x` for a QQ plot, `y = 0` for an autocorrelation); returns the PNG.
+pub fn line_plot(
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    reference: Option<&[(f64, f64)]>,
+    markers: bool,
+) -> Result<Vec<u8>> {
     font()?;
-    let (width, height) = (120 + 90 * stats.len() as u32, 420u32);
-    let lo = stats.iter().map(|s| s.ci.0.min(s.mean)).fold(1.0f64, f64::min);
-    let hi = stats.iter().map(|s| s.ci.1.max(s.mean)).fold(1.0f64, f64::max);
-    let pad = (hi - lo).max(0.01) * 0.1;
+    let (width, height) = (760u32, 520u32);
+    let finite = |v: f64| v.is_finite();
+    let pts = || series.iter().flat_map(|(_, p)| p.iter().copied()).filter(|(x, y)| finite(*x) && finite(*y));
+    let (x_lo, x_hi) = value_range(pts().map(|p| p.0));
+    let (y_lo, y_hi) = value_range(pts().map(|p| p.1).chain(reference.into_iter().flatten().map(|p| p.1)));
+    let pad = |lo: f64, hi: f64| 0.05 * (hi - lo);
+    let xr = (x_lo - pad(x_lo, x_hi), x_hi + pad(x_lo, x_hi));
+    let yr = (y_lo - pad(y_lo, y_hi), y_hi + pad(y_lo, y_hi));
     let mut buf = vec![0u8; (width * height * 3) as usize];
+    let mut labels = Labels::default();
+    labels.push((i32::try_from(width / 2).unwrap_or(0), 10), 15.0, title, Align::Centre);
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let names: Vec<String> = stats.iter().map(|s| s.method.clone()).collect();
         let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 15))
             .margin(12)
+            .margin_top(44)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|e| err(&e))?;
+        let x_ticks = nice_ticks(xr.0, xr.1, &tick_text(tick_step(xr.1 - xr.0)));
+        let y_ticks = nice_ticks(yr.0, yr.1, &tick_text(tick_step(yr.1 - yr.0)));
+        frame(&mut chart, &mut labels, (xr, yr), &x_ticks, &y_ticks, (x_desc, y_desc))?;
+        if let Some(r) = reference {
+            chart
+                .draw_series(std::iter::once(PathElement::new(r.to_vec(), BLACK.mix(0.5).stroke_width(1))))
+                .map_err(|e| err(&e))?;
+        }
+        let mut entries = Vec::new();
+        for (i, (name, p)) in series.iter().enumerate() {
+            let colour = SERIES[i % SERIES.len()];
+            let p: Vec<(f64, f64)> = p.iter().copied().filter(|(x, y)| finite(*x) && finite(*y)).collect();
+            if markers {
+                chart.draw_series(p.iter().map(|&q| Circle::new(q, 2, colour.filled()))).map_err(|e| err(&e))?;
+            } else {
+                chart.draw_series(std::iter::once(PathElement::new(p, colour.stroke_width(2)))).map_err(|e| err(&e))?;
+            }
+            entries.push((name.clone(), colour, markers));
+        }
+        legend(&chart, &root, &mut labels, (xr, yr), &entries, false)?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    labels.render(&mut buf, width, height)?;
+    encode_png(width, height, buf)
+}
+
+/// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
+/// and the optimum (1.0) as a line.
+pub fn study_plot(title: &str, stats: &[crate::study::MethodStats]) -> Result<Vec<u8>> {
+    font()?;
+    let (width, height) = (140 + 100 * stats.len() as u32, 440u32);
+    let lo = stats.iter().map(|s| s.ci.0.min(s.mean)).fold(1.0f64, f64::min);
+    let hi = stats.iter().map(|s| s.ci.1.max(s.mean)).fold(1.0f64, f64::max);
+    let pad = (hi - lo).max(0.01) * 0.1;
+    let mut buf = vec![0u8; (width * height * 3) as usize];
+    let mut labels = Labels::default();
+    labels.push((i32::try_from(width / 2).unwrap_or(0), 10), 15.0, title, Align::Centre);
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let xr = (-0.5f64, stats.len() as f64 - 0.5);
+        let yr = (lo - pad, hi + pad);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .margin_top(44)
             .x_label_area_size(60)
             .y_label_area_size(60)
-            .build_cartesian_2d(-0.5f64..(stats.len() as f64 - 0.5), (lo - pad)..(hi + pad))
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(stats.len())
-            .x_label_formatter(&|x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 {
-                    names.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
-            .y_desc("energy / optimal energy (mean, 95% CI)")
-            .label_style(("sans-serif", 11))
-            .draw()
-            .map_err(|e| err(&e))?;
+        let x_ticks: Vec<(f64, String)> =
+            stats.iter().enumerate().map(|(i, st)| (i as f64, st.method.clone())).collect();
+        let y_ticks = nice_ticks(yr.0, yr.1, &tick_text(tick_step(yr.1 - yr.0)));
+        frame(&mut chart, &mut labels, (xr, yr), &x_ticks, &y_ticks, ("", "energy / optimal energy (mean, 95% CI)"))?;
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(-0.5, 1.0), (stats.len() as f64 - 0.5, 1.0)],
@@ -418,6 +683,7 @@ pub fn study_plot(title: &str, stats: &[crate::study::MethodStats]) -> Result<Ve
         }
         root.present().map_err(|e| err(&e))?;
     }
+    labels.render(&mut buf, width, height)?;
     encode_png(width, height, buf)
 }
 
@@ -469,11 +735,11 @@ pub fn field_figure(
     let (width, height) = (AXIS + pw + MARGIN + chart_w + MARGIN, MARGIN + map_h.max(300) + 30);
     let mut buf = vec![255u8; (width * height * 3) as usize];
     layout.paint(&mut buf, width, (AXIS, MARGIN), classes, |c| class_colour(*c));
+    let mut labels = Labels::default();
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("drawing a figure: {e}");
-        root.draw(&Text::new(title.to_owned(), (AXIS as i32, 8), ("sans-serif", 15).into_font()))
-            .map_err(|e| err(&e))?;
+        labels.push((AXIS as i32, 8), 15.0, title, Align::Left);
         let (x0, y0) = (AXIS as i32, MARGIN as i32);
         let centre = |c: &Cell| {
             let (x, y) = layout.centre(c);
@@ -483,14 +749,15 @@ pub fn field_figure(
             let points: Vec<(i32, i32)> = t.cells.iter().map(centre).collect();
             polyline(&root, &points, t.colour, 2 + i as u32).map_err(|e| err(&e))?;
         }
-        metre_axes(&root, &layout, (x0, y0), (w, h), cell_size_m).map_err(|e| err(&e))?;
+        metre_axes(&root, &mut labels, &layout, (x0, y0), (w, h), cell_size_m).map_err(|e| err(&e))?;
         for (i, (label, colour)) in class_legend.iter().enumerate() {
-            swatch(&root, (x0, y0 + ph as i32 + 34 + 18 * i as i32), *colour, label).map_err(|e| err(&e))?;
+            swatch(&root, &mut labels, (x0, y0 + ph as i32 + 34 + 18 * i as i32), *colour, label)
+                .map_err(|e| err(&e))?;
         }
         if let Some((t, _)) = traces.first()
             && let (Some(s), Some(g)) = (t.cells.first(), t.cells.last())
         {
-            endpoint_markers(&root, [centre(s), centre(g)]).map_err(|e| err(&e))?;
+            endpoint_markers(&root, &mut labels, [centre(s), centre(g)]).map_err(|e| err(&e))?;
         }
         let chart_area = root.margin(MARGIN, 10, (AXIS + pw + MARGIN) as i32, 10);
         let x_max = traces.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).fold(1.0f64, f64::max);
@@ -499,36 +766,29 @@ pub fn field_figure(
             ys.iter().copied().fold(f64::INFINITY, f64::min).min(0.0),
             ys.iter().copied().fold(0.0f64, f64::max) * 1.05 + 1.0,
         );
+        let (xr, yr) = ((0.0, x_max * 1.02), (y_lo, y_hi));
         let mut chart = ChartBuilder::on(&chart_area)
-            .caption("measured energy along the trajectory", ("sans-serif", 14))
+            .margin_top(30)
+            .margin_left(20)
             .x_label_area_size(40)
             .y_label_area_size(50)
-            .build_cartesian_2d(0.0..x_max * 1.02, y_lo..y_hi)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("distance driven (m)")
-            .y_desc("J/m")
-            .label_style(("sans-serif", 11))
-            .draw()
-            .map_err(|e| err(&e))?;
+        let (cx, cy) = chart.backend_coord(&(0.5 * (xr.0 + xr.1), yr.1));
+        labels.push((cx, cy - 34), 14.0, "measured energy along the trajectory", Align::Centre);
+        let x_ticks = nice_ticks(xr.0, xr.1, &tick_text(tick_step(xr.1 - xr.0)));
+        let y_ticks = nice_ticks(yr.0, yr.1, &tick_text(tick_step(yr.1 - yr.0)));
+        frame(&mut chart, &mut labels, (xr, yr), &x_ticks, &y_ticks, ("distance driven (m)", "J/m"))?;
+        let mut entries = Vec::new();
         for (t, profile) in traces {
-            let colour = t.colour;
             chart
-                .draw_series(std::iter::once(PathElement::new(profile.to_vec(), colour.stroke_width(2))))
-                .map_err(|e| err(&e))?
-                .label(t.label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(3)));
+                .draw_series(std::iter::once(PathElement::new(profile.to_vec(), t.colour.stroke_width(2))))
+                .map_err(|e| err(&e))?;
+            entries.push((t.label.to_owned(), t.colour, false));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend(&chart, &root, &mut labels, (xr, yr), &entries, true)?;
         root.present().map_err(|e| err(&e))?;
     }
+    labels.render(&mut buf, width, height)?;
     encode_png(width, height, buf)
 }

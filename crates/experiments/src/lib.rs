@@ -1,7 +1,8 @@
 //! Experiments: scenarios (RON files, interfaces.md, optionally with slope), the runner that
 //! drives every method through the online loop, the paper's comparison table with its committed
 //! expectation, the figures ([`figures`]), the studies over generated environments
-//! ([`families`], [`study`], [`stats`]) and the simulated field test ([`field`]).
+//! ([`families`], [`study`], [`stats`]), the simulated field test ([`field`]), real robot
+//! measurements ([`borealtc`]) and all-or-nothing output files ([`output`]).
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
