@@ -45,10 +45,75 @@ pub struct EstimateArgs {
     /// `1` occupied and `2` unknown): `inf` in `--mean-grid`, masked in the PNGs.
     #[arg(long, value_name = "C,C,...", value_delimiter = ',')]
     impassable: Vec<u16>,
+    /// Also report a path's energy under the estimate (a path CSV with header `x,y`, as
+    /// `terrawatt plan --out` writes): mean and standard deviation through the posterior
+    /// covariance of its cells, and the 50% and 90% intervals, as JSON on stdout.
+    #[arg(long, value_name = "PATH.csv")]
+    path_energy: Option<PathBuf>,
+    /// With --path-energy: also report P(energy ≤ B) for this budget, J.
+    #[arg(long, value_name = "B", requires = "path_energy", allow_negative_numbers = true)]
+    budget_j: Option<f64>,
     #[command(flatten)]
     limits: crate::limits::CellLimit,
     #[command(flatten)]
     gp_limit: crate::limits::GpLimit,
+}
+
+/// Reads a path CSV (header naming `x` and `y`), checking that the cells are on the map,
+/// passable and consecutive cells 8-adjacent.
+fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -> Result<Vec<terrain::Cell>> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("cannot read --path-energy {}", path.display()))?;
+    let headers = rdr.headers().with_context(|| format!("--path-energy {}: no header", path.display()))?.clone();
+    let col = |n: &str| {
+        headers
+            .iter()
+            .position(|h| h == n)
+            .with_context(|| format!("--path-energy {}: the header must name `x` and `y`", path.display()))
+    };
+    let (cx, cy) = (col("x")?, col("y")?);
+    let mut cells: Vec<terrain::Cell> = Vec::new();
+    for (i, r) in rdr.records().enumerate() {
+        let line = i + 2;
+        let r = r.with_context(|| format!("--path-energy {} line {line}: malformed CSV", path.display()))?;
+        let num = |c: usize| -> Result<usize> {
+            let t = r.get(c).unwrap_or("");
+            t.parse().with_context(|| {
+                format!(
+                    "--path-energy {} line {line}: {:?} is not a cell index",
+                    path.display(),
+                    terrain::cut_for_message(t)
+                )
+            })
+        };
+        let cell = terrain::Cell::new(num(cx)?, num(cy)?);
+        let Some(class) = map.class_at(cell) else {
+            anyhow::bail!(
+                "--path-energy {} line {line}: cell {cell} is outside the {}×{} map",
+                path.display(),
+                map.width(),
+                map.height()
+            );
+        };
+        if impassable.contains(&class.0) {
+            anyhow::bail!("--path-energy {} line {line}: cell {cell} is of impassable class {class}", path.display());
+        }
+        if let Some(prev) = cells.last()
+            && !prev.is_8_adjacent(cell)
+        {
+            anyhow::bail!(
+                "--path-energy {} line {line}: cell {cell} does not neighbour the previous cell {prev}",
+                path.display()
+            );
+        }
+        cells.push(cell);
+    }
+    if cells.is_empty() {
+        anyhow::bail!("--path-energy {}: the path has no cells", path.display());
+    }
+    Ok(cells)
 }
 
 #[derive(Serialize)]
@@ -64,7 +129,13 @@ struct Row {
 pub fn run(args: &EstimateArgs) -> Result<()> {
     crate::inputs::check_cell_size(args.cell_size)?;
     args.limits.apply();
-    let inputs = [Some(&args.classes), args.palette.as_ref(), Some(&args.measurements), Some(&args.gp)];
+    let inputs = [
+        Some(&args.classes),
+        args.palette.as_ref(),
+        Some(&args.measurements),
+        Some(&args.gp),
+        args.path_energy.as_ref(),
+    ];
     let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
     outputs.plan(&args.out, "--out")?;
     for (path, what) in [(&args.png, "--png"), (&args.std_png, "--std-png"), (&args.mean_grid, "--mean-grid")] {
@@ -85,6 +156,12 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         *counts.entry(key).or_insert(0usize) += 1;
     }
     args.gp_limit.check(&counts, per_class).context("--measurements")?;
+    if let Some(b) = args.budget_j
+        && !b.is_finite()
+    {
+        anyhow::bail!("--budget-j must be a finite number of joules, got {b}");
+    }
+    let path_cells = args.path_energy.as_deref().map(|p| read_path(p, &map, &args.impassable)).transpose()?;
     let mut estimator = MapEstimator::new(&map, &config).with_context(|| format!("in --gp {}", args.gp.display()))?;
     estimator.add(&measurements).context("fitting the GP to the measurements")?;
     let posterior = estimator.posterior()?;
@@ -132,5 +209,24 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         let bytes = experiments::figures::scenario_figure("posterior standard deviation", &std, args.cell_size, &[])?;
         outputs.write_bytes(png, &bytes)?;
     }
-    outputs.commit()
+    let report = match &path_cells {
+        Some(cells) => {
+            let pe = estimator.path_energy(cells).context("the path's energy (--path-energy)")?;
+            let (i50, i90) = (pe.interval(0.5), pe.interval(0.9));
+            Some(serde_json::json!({
+                "energy_mean_j": pe.mean_j,
+                "energy_std_j": pe.std_j,
+                "interval_50_j": [i50.0, i50.1],
+                "interval_90_j": [i90.0, i90.1],
+                "budget_j": args.budget_j,
+                "p_within_budget": args.budget_j.map(|b| pe.probability_within(b)),
+            }))
+        }
+        None => None,
+    };
+    outputs.commit()?;
+    match report {
+        Some(r) => crate::stdout::println(&r.to_string()),
+        None => Ok(()),
+    }
 }

@@ -173,3 +173,100 @@ fn bad_inputs_are_rejected_cleanly() {
         assert!(!out.exists(), "{full:?} left an output file");
     }
 }
+
+#[test]
+fn a_planned_paths_energy_with_its_uncertainty_and_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |n: &str| d.join(n).to_string_lossy().into_owned();
+    let classes = write(d, "c.csv", "0,0,0,1,1\n0,0,1,1,1\n0,1,1,1,1\n");
+    let meas = write(d, "m.csv", "x,y,energy\n0,0,41\n1,1,39\n4,2,62\n3,0,60\n");
+    let gp = write(
+        d,
+        "gp.ron",
+        "(kernel: PerClass, noise_std: 1.0, default: (mean: 45.0, signal_std: 6.0, length_scale_m: 3.0, offset_std: 3.0))",
+    );
+    let (est, grid, path) = (p("est.csv"), p("mean.csv"), p("path.csv"));
+    let out = terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--out",
+        &est,
+        "--mean-grid",
+        &grid,
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let plan = terrawatt(&["plan", "--energy", &grid, "--from", "0,0", "--to", "4,2", "--out", &path]);
+    assert!(plan.status.success(), "{}", String::from_utf8_lossy(&plan.stderr));
+    let plan: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    let (est2, b) = (p("est2.csv"), plan["cost_j"].as_f64().unwrap());
+    let out = terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--out",
+        &est2,
+        "--path-energy",
+        &path,
+        "--budget-j",
+        &b.to_string(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The mean is the planner's cost on the mean grid; at that budget the odds are even.
+    let mean = v["energy_mean_j"].as_f64().unwrap();
+    assert!((mean - b).abs() < 1e-6 * b, "{v} vs plan {b}");
+    assert!((v["p_within_budget"].as_f64().unwrap() - 0.5).abs() < 1e-6, "{v}");
+    let sd = v["energy_std_j"].as_f64().unwrap();
+    assert!(sd > 0.0 && sd < mean, "{v}");
+    let i90 = v["interval_90_j"].as_array().unwrap();
+    assert!((i90[1].as_f64().unwrap() - (mean + 1.644_853_626_951_472 * sd)).abs() < 1e-6 * mean, "{v}");
+    // A path with a jump, or through an impassable class, is refused.
+    let jump = write(d, "jump.csv", "x,y\n0,0\n2,2\n");
+    let out = terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--out",
+        &p("e3.csv"),
+        "--path-energy",
+        &jump,
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("does not neighbour"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--out",
+        &p("e3.csv"),
+        "--path-energy",
+        &path,
+        "--impassable",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("impassable class 1"));
+    assert!(!d.join("e3.csv").exists());
+}

@@ -108,5 +108,35 @@ fn mean(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, append, mean);
+/// A path of `k` cells: a staircase walk from (10, 10) (a step right or up, seeded), with the
+/// metres driven in each cell as weights — a planned path's shape.
+fn path(k: usize) -> (Vec<Point>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut x, mut y) = (10u32, 10u32);
+    let mut pts = Vec::with_capacity(k);
+    for _ in 0..k {
+        pts.push([f64::from(x) + 0.5, f64::from(y) + 0.5]);
+        if rng.random_range(0..2) == 0 { x += 1 } else { y += 1 }
+    }
+    (pts, vec![1.2; k])
+}
+
+/// A path's energy under the GP: mean and variance through the posterior covariance.
+fn path_energy(c: &mut Criterion) {
+    let mut group = c.benchmark_group("path_energy");
+    group.sample_size(20);
+    let gp = fitted(2000);
+    for k in [500usize, 2000] {
+        let (q, w) = path(k);
+        group.bench_with_input(BenchmarkId::new("lattice_n2000_cells", k), &(q.clone(), w.clone()), |b, (q, w)| {
+            b.iter(|| gp.linear_functional(black_box(q), black_box(w), Some(1.0)).expect("on the lattice"));
+        });
+        group.bench_with_input(BenchmarkId::new("exact_n2000_cells", k), &(q, w), |b, (q, w)| {
+            b.iter(|| gp.linear_functional(black_box(q), black_box(w), None).expect("valid"));
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, append, mean, path_energy);
 criterion_main!(benches);

@@ -120,6 +120,45 @@ impl ClassBlockGp {
         Ok(out)
     }
 
+    /// The posterior `(mean, variance)` of `Σⱼ wⱼ f(qⱼ)` with `qⱼ` of class `labels[j]`
+    /// ([`Gp::linear_functional`] per class; the classes are independent, so means and
+    /// variances add). A class without measurements contributes its prior.
+    pub fn linear_functional(
+        &self,
+        queries: &[Point],
+        labels: &[u32],
+        weights: &[f64],
+        lattice: Option<f64>,
+    ) -> Result<(f64, f64), GpError> {
+        if queries.len() != labels.len() || queries.len() != weights.len() {
+            return Err(GpError::LengthMismatch {
+                what: "queries, labels and weights",
+                left: queries.len(),
+                right: labels.len().min(weights.len()),
+            });
+        }
+        let mut groups: BTreeMap<u32, (Vec<Point>, Vec<f64>)> = BTreeMap::new();
+        for ((q, &l), &w) in queries.iter().zip(labels).zip(weights) {
+            let g = groups.entry(l).or_default();
+            g.0.push(*q);
+            g.1.push(w);
+        }
+        let parts: Vec<Result<(f64, f64), GpError>> = groups
+            .par_iter()
+            .map(|(label, (q, w))| match self.classes.get(label) {
+                Some(gp) => gp.linear_functional(q, w, lattice),
+                None => Gp::new(self.hyperparameters(*label), self.noise_std)?.linear_functional(q, w, lattice),
+            })
+            .collect();
+        let (mut mean, mut var) = (0.0, 0.0);
+        for p in parts {
+            let (m, v) = p?;
+            mean += m;
+            var += v;
+        }
+        Ok((mean, var))
+    }
+
     fn predict_class(&self, label: u32, points: &[Point]) -> Posterior {
         match self.classes.get(&label) {
             Some(gp) => gp.predict(points),

@@ -41,6 +41,14 @@ pub enum GpError {
         /// The limit.
         max: usize,
     },
+    /// A point is not a cell centre of the lattice asked for.
+    #[error("{value} is not a cell centre (i + 1/2)·{spacing} of the lattice")]
+    NotOnLattice {
+        /// The coordinate.
+        value: f64,
+        /// The lattice spacing.
+        spacing: f64,
+    },
     /// `K + σ_ε² I` could not be factorised even with the largest jitter.
     #[error(
         "the kernel matrix is not positive definite even with jitter {jitter:e} on the diagonal; \

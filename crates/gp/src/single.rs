@@ -228,6 +228,96 @@ impl Gp {
         out
     }
 
+    /// The posterior of a weighted sum of the latent function, `S = Σⱼ wⱼ f(qⱼ)` — a path's
+    /// energy is one, with `qⱼ` its cells and `wⱼ` the metres driven in them. `S` is Gaussian
+    /// with mean `Σⱼ wⱼ μ(qⱼ) = μ·Σw + αᵀu` and variance `wᵀK_qq w − ‖L⁻¹u‖²`, `u = K_Xq w`:
+    /// the posterior **covariance** between the queries, not the sum of their variances
+    /// (neighbouring cells of one class are strongly correlated). O(m² + n·m + n²) for `m`
+    /// queries and `n` measurements.
+    ///
+    /// With `lattice = Some(s)` every point and query must be a cell centre `((i+½)s, (j+½)s)`
+    /// (as the map estimator's are); the kernel's separable factors then come from two tables
+    /// of `exp(−(k·s)²/2σ²)` instead of `m² + n·m` exponentials. Points off the lattice give
+    /// [`GpError::NotOnLattice`].
+    pub fn linear_functional(
+        &self,
+        queries: &[Point],
+        weights: &[f64],
+        lattice: Option<f64>,
+    ) -> Result<(f64, f64), GpError> {
+        if queries.len() != weights.len() {
+            return Err(GpError::LengthMismatch {
+                what: "queries and weights",
+                left: queries.len(),
+                right: weights.len(),
+            });
+        }
+        for (index, (q, &w)) in queries.iter().zip(weights).enumerate() {
+            for (what, value) in [("x_m", q[0]), ("y_m", q[1]), ("weight", w)] {
+                if !value.is_finite() {
+                    return Err(GpError::NonFinite { index, what, value });
+                }
+            }
+        }
+        let h = self.hyper;
+        let (b2, s2, c) = (h.offset_std * h.offset_std, h.signal_std * h.signal_std, h.inv_two_l2());
+        let w_sum: f64 = weights.iter().sum();
+        // wᵀK_qq w and u = K_Xq w; each row is a sequential sum and the rows are collected in
+        // order, so the result does not depend on the number of threads.
+        let weighted = |row: Vec<f64>| -> f64 { row.iter().zip(weights).map(|(k, w)| k * w).sum() };
+        let (prior, u): (f64, Vec<f64>) = match lattice {
+            None => {
+                let row = |p: Point| -> f64 { queries.iter().zip(weights).map(|(&q, w)| h.kernel(p, q) * w).sum() };
+                let prior_rows: Vec<f64> = queries.par_iter().map(|&p| row(p)).collect();
+                (weighted(prior_rows), self.points.par_iter().map(|&p| row(p)).collect())
+            }
+            Some(spacing) => {
+                let index = |v: f64| -> Result<i64, GpError> {
+                    let i = (v / spacing - 0.5).round();
+                    if (v - (i + 0.5) * spacing).abs() <= 1e-9 * spacing.max(v.abs()) && i.abs() < 1e9 {
+                        #[allow(clippy::cast_possible_truncation, reason = "a whole number below 1e9")]
+                        Ok(i as i64)
+                    } else {
+                        Err(GpError::NotOnLattice { value: v, spacing })
+                    }
+                };
+                let cells = |ps: &[Point]| -> Result<Vec<(i64, i64)>, GpError> {
+                    ps.iter().map(|p| Ok((index(p[0])?, index(p[1])?))).collect()
+                };
+                let (qc, pc) = (cells(queries)?, cells(&self.points)?);
+                let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
+                for c in qc.iter().chain(&pc) {
+                    lo = (lo.0.min(c.0), lo.1.min(c.1));
+                    hi = (hi.0.max(c.0), hi.1.max(c.1));
+                }
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a span of cells")]
+                let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(0) as usize + 1;
+                #[allow(clippy::cast_precision_loss, reason = "cell offsets")]
+                let table: Vec<f64> = (0..span)
+                    .map(|k| {
+                        let d = k as f64 * spacing;
+                        exp_neg(-d * d * c)
+                    })
+                    .collect();
+                #[allow(clippy::cast_possible_truncation, reason = "within the span")]
+                let k = |a: (i64, i64), b: (i64, i64)| {
+                    b2 + s2 * table[(a.0 - b.0).unsigned_abs() as usize] * table[(a.1 - b.1).unsigned_abs() as usize]
+                };
+                let row = |p: (i64, i64)| -> f64 { qc.iter().zip(weights).map(|(&q, w)| k(p, q) * w).sum() };
+                let prior_rows: Vec<f64> = qc.par_iter().map(|&p| row(p)).collect();
+                (weighted(prior_rows), pc.par_iter().map(|&p| row(p)).collect())
+            }
+        };
+        if self.is_empty() {
+            return Ok((h.mean * w_sum, prior.max(0.0)));
+        }
+        let mean = h.mean * w_sum + u.iter().zip(&self.alpha).map(|(a, b)| a * b).sum::<f64>();
+        let mut v = Mat::from_fn(self.len(), 1, |i, _| u[i]);
+        solve_lower_triangular_in_place(self.factor.as_ref(), v.as_mut(), Par::Seq);
+        let explained: f64 = v.col(0).iter().map(|x| x * x).sum();
+        Ok((mean, (prior - explained).max(0.0)))
+    }
+
     /// Posterior mean only at `queries` (dense, O(n) per query; no variance). Blocks of queries
     /// run in parallel; results do not depend on the number of threads.
     pub fn predict_mean(&self, queries: &[Point]) -> Vec<f64> {

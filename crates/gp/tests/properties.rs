@@ -303,3 +303,53 @@ fn bad_input_is_a_typed_error() {
     assert!(gp.add(&[[0.0, 0.0]], &[f64::INFINITY]).is_err());
     assert!(gp.is_empty(), "a rejected batch changes nothing");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// A weighted sum's posterior (a path's energy) against the dense posterior covariance of
+    /// the explicit block kernel: `Σᵢⱼ wᵢ wⱼ Σ(qᵢ, qⱼ)`, exactly and through the lattice tables.
+    #[test]
+    fn linear_functional_equals_the_dense_covariance(
+        default in hyper(),
+        h1 in hyper(),
+        noise in 0.3f64..5.0,
+        measured in data(14),
+        path in proptest::collection::vec(((0u32..12, 0u32..12), 0u32..4, 0.1f64..1.5), 1..25),
+    ) {
+        let overrides: BTreeMap<u32, Hyperparameters> = [(1u32, h1)].into_iter().collect();
+        let mut model = ClassBlockGp::new(default, overrides.clone(), noise).unwrap();
+        let pts: Vec<Point> = measured.iter().map(|m| m.0).collect();
+        let labels: Vec<u32> = measured.iter().map(|m| m.1).collect();
+        let ys: Vec<f64> = measured.iter().map(|m| m.2).collect();
+        model.add(&pts, &labels, &ys).unwrap();
+        let q: Vec<Point> = path.iter().map(|((x, y), _, _)| [f64::from(*x) + 0.5, f64::from(*y) + 0.5]).collect();
+        let ql: Vec<u32> = path.iter().map(|p| p.1).collect();
+        let w: Vec<f64> = path.iter().map(|p| p.2).collect();
+        // Dense: posterior means and the full posterior covariance between the queries.
+        let n = pts.len();
+        let kmat: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| block_kernel(&overrides, default, pts[i], labels[i], pts[j], labels[j]) + if i == j { noise * noise } else { 0.0 }).collect())
+            .collect();
+        let l = naive_cholesky(&kmat);
+        let (means, _) = dense_posterior(&overrides, default, noise, &pts, &labels, &ys, &q, &ql);
+        let kq: Vec<Vec<f64>> = q.iter().zip(&ql).map(|(a, &ca)| (0..n).map(|i| block_kernel(&overrides, default, *a, ca, pts[i], labels[i])).collect()).collect();
+        let solved: Vec<Vec<f64>> = kq.iter().map(|k| naive_solve(&l, k)).collect();
+        let mut var = 0.0;
+        for i in 0..q.len() {
+            for j in 0..q.len() {
+                let prior = block_kernel(&overrides, default, q[i], ql[i], q[j], ql[j]);
+                let explained: f64 = kq[i].iter().zip(&solved[j]).map(|(a, b)| a * b).sum();
+                var += w[i] * w[j] * (prior - explained);
+            }
+        }
+        let mean: f64 = means.iter().zip(&w).map(|(m, wi)| m * wi).sum();
+        for lattice in [None, Some(1.0)] {
+            let (m, v) = model.linear_functional(&q, &ql, &w, lattice).unwrap();
+            prop_assert!(rel_close(m, mean, 1e-9), "{lattice:?}: mean {m} vs {mean}");
+            prop_assert!((v - var.max(0.0)).abs() <= 1e-7 * (1.0 + var.abs()), "{lattice:?}: variance {v} vs {var}");
+        }
+        // Off the lattice is an error, not a wrong number.
+        prop_assert!(model.linear_functional(&[[0.3, 0.5]], &[0], &[1.0], Some(1.0)).is_err());
+    }
+}

@@ -63,6 +63,42 @@ pub struct MapEstimator {
     model: ClassBlockGp,
 }
 
+/// A path's energy under the estimate: Gaussian with this mean and standard deviation (J).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathEnergy {
+    /// Posterior mean, J.
+    pub mean_j: f64,
+    /// Posterior standard deviation, J (from the posterior covariance between the path's cells).
+    pub std_j: f64,
+}
+
+impl PathEnergy {
+    /// `P(energy ≤ budget_j)`.
+    pub fn probability_within(&self, budget_j: f64) -> f64 {
+        if self.std_j == 0.0 {
+            return if self.mean_j <= budget_j { 1.0 } else { 0.0 };
+        }
+        0.5 * libm::erfc(-(budget_j - self.mean_j) / (self.std_j * std::f64::consts::SQRT_2))
+    }
+
+    /// The central interval holding `level` of the probability (e.g. 0.9), J.
+    pub fn interval(&self, level: f64) -> (f64, f64) {
+        let z = std::f64::consts::SQRT_2 * erf_inv(level);
+        (self.mean_j - z * self.std_j, self.mean_j + z * self.std_j)
+    }
+}
+
+/// The inverse error function by bisection on `libm::erf` (exact to 1e-15 in `z`; used for
+/// interval widths only).
+fn erf_inv(y: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 10.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if libm::erf(mid) < y { lo = mid } else { hi = mid }
+    }
+    0.5 * (lo + hi)
+}
+
 impl MapEstimator {
     /// An estimator with no measurements: every cell has its class prior.
     pub fn new(map: &TerrainMap, config: &GpConfig) -> Result<Self, NavError> {
@@ -134,6 +170,34 @@ impl MapEstimator {
         Ok(())
     }
 
+    /// The energy of driving `cells` (consecutive cells, as a planned path) on flat ground
+    /// under the estimate: each move `a → b` costs `d·(c_a + c_b)/2` (method.md §2), so the
+    /// energy is `Σ_cells w·c` with `w` half the length of the moves into and out of the cell,
+    /// a linear functional of the GP ([`gp::ClassBlockGp::linear_functional`]): its mean and
+    /// its standard deviation through the posterior covariance of the path's cells. (The
+    /// planner's lower clamp of the mean at 1e-3 J/m is not applied here.)
+    pub fn path_energy(&self, cells: &[Cell]) -> Result<PathEnergy, NavError> {
+        let mut weights: std::collections::BTreeMap<(usize, usize), f64> = std::collections::BTreeMap::new();
+        for &c in cells {
+            if c.x >= self.width || c.y >= self.height {
+                return Err(NavError::MeasurementOutside { cell: c, width: self.width, height: self.height });
+            }
+        }
+        for w in cells.windows(2) {
+            let (a, b) = (self.centre(w[0]), self.centre(w[1]));
+            let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+            for c in [w[0], w[1]] {
+                *weights.entry((c.y, c.x)).or_default() += 0.5 * d;
+            }
+        }
+        let cells: Vec<Cell> = weights.keys().map(|&(y, x)| Cell::new(x, y)).collect();
+        let points: Vec<Point> = cells.iter().map(|&c| self.centre(c)).collect();
+        let labels: Vec<u32> = cells.iter().map(|c| self.labels[c.y * self.width + c.x]).collect();
+        let w: Vec<f64> = weights.values().copied().collect();
+        let (mean_j, var) = self.model.linear_functional(&points, &labels, &w, Some(self.cell_size_m))?;
+        Ok(PathEnergy { mean_j, std_j: var.sqrt() })
+    }
+
     fn centre(&self, cell: Cell) -> Point {
         let (x, y) = cell_centre_m(cell, self.cell_size_m);
         [x, y]
@@ -175,6 +239,36 @@ mod tests {
             "(kernel: {kernel:?}, noise_std: 0.5, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 4.0, offset_std: 3.0))"
         ))
         .unwrap()
+    }
+
+    #[test]
+    fn a_path_energy_is_the_sum_of_its_moves_with_the_covariance_of_its_cells() {
+        let mut e = MapEstimator::new(&map(), &config(KernelKind::PerClass)).unwrap();
+        e.add(&[Measurement { cell: Cell::new(1, 1), energy_j_per_m: 52.0 }]).unwrap();
+        let path = [Cell::new(0, 0), Cell::new(1, 1), Cell::new(2, 1), Cell::new(3, 1), Cell::new(3, 2)];
+        let pe = e.path_energy(&path).unwrap();
+        // The mean: the moves' energies on the posterior mean, d·(c_a + c_b)/2.
+        let post = e.posterior().unwrap();
+        let mean: f64 = path
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (e.centre(w[0]), e.centre(w[1]));
+                energy::flat_move_energy_j(post.mean[w[0]], post.mean[w[1]], (a[0] - b[0]).hypot(a[1] - b[1]))
+            })
+            .sum();
+        assert!((pe.mean_j - mean).abs() < 1e-9 * mean, "{} vs {mean}", pe.mean_j);
+        // The std lies between the fully correlated bound (Σ wσ) and the independent one.
+        let w = [2f64.sqrt(), 2f64.sqrt() + 1.0, 2.0, 1.0 + 1.0, 1.0];
+        let sd: Vec<f64> = path.iter().map(|c| post.variance[*c].sqrt()).collect();
+        let correlated: f64 = w.iter().zip(&sd).map(|(a, b)| a * b).sum();
+        let independent = w.iter().zip(&sd).map(|(a, b)| (a * b).powi(2)).sum::<f64>().sqrt();
+        assert!(pe.std_j < correlated && pe.std_j > independent, "{} not in ({independent}, {correlated})", pe.std_j);
+        // Probabilities and intervals of the Gaussian.
+        let g = PathEnergy { mean_j: 100.0, std_j: 10.0 };
+        assert!((g.probability_within(110.0) - 0.841_344_746_068_542_9).abs() < 1e-12);
+        let (lo, hi) = g.interval(0.9);
+        assert!((hi - 116.448_536_269_514_7).abs() < 1e-9 && (lo - 83.551_463_730_485_3).abs() < 1e-9, "{lo} {hi}");
+        assert!(e.path_energy(&[Cell::new(9, 9)]).is_err());
     }
 
     #[test]
