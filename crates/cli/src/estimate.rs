@@ -11,23 +11,69 @@ use terrain::TerrainMap;
 use crate::output::{self, Outputs};
 
 /// Arguments of `terrawatt estimate`.
+/// The inputs of a fitted GP over a class map, shared by `estimate` and `budget`.
 #[derive(Debug, Args)]
-pub struct EstimateArgs {
+pub struct GpInputs {
     /// Class map: headerless CSV grid of class ids, a PNG mask, or a ROS map_server YAML.
     #[arg(long, value_name = "C.(csv|png|yaml)")]
-    classes: PathBuf,
+    pub classes: PathBuf,
     /// Palette for an RGB class PNG (CSV with header class,r,g,b).
     #[arg(long, value_name = "P.csv")]
-    palette: Option<PathBuf>,
+    pub palette: Option<PathBuf>,
     /// Measurements: CSV with header x,y,energy (cell column, cell row, J/m).
     #[arg(long, value_name = "M.csv")]
-    measurements: PathBuf,
+    pub measurements: PathBuf,
     /// GP configuration (RON).
     #[arg(long, value_name = "GP.ron")]
-    gp: PathBuf,
+    pub gp: PathBuf,
     /// Side of a cell in metres (positions are cell centres).
     #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
-    cell_size: f64,
+    pub cell_size: f64,
+    #[command(flatten)]
+    pub limits: crate::limits::CellLimit,
+    #[command(flatten)]
+    pub gp_limit: crate::limits::GpLimit,
+}
+
+impl GpInputs {
+    /// The input files (for the output set's protection).
+    pub fn files(&self) -> Vec<&std::path::Path> {
+        [Some(&self.classes), self.palette.as_ref(), Some(&self.measurements), Some(&self.gp)]
+            .into_iter()
+            .flatten()
+            .map(PathBuf::as_path)
+            .collect()
+    }
+
+    /// Reads everything, checks the limits, and fits the GP.
+    pub fn fit(&self) -> Result<(TerrainMap, MapEstimator)> {
+        crate::inputs::check_cell_size(self.cell_size)?;
+        self.limits.apply();
+        let text =
+            std::fs::read_to_string(&self.gp).with_context(|| format!("cannot read --gp {}", self.gp.display()))?;
+        let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", self.gp.display()))?;
+        let classes = crate::inputs::read_classes(&self.classes, self.palette.as_deref(), self.cell_size)?;
+        let map = TerrainMap::new(classes, self.cell_size)?;
+        let measurements = energy::read_measurements_csv(&self.measurements, map.width(), map.height())
+            .context("reading the measurements (--measurements)")?;
+        let per_class = config.kernel == nav::KernelKind::PerClass;
+        let mut counts = std::collections::BTreeMap::new();
+        for m in &measurements {
+            let key = if per_class { map.classes()[m.cell].0 } else { 0 };
+            *counts.entry(key).or_insert(0usize) += 1;
+        }
+        self.gp_limit.check(&counts, per_class).context("--measurements")?;
+        let mut estimator =
+            MapEstimator::new(&map, &config).with_context(|| format!("in --gp {}", self.gp.display()))?;
+        estimator.add(&measurements).context("fitting the GP to the measurements")?;
+        Ok((map, estimator))
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    #[command(flatten)]
+    inputs: GpInputs,
     /// Output CSV: x,y,class,mean,variance, one row per cell, row-major.
     #[arg(long, value_name = "OUT.csv")]
     out: PathBuf,
@@ -53,15 +99,11 @@ pub struct EstimateArgs {
     /// With --path-energy: also report P(energy ≤ B) for this budget, J.
     #[arg(long, value_name = "B", requires = "path_energy", allow_negative_numbers = true)]
     budget_j: Option<f64>,
-    #[command(flatten)]
-    limits: crate::limits::CellLimit,
-    #[command(flatten)]
-    gp_limit: crate::limits::GpLimit,
 }
 
 /// Reads a path CSV (header naming `x` and `y`), checking that the cells are on the map,
 /// passable and consecutive cells 8-adjacent.
-fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -> Result<Vec<terrain::Cell>> {
+pub fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -> Result<Vec<terrain::Cell>> {
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)
@@ -127,43 +169,22 @@ struct Row {
 
 /// Runs `terrawatt estimate`.
 pub fn run(args: &EstimateArgs) -> Result<()> {
-    crate::inputs::check_cell_size(args.cell_size)?;
-    args.limits.apply();
-    let inputs = [
-        Some(&args.classes),
-        args.palette.as_ref(),
-        Some(&args.measurements),
-        Some(&args.gp),
-        args.path_energy.as_ref(),
-    ];
-    let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
+    let mut files = args.inputs.files();
+    files.extend(args.path_energy.as_deref());
+    let mut outputs = Outputs::new(files);
     outputs.plan(&args.out, "--out")?;
     for (path, what) in [(&args.png, "--png"), (&args.std_png, "--std-png"), (&args.mean_grid, "--mean-grid")] {
         if let Some(p) = path {
             outputs.plan(p, what)?;
         }
     }
-    let text = std::fs::read_to_string(&args.gp).with_context(|| format!("cannot read --gp {}", args.gp.display()))?;
-    let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", args.gp.display()))?;
-    let classes = crate::inputs::read_classes(&args.classes, args.palette.as_deref(), args.cell_size)?;
-    let map = TerrainMap::new(classes, args.cell_size)?;
-    let measurements = energy::read_measurements_csv(&args.measurements, map.width(), map.height())
-        .context("reading the measurements (--measurements)")?;
-    let per_class = config.kernel == nav::KernelKind::PerClass;
-    let mut counts = std::collections::BTreeMap::new();
-    for m in &measurements {
-        let key = if per_class { map.classes()[m.cell].0 } else { 0 };
-        *counts.entry(key).or_insert(0usize) += 1;
-    }
-    args.gp_limit.check(&counts, per_class).context("--measurements")?;
     if let Some(b) = args.budget_j
         && !b.is_finite()
     {
         anyhow::bail!("--budget-j must be a finite number of joules, got {b}");
     }
+    let (map, estimator) = args.inputs.fit()?;
     let path_cells = args.path_energy.as_deref().map(|p| read_path(p, &map, &args.impassable)).transpose()?;
-    let mut estimator = MapEstimator::new(&map, &config).with_context(|| format!("in --gp {}", args.gp.display()))?;
-    estimator.add(&measurements).context("fitting the GP to the measurements")?;
     let posterior = estimator.posterior()?;
     if let Some(((cell, _), _)) = posterior
         .mean
@@ -199,14 +220,15 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         let bytes = experiments::figures::scenario_figure(
             "posterior mean energy per metre",
             &masked(&posterior.mean),
-            args.cell_size,
+            args.inputs.cell_size,
             &[],
         )?;
         outputs.write_bytes(png, &bytes)?;
     }
     if let Some(png) = &args.std_png {
         let std = masked(&posterior.variance.map(|v| v.sqrt()));
-        let bytes = experiments::figures::scenario_figure("posterior standard deviation", &std, args.cell_size, &[])?;
+        let bytes =
+            experiments::figures::scenario_figure("posterior standard deviation", &std, args.inputs.cell_size, &[])?;
         outputs.write_bytes(png, &bytes)?;
     }
     let report = match &path_cells {

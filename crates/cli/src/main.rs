@@ -7,6 +7,7 @@
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "the binary is the edge that prints")]
 
+mod budget;
 mod data;
 mod estimate;
 mod field;
@@ -48,6 +49,9 @@ enum Command {
     Study(study::StudyArgs),
     /// Joins study shards into the summary a single run gives.
     StudyMerge(study::MergeArgs),
+    /// The cheapest path that fits an energy budget with a given confidence under the GP
+    /// (and, with --return-to-start, the way back); prints JSON.
+    Budget(budget::BudgetArgs),
     /// Real robot data into energy per metre (`terrawatt data borealtc`).
     Data {
         /// The dataset.
@@ -67,6 +71,7 @@ fn main() -> ExitCode {
         Command::Study(args) => study::run(&args),
         Command::StudyMerge(args) => study::merge(&args),
         Command::Data { dataset } => data::run(&dataset),
+        Command::Budget(args) => budget::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

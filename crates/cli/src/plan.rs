@@ -64,7 +64,7 @@ enum Algorithm {
 }
 
 /// Parses `X,Y` into a cell.
-fn parse_cell(text: &str) -> Result<Cell, String> {
+pub fn parse_cell(text: &str) -> Result<Cell, String> {
     let bad = || format!("expected X,Y with non-negative whole numbers (column,row), got {text:?}");
     let (x, y) = text.split_once(',').ok_or_else(bad)?;
     let x = x.trim().parse::<usize>().map_err(|_| bad())?;

@@ -270,3 +270,85 @@ fn a_planned_paths_energy_with_its_uncertainty_and_budget() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("impassable class 1"));
     assert!(!d.join("e3.csv").exists());
 }
+
+#[test]
+fn budget_picks_the_cheapest_path_that_fits_with_the_confidence_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |n: &str| d.join(n).to_string_lossy().into_owned();
+    // A measured corridor of class 0 on top, an unmeasured, cheaper-looking but uncertain class 1.
+    let classes =
+        write(d, "c.csv", &format!("{}\n{}", ["0"; 12].join(","), vec![["1"; 12].join(","); 4].join("\n")));
+    let meas: String = std::iter::once("x,y,energy".to_owned())
+        .chain((0..12).map(|x| format!("{x},0,50")))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let meas = write(d, "m.csv", &meas);
+    let gp = write(
+        d,
+        "gp.ron",
+        "(kernel: PerClass, noise_std: 1.0, default: (mean: 50.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 5.0), classes: {1: (mean: 40.0, signal_std: 30.0, length_scale_m: 3.0, offset_std: 30.0)})",
+    );
+    let run = |budget: &str, extra: &[&str]| {
+        let mut args = vec![
+            "budget",
+            "--classes",
+            &classes,
+            "--measurements",
+            &meas,
+            "--gp",
+            &gp,
+            "--from",
+            "0,1",
+            "--to",
+            "11,1",
+            "--budget-j",
+            budget,
+        ];
+        args.extend_from_slice(extra);
+        let out = terrawatt(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let easy = run("100000", &[]);
+    assert_eq!(easy["feasible"], true);
+    assert_eq!(easy["chosen"]["lambda"], 0.0);
+    let cands = easy["candidates"].as_array().unwrap();
+    let certain = cands
+        .iter()
+        .min_by(|a, b| a["energy_std_j"].as_f64().unwrap().total_cmp(&b["energy_std_j"].as_f64().unwrap()))
+        .unwrap();
+    let budget = certain["energy_mean_j"].as_f64().unwrap() + 2.0 * certain["energy_std_j"].as_f64().unwrap();
+    let path = p("chosen.csv");
+    let tight = run(&budget.to_string(), &["--out", &path]);
+    assert_eq!(tight["feasible"], true, "{tight}");
+    assert!(tight["chosen"]["lambda"].as_f64().unwrap() > 0.0, "{tight}");
+    assert!(tight["chosen"]["p_within_budget"].as_f64().unwrap() >= 0.95);
+    let rows = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(rows.lines().count(), 1 + tight["cells"].as_array().unwrap().len());
+    let impossible = run("10", &[]);
+    assert_eq!(impossible["feasible"], false);
+    assert!(impossible["chosen"].is_null() && !impossible["candidates"].as_array().unwrap().is_empty());
+    let back = run("100000", &["--return-to-start"]);
+    let cells = back["cells"].as_array().unwrap();
+    assert_eq!(cells.first(), cells.last());
+    let out = terrawatt(&[
+        "budget",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--from",
+        "0,1",
+        "--to",
+        "11,1",
+        "--budget-j",
+        "100",
+        "--confidence",
+        "1.5",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("confidence level must be in (0, 1)"));
+}

@@ -14,6 +14,7 @@
 //! `kernel: DistanceOnly` every cell shares one GP with the `default` hyperparameters (the local
 //! planner's model).
 
+pub mod budget;
 mod config;
 mod episode;
 mod estimator;
