@@ -29,6 +29,9 @@ pub struct StudyArgs {
     /// Output directory: episodes.csv, summary.md, plot.png and study.json (what was run).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// The BorealTC data folder, for the presets on worlds of real measurements (`real-*`).
+    #[arg(long, value_name = "DIR", default_value = "../shared/data/borealtc")]
+    data_dir: PathBuf,
     #[command(flatten)]
     limits: crate::limits::CellLimit,
     #[command(flatten)]
@@ -118,6 +121,9 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     args.seed_limit.check(&(0..per_shard), "--seeds (this shard's part)")?;
     let mut outputs = Outputs::default();
     plan_outputs(&mut outputs, &args.out)?;
+    if p.family == experiments::families::Family::Borealtc {
+        experiments::borealtc::load_study_series(&args.data_dir).context("--data-dir")?;
+    }
     let seeds = shard_seeds(range.clone(), shard);
     let bar = indicatif::ProgressBar::new(seeds.len() as u64);
     bar.set_style(

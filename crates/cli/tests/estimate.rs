@@ -277,8 +277,7 @@ fn budget_picks_the_cheapest_path_that_fits_with_the_confidence_asked() {
     let d = dir.path();
     let p = |n: &str| d.join(n).to_string_lossy().into_owned();
     // A measured corridor of class 0 on top, an unmeasured, cheaper-looking but uncertain class 1.
-    let classes =
-        write(d, "c.csv", &format!("{}\n{}", ["0"; 12].join(","), vec![["1"; 12].join(","); 4].join("\n")));
+    let classes = write(d, "c.csv", &format!("{}\n{}", ["0"; 12].join(","), vec![["1"; 12].join(","); 4].join("\n")));
     let meas: String = std::iter::once("x,y,energy".to_owned())
         .chain((0..12).map(|x| format!("{x},0,50")))
         .collect::<Vec<_>>()

@@ -698,6 +698,75 @@ pub fn figures(metres: &[Metre]) -> Result<Vec<(&'static str, Vec<u8>)>> {
     Ok(vec![("qq.png", qq_png), ("acf.png", acf_png)])
 }
 
+/// One class's real series for the study worlds (docs/studies.md, "Worlds of real
+/// measurements"): its metres in dataset order (run by run, stretch by stretch) and the
+/// statistics the priors use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClassSeries {
+    /// Terrain name.
+    pub name: String,
+    /// J/m, consecutive values adjacent on the ground within a stretch.
+    pub values: Vec<f64>,
+    /// 10th percentile, J/m (the informative prior's lower bound).
+    pub p10: f64,
+    /// Median, J/m.
+    pub median: f64,
+    /// Mean, J/m (what a path's expected energy sums; heavy tails put it far above the median
+    /// on asphalt).
+    pub mean: f64,
+    /// 1.4826 · MAD, J/m.
+    pub robust_std: f64,
+    /// Std of the per-run medians, J/m.
+    pub between_run_std: f64,
+}
+
+/// The five terrains' series, classes 0–4 in name order (ASPHALT, FLOORING, ICE, SANDY_LOAM,
+/// SNOW).
+pub fn study_series(metres: &[Metre]) -> Result<Vec<ClassSeries>> {
+    let noise = class_noise(metres);
+    if noise.len() < 2 {
+        bail!("the BorealTC data gives {} classes with metres; the study worlds need at least two", noise.len());
+    }
+    Ok(noise
+        .into_iter()
+        .map(|c| {
+            let values: Vec<f64> = metres.iter().filter(|m| m.class == c.class).map(|m| m.energy_j_per_m).collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            ClassSeries {
+                name: c.class,
+                p10: quantile(&sorted, 0.1),
+                median: c.median,
+                mean: c.mean,
+                robust_std: c.robust_std,
+                between_run_std: if c.between_run_std.is_finite() { c.between_run_std } else { c.robust_std },
+                values,
+            }
+        })
+        .collect())
+}
+
+static STUDY_SERIES: std::sync::OnceLock<Vec<ClassSeries>> = std::sync::OnceLock::new();
+
+/// Makes the series available to the `borealtc` study family (once per process; later calls
+/// keep the first).
+pub fn set_study_series(series: Vec<ClassSeries>) {
+    let _ = STUDY_SERIES.set(series);
+}
+
+/// The series the `borealtc` family lays onto its maps, if loaded.
+pub fn loaded_study_series() -> Option<&'static [ClassSeries]> {
+    STUDY_SERIES.get().map(Vec::as_slice)
+}
+
+/// Loads the dataset with the default derivation and makes its series the study family's.
+pub fn load_study_series(dir: &Path) -> Result<()> {
+    let files = read_dataset(dir)?;
+    let (metres, _) = all_metres(&files, &Derivation::default());
+    set_study_series(study_series(&metres)?);
+    Ok(())
+}
+
 /// The summary report (Markdown): what was read and skipped, where the time went, the metres
 /// and their noise, and how the derivation's choices move the result.
 pub fn summary_markdown(files: &[LogFile], d: &Derivation) -> String {

@@ -33,6 +33,9 @@ pub enum Family {
     Farm,
     /// Blobs of four or five classes on a background class.
     Blobs,
+    /// Voronoi regions of the five BorealTC terrains (15 sites), each cell's truth a real
+    /// measured metre of its terrain ([`crate::borealtc::loaded_study_series`]).
+    Borealtc,
 }
 
 impl Family {
@@ -42,6 +45,7 @@ impl Family {
             Family::Voronoi => "voronoi",
             Family::Farm => "farm",
             Family::Blobs => "blobs",
+            Family::Borealtc => "borealtc",
         }
     }
 }
@@ -80,9 +84,10 @@ fn classes_of(family: Family, size: usize, rng: &mut ChaCha8Rng) -> (Grid<ClassI
     let mut classes = vec![0u16; n * n];
     let mut impassable = Vec::new();
     let used: Vec<u16> = match family {
-        Family::Voronoi => {
+        Family::Voronoi | Family::Borealtc => {
+            let (sites, kinds) = if family == Family::Borealtc { (15u16, 5u16) } else { (12, 3) };
             let sites: Vec<(f64, f64, u16)> =
-                (0..12u16).map(|i| (rng.random_range(0.0..nf), rng.random_range(0.0..nf), i % 3)).collect();
+                (0..sites).map(|i| (rng.random_range(0.0..nf), rng.random_range(0.0..nf), i % kinds)).collect();
             for y in 0..n {
                 for x in 0..n {
                     #[allow(clippy::cast_precision_loss, reason = "small")]
@@ -97,7 +102,7 @@ fn classes_of(family: Family, size: usize, rng: &mut ChaCha8Rng) -> (Grid<ClassI
                     classes[y * n + x] = nearest;
                 }
             }
-            vec![0, 1, 2]
+            (0..kinds).collect()
         }
         Family::Farm => {
             // Grass (1) everywhere; a field from 15% to 85% of the map: crop rows (2, impassable)
@@ -240,7 +245,12 @@ pub fn mislabel(classes: &Grid<ClassId>, fraction: f64, seed: u64) -> (Grid<Clas
 /// sites, class-offset std = their spread (informative: `typical · 0.4/√12`, the std of
 /// `U(0.8, 1.2)·typical`; uninformative: 60 J/m and `60/√12`, the mean and std of `U(30, 90)`),
 /// signal std = 5% of the mean (the within-class variation), length scale 4 m.
-pub fn honest_config(prior: Prior, classes: &[u16], noise_std: f64) -> GpConfig {
+pub fn honest_config(family: Family, prior: Prior, classes: &[u16], noise_std: f64) -> GpConfig {
+    if family == Family::Borealtc
+        && let Some(series) = crate::borealtc::loaded_study_series()
+    {
+        return honest_real_config(prior, classes, series);
+    }
     let p = |mean: f64, offset_std: f64| ClassPrior { mean, signal_std: 0.05 * mean, length_scale_m: 4.0, offset_std };
     let per_class: BTreeMap<u16, ClassPrior> = classes
         .iter()
@@ -257,6 +267,74 @@ pub fn honest_config(prior: Prior, classes: &[u16], noise_std: f64) -> GpConfig 
     GpConfig { kernel: KernelKind::PerClass, noise_std, default, classes: per_class }
 }
 
+/// The GP noise of the real-measurement worlds, J/m: the σ_ε the marginal likelihood fitted on
+/// the BorealTC series is 20–160 (80 on three classes of five; docs/real-data.md).
+pub const REAL_NOISE_STD_J_PER_M: f64 = 80.0;
+/// The GP's signal std and length scale in the real-measurement worlds (the fitted σ_f is
+/// 160–320 J/m, ℓ 1–8 m on four classes of five).
+const REAL_SIGNAL: (f64, f64) = (320.0, 4.0);
+
+/// The honest prior of the real-measurement worlds: informative, each class's mean (not its
+/// median: a path's energy sums values, and asphalt's heavy tail puts its mean far above its
+/// median) with the spread of its runs' medians as the class offset and its robust std as the
+/// signal; uninformative, the mean and spread of the five class means for every class.
+fn honest_real_config(prior: Prior, classes: &[u16], series: &[crate::borealtc::ClassSeries]) -> GpConfig {
+    let medians: Vec<f64> = series.iter().map(|s| s.mean).collect();
+    #[allow(clippy::cast_precision_loss, reason = "five classes")]
+    let m = medians.iter().sum::<f64>() / medians.len() as f64;
+    #[allow(clippy::cast_precision_loss, reason = "five classes")]
+    let spread = (medians.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (medians.len() - 1).max(1) as f64).sqrt();
+    let per_class: BTreeMap<u16, ClassPrior> = classes
+        .iter()
+        .filter_map(|&c| series.get(usize::from(c)).map(|s| (c, s)))
+        .map(|(c, s)| {
+            let p = match prior {
+                Prior::Informative => ClassPrior {
+                    mean: s.mean,
+                    signal_std: s.robust_std,
+                    length_scale_m: REAL_SIGNAL.1,
+                    offset_std: s.between_run_std,
+                },
+                Prior::Uninformative => {
+                    ClassPrior { mean: m, signal_std: REAL_SIGNAL.0, length_scale_m: REAL_SIGNAL.1, offset_std: spread }
+                }
+            };
+            (c, p)
+        })
+        .collect();
+    let default = per_class.values().next().copied().unwrap_or(ClassPrior {
+        mean: m,
+        signal_std: REAL_SIGNAL.0,
+        length_scale_m: REAL_SIGNAL.1,
+        offset_std: spread,
+    });
+    GpConfig { kernel: KernelKind::PerClass, noise_std: REAL_NOISE_STD_J_PER_M, default, classes: per_class }
+}
+
+/// The truth of a real-measurement world: the map's cells in serpentine order (row by row,
+/// alternating direction), each class walking through its real series from a seeded starting
+/// metre (wrapping around), so horizontally adjacent cells of a region hold consecutive real
+/// metres and the real autocorrelation along a track survives on the ground.
+fn real_truth(
+    map: &TerrainMap,
+    series: &[crate::borealtc::ClassSeries],
+    rng: &mut ChaCha8Rng,
+) -> Result<energy::EnergyGrid> {
+    let (w, h) = (map.width(), map.height());
+    let mut cursor: Vec<usize> = series.iter().map(|s| rng.random_range(0..s.values.len().max(1))).collect();
+    let mut out = vec![0.0; w * h];
+    for y in 0..h {
+        for i in 0..w {
+            let x = if y % 2 == 0 { i } else { w - 1 - i };
+            let c = usize::from(map.classes()[Cell::new(x, y)].0);
+            let Some(s) = series.get(c) else { bail!("class {c} has no BorealTC series") };
+            out[y * w + x] = s.values[cursor[c] % s.values.len()];
+            cursor[c] += 1;
+        }
+    }
+    Ok(energy::EnergyGrid::new(Grid::from_vec(w, h, out)?)?)
+}
+
 /// Generates the environment of `spec` as a scenario ready to run.
 pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
     if spec.size < 8 {
@@ -266,6 +344,64 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_mul(1_000_003).wrapping_add(attempt));
         let (classes, used, impassable) = classes_of(spec.family, spec.size, &mut rng);
         let map = TerrainMap::new(classes, 1.0)?.with_impassable(impassable.iter().map(|&c| ClassId(c)));
+        if spec.family == Family::Borealtc {
+            let Some(series) = crate::borealtc::loaded_study_series() else {
+                bail!(
+                    "the borealtc family needs the BorealTC data (terrawatt study --data-dir ../shared/data/borealtc)"
+                );
+            };
+            let truth = real_truth(&map, series, &mut rng)?;
+            let (Some(start), Some(goal)) =
+                (corner_cell(&map, true, false, &mut rng), corner_cell(&map, false, true, &mut rng))
+            else {
+                continue;
+            };
+            // The paper's admissible prior: a lower bound per class (its 10th percentile) or one
+            // global bound (the least of them), the fitted smoothness, the fitted noise.
+            let bound = |c: u16| series.get(usize::from(c)).map_or(0.0, |s| s.p10);
+            let global = used.iter().map(|&c| bound(c)).fold(f64::INFINITY, f64::min);
+            let prior = |mean: f64| ClassPrior {
+                mean,
+                signal_std: REAL_SIGNAL.0,
+                length_scale_m: REAL_SIGNAL.1,
+                offset_std: 0.0,
+            };
+            let gp = GpConfig {
+                kernel: KernelKind::PerClass,
+                noise_std: REAL_NOISE_STD_J_PER_M,
+                default: prior(global),
+                classes: used
+                    .iter()
+                    .map(|&c| (c, prior(if spec.prior == Prior::Informative { bound(c) } else { global })))
+                    .collect(),
+            };
+            let name = format!("{}-{}", spec.family.name(), spec.seed);
+            let file = ScenarioFile {
+                name: name.clone(),
+                cell_size_m: 1.0,
+                classes: PathBuf::from(format!("<generated {name}>")),
+                palette: None,
+                truth_energy: TruthSource::File(PathBuf::from("<BorealTC metres>")),
+                start: (start.x, start.y),
+                goal: (goal.x, goal.y),
+                gp,
+                replan_every: spec.replan_every,
+                // The robot measures the real value of a cell: real noise, nothing added.
+                measurement_noise_std: 0.0,
+                seed: spec.seed,
+                impassable,
+                local_gp: None,
+                init: Init::Admissible,
+                optimism_kappa: 0.0,
+                fit_hyperparameters: false,
+                elevation: None,
+                mass_kg: None,
+            };
+            if let Ok(s) = Scenario::in_memory(file, World::new(map, truth)?) {
+                return Ok(s);
+            }
+            continue;
+        }
         let mut levels = BTreeMap::new();
         let mut priors = BTreeMap::new();
         for &c in &used {

@@ -175,8 +175,10 @@ pub struct Preset {
 /// `fleet` (several robots sharing one GP, uninformative Voronoi), `fleet-extended` (the same
 /// with the extended method), `ablation-telemetry` (measurements from simulated telemetry,
 /// informative Voronoi), and segmentation errors on the farm and blob families and with the
-/// uninformative prior (`ablation-segmentation-farm`, `-blobs`, `-uninformative`).
-pub const PRESETS: [Preset; 16] = [
+/// uninformative prior (`ablation-segmentation-farm`, `-blobs`, `-uninformative`), and the
+/// worlds of real BorealTC measurements with either prior (`real-informative`,
+/// `real-uninformative`; they need the data, `terrawatt study --data-dir`).
+pub const PRESETS: [Preset; 18] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -305,6 +307,22 @@ pub const PRESETS: [Preset; 16] = [
         replan_every: 10,
         variants: &ABLATION_TELEMETRY,
     },
+    Preset {
+        name: "real-informative",
+        family: Family::Borealtc,
+        prior: Prior::Informative,
+        size: 48,
+        replan_every: 10,
+        variants: &EXTENDED,
+    },
+    Preset {
+        name: "real-uninformative",
+        family: Family::Borealtc,
+        prior: Prior::Uninformative,
+        size: 48,
+        replan_every: 10,
+        variants: &EXTENDED,
+    },
 ];
 
 /// The preset called `name`.
@@ -397,7 +415,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 let mut file = scenario.file.clone();
                 if v.honest_prior {
                     let classes: Vec<u16> = scenario.world.map.classes_present().iter().map(|c| c.0).collect();
-                    file.gp = honest_config(preset.prior, &classes, file.gp.noise_std);
+                    file.gp = honest_config(preset.family, preset.prior, &classes, file.gp.noise_std);
                 }
                 file.optimism_kappa = v.kappa;
                 file.fit_hyperparameters = v.fit_hyperparameters;
