@@ -335,6 +335,38 @@ fn real_truth(
     Ok(energy::EnergyGrid::new(Grid::from_vec(w, h, out)?)?)
 }
 
+/// The scenario description of a generated environment.
+fn generated_file(
+    spec: &EnvironmentSpec,
+    (start, goal): (Cell, Cell),
+    gp: GpConfig,
+    impassable: Vec<u16>,
+    truth_energy: TruthSource,
+    measurement_noise_std: f64,
+) -> ScenarioFile {
+    let name = format!("{}-{}", spec.family.name(), spec.seed);
+    ScenarioFile {
+        classes: PathBuf::from(format!("<generated {name}>")),
+        name,
+        cell_size_m: 1.0,
+        palette: None,
+        truth_energy,
+        start: (start.x, start.y),
+        goal: (goal.x, goal.y),
+        gp,
+        replan_every: spec.replan_every,
+        measurement_noise_std,
+        seed: spec.seed,
+        impassable,
+        local_gp: None,
+        init: Init::Admissible,
+        optimism_kappa: 0.0,
+        fit_hyperparameters: false,
+        elevation: None,
+        mass_kg: None,
+    }
+}
+
 /// Generates the environment of `spec` as a scenario ready to run.
 pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
     if spec.size < 8 {
@@ -375,28 +407,9 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
                     .map(|&c| (c, prior(if spec.prior == Prior::Informative { bound(c) } else { global })))
                     .collect(),
             };
-            let name = format!("{}-{}", spec.family.name(), spec.seed);
-            let file = ScenarioFile {
-                name: name.clone(),
-                cell_size_m: 1.0,
-                classes: PathBuf::from(format!("<generated {name}>")),
-                palette: None,
-                truth_energy: TruthSource::File(PathBuf::from("<BorealTC metres>")),
-                start: (start.x, start.y),
-                goal: (goal.x, goal.y),
-                gp,
-                replan_every: spec.replan_every,
-                // The robot measures the real value of a cell: real noise, nothing added.
-                measurement_noise_std: 0.0,
-                seed: spec.seed,
-                impassable,
-                local_gp: None,
-                init: Init::Admissible,
-                optimism_kappa: 0.0,
-                fit_hyperparameters: false,
-                elevation: None,
-                mass_kg: None,
-            };
+            // The robot measures the real value of a cell: real noise, nothing added.
+            let truth_source = TruthSource::File(PathBuf::from("<BorealTC metres>"));
+            let file = generated_file(spec, (start, goal), gp, impassable, truth_source, 0.0);
             if let Ok(s) = Scenario::in_memory(file, World::new(map, truth)?) {
                 return Ok(s);
             }
@@ -434,27 +447,7 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
             default: prior(priors.values().copied().fold(f64::INFINITY, f64::min)),
             classes: priors.iter().map(|(&c, &m)| (c, prior(m))).collect(),
         };
-        let name = format!("{}-{}", spec.family.name(), spec.seed);
-        let file = ScenarioFile {
-            name: name.clone(),
-            cell_size_m: 1.0,
-            classes: PathBuf::from(format!("<generated {name}>")),
-            palette: None,
-            truth_energy: TruthSource::Generated(truth_spec),
-            start: (start.x, start.y),
-            goal: (goal.x, goal.y),
-            gp,
-            replan_every: spec.replan_every,
-            measurement_noise_std: 1.0,
-            seed: spec.seed,
-            impassable,
-            local_gp: None,
-            init: Init::Admissible,
-            optimism_kappa: 0.0,
-            fit_hyperparameters: false,
-            elevation: None,
-            mass_kg: None,
-        };
+        let file = generated_file(spec, (start, goal), gp, impassable, TruthSource::Generated(truth_spec), 1.0);
         let world = World::new(map, truth)?;
         if let Ok(s) = Scenario::in_memory(file, world) {
             return Ok(s);
