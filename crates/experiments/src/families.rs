@@ -364,6 +364,7 @@ fn generated_file(
         fit_hyperparameters: false,
         elevation: None,
         mass_kg: None,
+        outlier_clip_k: None,
     }
 }
 

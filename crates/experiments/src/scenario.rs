@@ -72,6 +72,10 @@ pub struct ScenarioFile {
     /// The robot's mass, kg, for the gravity term (with `elevation`).
     #[serde(default)]
     pub mass_kg: Option<f64>,
+    /// "Ours" winsorises each measurement to its class's `median ± k·1.4826·MAD` so far
+    /// (`GpCostEstimator::with_outlier_clipping`; optional, default off).
+    #[serde(default)]
+    pub outlier_clip_k: Option<f64>,
 }
 
 /// Where the ground truth comes from.
@@ -273,6 +277,9 @@ impl Scenario {
             Method::Ours => {
                 let mut e = GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
                     .with_optimism(self.file.optimism_kappa)?;
+                if let Some(k) = self.file.outlier_clip_k {
+                    e = e.with_outlier_clipping(k)?;
+                }
                 if self.file.fit_hyperparameters {
                     #[allow(clippy::cast_precision_loss, reason = "map sizes are small")]
                     let span_m = map.width().max(map.height()) as f64 * map.cell_size_m();

@@ -36,6 +36,8 @@ pub struct Variant {
     /// Measure through simulated telemetry instead of truth + Gaussian noise, with this turning
     /// energy in J/rad ([`telemetry_sensor`] gives the rest of the logger).
     pub telemetry_turn_j_per_rad: Option<f64>,
+    /// Winsorise measurements at `median ± k·1.4826·MAD` of their class (robust update).
+    pub outlier_clip_k: Option<f64>,
 }
 
 /// The logger of the telemetry ablation: a 25 kg robot with η = 0.6 whose flat-ground power
@@ -71,6 +73,7 @@ impl Variant {
             fit_hyperparameters: false,
             fleet: None,
             telemetry_turn_j_per_rad: None,
+            outlier_clip_k: None,
         }
     }
 }
@@ -82,6 +85,18 @@ pub const EXTENDED: [Variant; 5] = [
     Variant { honest_prior: true, kappa: 1.0, ..Variant::faithful("ours-honest-k1") },
     Variant { fit_hyperparameters: true, ..Variant::faithful("ours-fit") },
     Variant { honest_prior: true, fit_hyperparameters: true, ..Variant::faithful("ours-honest-fit") },
+];
+
+/// The real-measurement worlds' variants: the extended ones, and the robust update (measurements
+/// winsorised at 3 robust stds of their class) with the paper's prior and with the honest one.
+pub const REAL: [Variant; 7] = [
+    EXTENDED[0],
+    EXTENDED[1],
+    EXTENDED[2],
+    EXTENDED[3],
+    EXTENDED[4],
+    Variant { outlier_clip_k: Some(3.0), ..Variant::faithful("ours-robust") },
+    Variant { honest_prior: true, outlier_clip_k: Some(3.0), ..Variant::faithful("ours-honest-robust") },
 ];
 
 /// Ablation of the replanning interval `m` (the paper's is 10, the plain `ours`).
@@ -313,7 +328,7 @@ pub const PRESETS: [Preset; 18] = [
         prior: Prior::Informative,
         size: 48,
         replan_every: 10,
-        variants: &EXTENDED,
+        variants: &REAL,
     },
     Preset {
         name: "real-uninformative",
@@ -321,7 +336,7 @@ pub const PRESETS: [Preset; 18] = [
         prior: Prior::Uninformative,
         size: 48,
         replan_every: 10,
-        variants: &EXTENDED,
+        variants: &REAL,
     },
 ];
 
@@ -428,6 +443,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 if let Some(n) = v.noise_std {
                     file.measurement_noise_std = n;
                 }
+                file.outlier_clip_k = v.outlier_clip_k;
                 let mut variant = crate::Scenario::in_memory(file, scenario.world.clone())?;
                 if let Some(f) = v.mislabel_fraction {
                     let (wrong, _) = crate::families::mislabel(scenario.world.map.classes(), f, seed ^ 0x5E6);

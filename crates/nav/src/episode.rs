@@ -234,6 +234,9 @@ pub struct GpCostEstimator {
     floor_j_per_m: f64,
     optimism_kappa: f64,
     fitting: Option<(gp::FitGrid, std::collections::BTreeMap<u32, usize>)>,
+    /// `k` of the robust update, and each class's measurements so far (as taken).
+    clip: Option<(f64, std::collections::BTreeMap<u16, Vec<f64>>)>,
+    classes: Vec<u16>,
 }
 
 /// The default floor of the planning map (method.md §4: "clamped below at a small positive
@@ -254,7 +257,21 @@ impl GpCostEstimator {
             floor_j_per_m,
             optimism_kappa: 0.0,
             fitting: None,
+            clip: None,
+            classes: map.classes().as_slice().iter().map(|c| c.0).collect(),
         })
+    }
+
+    /// A robust update for heavy-tailed measurements: once a class has 8 measurements, each new
+    /// one is winsorised to `median ± k · 1.4826 · MAD` of that class's measurements so far
+    /// before the GP sees it (an outlier still says "dear", but not by a factor of ten). `k`
+    /// must be finite and `> 0`. Off by default (the paper's Gaussian update).
+    pub fn with_outlier_clipping(mut self, k: f64) -> Result<Self, NavError> {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(NavError::Config(format!("the clipping width k must be finite and > 0, got {k}")));
+        }
+        self.clip = Some((k, Default::default()));
+        Ok(self)
     }
 
     /// Plans on `mean − κ·std` of the posterior instead of the mean (optimism in the face of
@@ -303,7 +320,29 @@ impl CostEstimator for GpCostEstimator {
     }
 
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {
-        self.estimator.add(batch)?;
+        if let Some((k, seen)) = &mut self.clip {
+            let width = self.estimator.width();
+            let mut clipped = Vec::with_capacity(batch.len());
+            for m in batch {
+                let class = self.classes.get(m.cell.y * width + m.cell.x).copied().unwrap_or(0);
+                let history = seen.entry(class).or_default();
+                let mut value = m.energy_j_per_m;
+                if history.len() >= 8 {
+                    let mut sorted = history.clone();
+                    sorted.sort_by(f64::total_cmp);
+                    let median = sorted[sorted.len() / 2];
+                    let mut dev: Vec<f64> = sorted.iter().map(|v| (v - median).abs()).collect();
+                    dev.sort_by(f64::total_cmp);
+                    let half = *k * 1.4826 * dev[dev.len() / 2];
+                    value = value.clamp(median - half, median + half);
+                }
+                history.push(value);
+                clipped.push(Measurement { cell: m.cell, energy_j_per_m: value });
+            }
+            self.estimator.add(&clipped)?;
+        } else {
+            self.estimator.add(batch)?;
+        }
         if let Some((grid, fitted_at)) = &mut self.fitting {
             self.estimator.refit(grid, 8, fitted_at)?;
         }

@@ -115,6 +115,11 @@ impl MapEstimator {
         Ok(Self { width: map.width(), height: map.height(), cell_size_m: map.cell_size_m(), labels, model })
     }
 
+    /// Columns of the map.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
     /// The underlying GP.
     pub fn model(&self) -> &ClassBlockGp {
         &self.model

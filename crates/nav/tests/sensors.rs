@@ -137,3 +137,35 @@ fn telemetry_sensor_recovers_the_physics() {
     assert!(TelemetrySensor::new(simulator(model.clone(), 0.0), 0.0, 0.05).is_err());
     assert!(TelemetrySensor::new(simulator(model, 0.0), 1.0, f64::NAN).is_err());
 }
+
+/// The robust update winsorises a class's outliers once it has 8 measurements, and only then;
+/// other classes keep their own history.
+#[test]
+fn outlier_clipping_winsorises_a_classes_outliers() {
+    use nav::{CostEstimator, GpConfig, GpCostEstimator};
+    let classes =
+        terrain::Grid::from_vec(20, 2, (0..40).map(|i| terrain::ClassId(u16::from(i >= 20))).collect()).unwrap();
+    let map = terrain::TerrainMap::new(classes, 1.0).unwrap();
+    let config = GpConfig::from_ron_str(
+        "(kernel: PerClass, noise_std: 1.0, default: (mean: 50.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 5.0))",
+    )
+    .unwrap();
+    let m = |x: usize, y: usize, e: f64| energy::Measurement { cell: terrain::Cell::new(x, y), energy_j_per_m: e };
+    let mut robust = GpCostEstimator::new(&map, &config, 1e-3).unwrap().with_outlier_clipping(3.0).unwrap();
+    let mut plain = GpCostEstimator::new(&map, &config, 1e-3).unwrap();
+    // Eight ordinary values of class 0 (50 ± 2), then an outlier of 5000 J/m at (10, 0).
+    let batch: Vec<_> = (0..8).map(|x| m(x, 0, 48.0 + 0.5 * x as f64)).collect();
+    for e in [&mut robust as &mut dyn CostEstimator, &mut plain] {
+        e.observe(&batch).unwrap();
+        e.observe(&[m(10, 0, 5000.0), m(10, 1, 5000.0)]).unwrap();
+    }
+    let (r, p) = (robust.estimator().mean().unwrap(), plain.estimator().mean().unwrap());
+    let at = |g: &terrain::Grid<f64>, x, y| g[terrain::Cell::new(x, y)];
+    // Class 0's outlier is clipped (median 50, MAD 1 → at most 50 + 3·1.48), so the estimate
+    // stays near 50; the plain update follows it to thousands.
+    assert!(at(&r, 10, 0) < 60.0, "{}", at(&r, 10, 0));
+    assert!(at(&p, 10, 0) > 1000.0, "{}", at(&p, 10, 0));
+    // Class 1 had no history: its first measurement is taken as it is.
+    assert!((at(&r, 10, 1) - at(&p, 10, 1)).abs() < 1e-9);
+    assert!(GpCostEstimator::new(&map, &config, 1e-3).unwrap().with_outlier_clipping(0.0).is_err());
+}
