@@ -7,8 +7,10 @@
 //!   Cholesky factor of `K + σ_ε² I` is *extended* (bordered append: a triangular solve and an
 //!   `m × m` factorisation, O(n²·m)), never recomputed. Posterior mean and latent variance at any
 //!   points (R&W eq. 2.25–2.26, `σ_ε²` in both), a fast exact mean over a rectilinear lattice of
-//!   query points (the kernel is separable, so the mean is one matrix product), and the log
-//!   marginal likelihood. This is also the distance-only GP of the local planner.
+//!   query points (the kernel is separable, so the mean is one matrix product), the posterior
+//!   of a weighted sum of the latent function ([`Gp::linear_functional`]: a path's energy,
+//!   through the posterior covariance of its cells), and the log marginal likelihood. This is
+//!   also the distance-only GP of the local planner.
 //! - [`ClassBlockGp`]: one independent [`Gp`] per class label (the kernel is zero across
 //!   classes, so the joint covariance is block-diagonal), each with its own hyperparameters and
 //!   one shared noise; classes are updated and predicted in parallel with rayon, with results

@@ -7,7 +7,9 @@
 //! [`NoisyTruth`] (truth + seeded noise per entered cell, the default) or [`TelemetrySensor`]
 //! (the simulated robot log, measured as `terrawatt measure` does); [`run_fleet_with`] takes
 //! it, and also corrects the planning map when the robot's class map is wrong about
-//! passability. [`World::with_slope`] adds method.md §2's gravity term.
+//! passability. [`World::with_slope`] adds method.md §2's gravity term. A path's energy under
+//! the estimate is a Gaussian [`PathEnergy`] ([`MapEstimator::path_energy`]), and [`budget`]
+//! plans the cheapest path that fits an energy budget with a given probability.
 //!
 //! Positions given to the GP are cell centres in metres, `((x + ½)·s, (y + ½)·s)`. With
 //! `kernel: PerClass` each terrain class is its own GP ([`gp::ClassBlockGp`]); with
