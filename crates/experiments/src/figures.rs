@@ -10,30 +10,15 @@
 //! map whose values are all equal (or none finite) draws in one colour.
 
 use std::path::Path;
-use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 /// The colour type of [`Trace`].
 pub use plotters::style::RGBColor;
-use plotters::style::register_font;
 use terrain::{Cell, Grid};
 
-static FONT: Once = Once::new();
+/// The bundled DejaVu Sans, for every text of every figure (no system font is needed).
 const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-
-fn font() -> Result<()> {
-    static FAILED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-    FONT.call_once(|| {
-        if register_font("sans-serif", FontStyle::Normal, FONT_BYTES).is_err() {
-            FAILED.store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-    });
-    if FAILED.load(std::sync::atomic::Ordering::Relaxed) {
-        anyhow::bail!("the bundled figure font could not be registered");
-    }
-    Ok(())
-}
 
 /// Text drawn straight into the RGB buffer with `ab_glyph` after plotters has drawn the rest.
 /// (plotters 0.3.7's ab_glyph backend truncates each glyph's vertical offset to whole pixels on
@@ -48,7 +33,6 @@ struct Label {
     y: f64,
     size: f32,
     text: String,
-    colour: RGBColor,
     align: Align,
 }
 
@@ -82,10 +66,10 @@ fn text_width(font: &ab_glyph::FontRef<'_>, size: f32, text: &str) -> f32 {
 
 impl Labels {
     fn push(&mut self, (x, y): (i32, i32), size: f32, text: impl Into<String>, align: Align) {
-        self.0.push(Label { x: f64::from(x), y: f64::from(y), size, text: text.into(), colour: BLACK, align });
+        self.0.push(Label { x: f64::from(x), y: f64::from(y), size, text: text.into(), align });
     }
 
-    /// Draws every label into `buf` (`width × height` RGB), blending by coverage.
+    /// Draws every label in black into `buf` (`width × height` RGB), blending by coverage.
     #[allow(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
@@ -122,9 +106,9 @@ impl Labels {
                     }
                     let i = 3 * (py as usize * width as usize + px as usize);
                     let cov = cov.clamp(0.0, 1.0);
-                    for (k, target) in [l.colour.0, l.colour.1, l.colour.2].into_iter().enumerate() {
-                        let v = f32::from(buf[i + k]) * (1.0 - cov) + f32::from(target) * cov;
-                        buf[i + k] = v.round().clamp(0.0, 255.0) as u8;
+                    for v in &mut buf[i..i + 3] {
+                        // Black over the pixel by the glyph's coverage.
+                        *v = (f32::from(*v) * (1.0 - cov)).round().clamp(0.0, 255.0) as u8;
                     }
                 });
             }
@@ -454,7 +438,6 @@ fn swatch<DB: DrawingBackend>(
 /// Draws panels side by side, with one shared colour bar on the right; returns the PNG.
 #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, reason = "pixel positions of a bounded figure")]
 fn draw(panels: &[Panel<'_>], unit: &str, cell_size_m: f64) -> Result<Vec<u8>> {
-    font()?;
     let Some(first) = panels.first() else {
         anyhow::bail!("a figure needs at least one panel");
     };
@@ -586,7 +569,6 @@ pub fn line_plot(
     reference: Option<&[(f64, f64)]>,
     markers: bool,
 ) -> Result<Vec<u8>> {
-    font()?;
     let (width, height) = (760u32, 520u32);
     let finite = |v: f64| v.is_finite();
     let pts = || series.iter().flat_map(|(_, p)| p.iter().copied()).filter(|(x, y)| finite(*x) && finite(*y));
@@ -638,7 +620,6 @@ pub fn line_plot(
 /// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
 /// and the optimum (1.0) as a line.
 pub fn study_plot(title: &str, stats: &[crate::study::MethodStats]) -> Result<Vec<u8>> {
-    font()?;
     let (width, height) = (140 + 100 * stats.len() as u32, 440u32);
     let lo = stats.iter().map(|s| s.ci.0.min(s.mean)).fold(1.0f64, f64::min);
     let hi = stats.iter().map(|s| s.ci.1.max(s.mean)).fold(1.0f64, f64::max);
@@ -726,7 +707,6 @@ pub fn field_figure(
     class_legend: &[(String, RGBColor)],
     traces: &[(Trace<'_>, &[(f64, f64)])],
 ) -> Result<Vec<u8>> {
-    font()?;
     let (w, h) = classes.shape();
     let layout = Layout::of(w, h);
     let (pw, ph) = (layout.pw, layout.ph);
