@@ -35,7 +35,7 @@ pub struct FieldArgs {
 pub fn run(args: &FieldArgs) -> Result<()> {
     let seeds = args.seeds.as_deref().map(experiments::study::parse_seeds).transpose().context("--seeds")?;
     if let Some(r) = &seeds {
-        args.seed_limit.check(r, "--seeds")?;
+        args.seed_limit.check(r, r.end - r.start, "--seeds")?;
     }
     args.limits.apply();
     let field = Field::load(&args.file)?;

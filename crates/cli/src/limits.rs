@@ -42,12 +42,12 @@ pub struct SeedLimit {
 }
 
 impl SeedLimit {
-    /// Checks the number of seeds of a range given with `option`.
-    pub fn check(&self, range: &std::ops::Range<u64>, option: &str) -> Result<()> {
-        let n = range.end - range.start;
+    /// Checks the `n` seeds a run of `range` (given with `option`) would take: the whole range,
+    /// or one shard's part of it.
+    pub fn check(&self, range: &std::ops::Range<u64>, n: u64, option: &str) -> Result<()> {
         if n > self.max_seeds {
             bail!(
-                "{option} {}..{} is {n} seeds, more than --max-seeds {}; raise --max-seeds or split the range with --shard K/N",
+                "{option} {}..{} gives {n} seeds to this run, more than --max-seeds {}; raise --max-seeds or split the range with --shard K/N",
                 range.start,
                 range.end,
                 self.max_seeds

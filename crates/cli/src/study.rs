@@ -118,7 +118,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     }
     args.limits.check_side(size, "--size")?;
     let per_shard = shard.map_or(range.end - range.start, |(_, n)| (range.end - range.start).div_ceil(n));
-    args.seed_limit.check(&(0..per_shard), "--seeds (this shard's part)")?;
+    args.seed_limit.check(&range, per_shard, "--seeds")?;
     let mut outputs = Outputs::default();
     plan_outputs(&mut outputs, &args.out)?;
     if p.family == experiments::families::Family::Borealtc {

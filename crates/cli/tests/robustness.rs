@@ -307,7 +307,14 @@ fn runaway_requests_are_refused_before_the_work() {
     let t0 = Instant::now();
     let out = path(d, "s");
     for (args, needle) in [
-        (vec!["study", "--preset", "informative", "--seeds", "0..1000000000", "--out", &out], "more than --max-seeds"),
+        (
+            vec!["study", "--preset", "informative", "--seeds", "7..1000000007", "--out", &out],
+            "7..1000000007 gives 1000000000 seeds",
+        ),
+        (
+            vec!["study", "--preset", "informative", "--seeds", "0..300000", "--shard", "1/2", "--out", &out],
+            "gives 150000 seeds to this run",
+        ),
         (
             vec!["study", "--preset", "informative", "--seeds", "0..18446744073709551615", "--out", &out],
             "more than --max-seeds",
