@@ -27,5 +27,5 @@ pub use episode::{
     CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpCostEstimator, LoopParams, NoisyTruth, Sensor, Snapshot,
     World, run_episode, run_fleet, run_fleet_with,
 };
-pub use estimator::{MapEstimate, MapEstimator, NavError, PathEnergy};
+pub use estimator::{MapEstimate, MapEstimator, NavError, PathEnergy, normal_quantile};
 pub use telemetry_sensor::TelemetrySensor;
