@@ -9,8 +9,13 @@
 //!   (lengths and logged energies of ours and the shortest path beside the paper's), written to
 //!   `results/field/` with one figure per pair; `--check` also fails if a field saving moved more
 //!   than 0.1 pp from `fixtures/expected/field.ron` or ours stopped being longer and cheaper than
-//!   the shortest path. `--expected FILE`, `--field-expected FILE` and `--results DIR` point
-//!   elsewhere (for tests).
+//!   the shortest path. Last, on the real BorealTC data (`--data-dir`, default
+//!   `../shared/data/borealtc`; skipped with a message when missing outside CI, or with
+//!   `--no-real-data`): the calibration report of path-energy predictions per family, written to
+//!   `results/calibration/`, `--check`ed against `fixtures/expected/calibration.ron`, and the
+//!   committed summaries of the real-measurement studies regenerated and compared byte for byte
+//!   ([`real`]). `--expected FILE`, `--field-expected FILE`, `--calibration-expected FILE` and
+//!   `--results DIR` point elsewhere (for tests).
 //! - `gen-grid --size N [--seed S] --out FILE`: writes the seeded random energy grid the search
 //!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid, so that
 //!   `scripts/bench_scipy_dijkstra.py` times SciPy on exactly the same graph.
@@ -35,6 +40,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 
+mod real;
+
 fn main() -> std::process::ExitCode {
     match run(std::env::args().skip(1).collect()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -45,7 +52,7 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--slope-expected FILE] [--field-expected FILE] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR";
+const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--slope-expected FILE] [--field-expected FILE] [--calibration-expected FILE] [--data-dir DIR | --no-real-data] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
@@ -310,8 +317,17 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
-            "--check" | "--bless" | "--json" => i += 1,
-            "--expected" | "--slope-expected" | "--field-expected" | "--results" if i + 1 < args.len() => i += 2,
+            "--check" | "--bless" | "--json" | "--no-real-data" => i += 1,
+            "--expected"
+            | "--slope-expected"
+            | "--field-expected"
+            | "--calibration-expected"
+            | "--data-dir"
+            | "--results"
+                if i + 1 < args.len() =>
+            {
+                i += 2;
+            }
             bad => bail!("unknown option {bad:?}\n{USAGE}"),
         }
     }
@@ -349,7 +365,8 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         eprintln!("check passed: every ratio within 0.1 pp of {}, the paper's claims hold", expected_path.display());
     }
     slope_table(args, &root, &results)?;
-    field_table(args, &root, &results)
+    field_table(args, &root, &results)?;
+    real::real_data(args, &root, &results)
 }
 
 /// The slope table: the scenarios of `fixtures/slope/*.ron` (elevation grids, the gravity term

@@ -6,7 +6,11 @@ use std::path::Path;
 use std::process::Command;
 
 fn reproduce(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask")).arg("reproduce-table").args(args).output().expect("xtask runs")
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["reproduce-table", "--no-real-data"])
+        .args(args)
+        .output()
+        .expect("xtask runs")
 }
 
 #[test]
@@ -61,6 +65,7 @@ fn the_field_table_is_written_and_checked() {
     let args = |f: &Path| {
         vec![
             "--check".to_owned(),
+            "--no-real-data".into(),
             "--expected".into(),
             t.to_str().unwrap().into(),
             "--field-expected".into(),

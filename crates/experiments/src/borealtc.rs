@@ -674,6 +674,9 @@ pub struct ClassSeries {
     pub mean: f64,
     /// 1.4826 · MAD, J/m.
     pub robust_std: f64,
+    /// Sample standard deviation of every metre, J/m (tails included: asphalt's is 20 times its
+    /// robust std).
+    pub std: f64,
     /// Std of the per-run medians, J/m.
     pub between_run_std: f64,
 }
@@ -697,6 +700,7 @@ pub fn study_series(metres: &[Metre]) -> Result<Vec<ClassSeries>> {
                 median: c.median,
                 mean: c.mean,
                 robust_std: c.robust_std,
+                std: c.std,
                 between_run_std: if c.between_run_std.is_finite() { c.between_run_std } else { c.robust_std },
                 values,
             }

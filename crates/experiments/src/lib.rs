@@ -2,12 +2,14 @@
 //! drives every method through the online loop, the paper's comparison table with its committed
 //! expectation, the figures ([`figures`]), the studies over generated environments
 //! ([`families`], [`study`], [`stats`]), the simulated field test ([`field`]), real robot
-//! measurements ([`borealtc`]) and all-or-nothing output files ([`output`]).
+//! measurements ([`borealtc`]), the calibration of path-energy predictions per family
+//! ([`calibration`]) and all-or-nothing output files ([`output`]).
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
 
 pub mod borealtc;
+pub mod calibration;
 pub mod families;
 pub mod field;
 pub mod figures;

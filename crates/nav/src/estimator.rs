@@ -208,30 +208,54 @@ impl MapEstimator {
 
     /// The energy of driving `cells` (consecutive cells, as a planned path) on flat ground
     /// under the estimate: each move `a → b` costs `d·(c_a + c_b)/2` (method.md §2), so the
-    /// energy is `Σ_cells w·c` with `w` half the length of the moves into and out of the cell,
-    /// a linear functional of the GP ([`gp::ClassBlockGp::linear_functional`]): its mean and
-    /// its standard deviation through the posterior covariance of the path's cells. (The
-    /// planner's lower clamp of the mean at 1e-3 J/m is not applied here.)
+    /// energy is `Σ_cells w·c` with `w` half the length of the moves into and out of the cell
+    /// ([`MapEstimator::path_weights`]), a linear functional of the GP
+    /// ([`MapEstimator::weighted_energy`]): its mean and its standard deviation through the
+    /// posterior covariance of the path's cells. (The planner's lower clamp of the mean at
+    /// 1e-3 J/m is not applied here.)
     pub fn path_energy(&self, cells: &[Cell]) -> Result<PathEnergy, NavError> {
-        let mut weights: std::collections::BTreeMap<(usize, usize), f64> = std::collections::BTreeMap::new();
+        self.weighted_energy(&self.path_weights(cells)?)
+    }
+
+    /// The metres driven in each cell of a path of consecutive cells: half of each move into and
+    /// out of it (a cell visited twice adds both visits).
+    pub fn path_weights(&self, cells: &[Cell]) -> Result<std::collections::BTreeMap<Cell, f64>, NavError> {
         for &c in cells {
             if c.x >= self.width || c.y >= self.height {
                 return Err(NavError::MeasurementOutside { cell: c, width: self.width, height: self.height });
             }
         }
+        let mut weights = std::collections::BTreeMap::new();
         for w in cells.windows(2) {
             let (a, b) = (self.centre(w[0]), self.centre(w[1]));
             let d = (a[0] - b[0]).hypot(a[1] - b[1]);
             for c in [w[0], w[1]] {
-                *weights.entry((c.y, c.x)).or_default() += 0.5 * d;
+                *weights.entry(c).or_default() += 0.5 * d;
             }
         }
-        let cells: Vec<Cell> = weights.keys().map(|&(y, x)| Cell::new(x, y)).collect();
-        let points: Vec<Point> = cells.iter().map(|&c| self.centre(c)).collect();
-        let labels: Vec<u32> = cells.iter().map(|c| self.labels[c.y * self.width + c.x]).collect();
-        let w: Vec<f64> = weights.values().copied().collect();
+        Ok(weights)
+    }
+
+    /// `Σ wⱼ f(cellⱼ)` under the estimate, for any weights per cell (metres, J per J/m): its mean
+    /// and the standard deviation through the posterior covariance of the cells
+    /// ([`gp::ClassBlockGp::linear_functional`]; classes independent, so their parts add).
+    pub fn weighted_energy(&self, weights: &std::collections::BTreeMap<Cell, f64>) -> Result<PathEnergy, NavError> {
+        let mut points = Vec::with_capacity(weights.len());
+        let mut labels = Vec::with_capacity(weights.len());
+        let mut w = Vec::with_capacity(weights.len());
+        // Row-major order, so the sums run in the order of the map's cells.
+        let mut entries: Vec<(Cell, f64)> = weights.iter().map(|(&c, &wc)| (c, wc)).collect();
+        entries.sort_by_key(|(c, _)| (c.y, c.x));
+        for (c, wc) in entries {
+            if c.x >= self.width || c.y >= self.height {
+                return Err(NavError::MeasurementOutside { cell: c, width: self.width, height: self.height });
+            }
+            points.push(self.centre(c));
+            labels.push(self.labels[c.y * self.width + c.x]);
+            w.push(wc);
+        }
         let (mean_j, var) = self.model.linear_functional(&points, &labels, &w, Some(self.cell_size_m))?;
-        Ok(PathEnergy { mean_j, std_j: var.sqrt() })
+        Ok(PathEnergy { mean_j, std_j: var.max(0.0).sqrt() })
     }
 
     fn centre(&self, cell: Cell) -> Point {
