@@ -14,6 +14,10 @@ values 50 + U(-8, 8) J/m; kernel sigma_f = 5 J/m, length scale 10 m, noise 1 J/m
    last 10 to a GP holding the first 2000.
 2. Posterior mean over all 250 000 cell centres with the 2000 measurements: sklearn `predict`
    vs terrawatt's lattice mean; the two means are compared number by number.
+3. Peers of terrawatt's own fast paths, in numpy/scipy (OpenBLAS): the same separable lattice
+   formula (`mean = mu + (s2 * alpha * Ey) @ Ex.T`, two exp tables and one GEMM), and a bordered
+   Cholesky append of 10 onto 2000 with a preallocated factor (scipy `solve_triangular`, a
+   10 x 10 `cholesky`, the new rows written in place, then `alpha` by two triangular solves).
 Step 2 of terrawatt and the comparison run in `cargo run --release -p xtask -- gp-compare`.
 """
 import argparse
@@ -65,6 +69,46 @@ def main() -> None:
     Q = np.c_[np.tile(c, SIDE), np.repeat(c, SIDE)]  # row-major: x fastest
     t_pred, mean = best_of(lambda: gpr.predict(Q) + MEAN, 2)
     print(f"sklearn predict (mean) on {len(Q)} cells with {N_BASE} points: {t_pred:.2f} s (best of 2)")
+    # 3a. The separable lattice mean in numpy.
+    Lf = np.linalg.cholesky(SIGNAL**2 * np.exp(-((X[:N_BASE, None, :] - X[None, :N_BASE, :]) ** 2).sum(-1) / (2 * LENGTH**2)) + NOISE**2 * np.eye(N_BASE))
+    from scipy.linalg import cho_solve, cholesky, solve_triangular
+    alpha = cho_solve((Lf, True), e[:N_BASE] - MEAN)
+
+    def lattice():
+        ey = np.exp(-((c[:, None] - X[None, :N_BASE, 1]) ** 2) / (2 * LENGTH**2)) * (SIGNAL**2 * alpha)
+        ex = np.exp(-((c[:, None] - X[None, :N_BASE, 0]) ** 2) / (2 * LENGTH**2))
+        return MEAN + ey @ ex.T
+
+    t_lat, lat = best_of(lattice, 7)
+    print(f"numpy separable lattice mean, {len(Q)} cells, n = {N_BASE}: {t_lat * 1e3:.1f} ms (best of 7); "
+          f"max |numpy - sklearn| = {np.abs(lat.ravel() - mean).max():.2e}")
+
+    # 3b. A bordered Cholesky append with a preallocated factor.
+    big = np.zeros((n, n), order="F")
+    big[:N_BASE, :N_BASE] = Lf
+    w1 = solve_triangular(Lf, e[:N_BASE] - MEAN, lower=True)  # kept between appends, as terrawatt does
+
+    Xn = X[N_BASE:]
+
+    def kernels():
+        k_on = SIGNAL**2 * np.exp(-((X[:N_BASE, None, :] - Xn[None, :, :]) ** 2).sum(-1) / (2 * LENGTH**2))
+        k_nn = SIGNAL**2 * np.exp(-((Xn[:, None, :] - Xn[None, :, :]) ** 2).sum(-1) / (2 * LENGTH**2)) + NOISE**2 * np.eye(N_BATCH)
+        return k_on, k_nn
+
+    def append(given=None):
+        L = big
+        k_on, k_nn = given if given is not None else kernels()
+        z = solve_triangular(L[:N_BASE, :N_BASE], k_on, lower=True, check_finite=False)
+        L[N_BASE:, :N_BASE] = z.T
+        L[N_BASE:, N_BASE:] = cholesky(k_nn - z.T @ z, lower=True, check_finite=False)
+        w2 = solve_triangular(L[N_BASE:, N_BASE:], e[N_BASE:] - MEAN - z.T @ w1, lower=True, check_finite=False)
+        return solve_triangular(L, np.r_[w1, w2], lower=True, trans="T", check_finite=False)
+
+    t_app, _ = best_of(append, 20)
+    pre = kernels()
+    t_app_pre, _ = best_of(lambda: append(pre), 20)
+    print(f"scipy bordered append of {N_BATCH} onto {N_BASE}, preallocated factor: {t_app * 1e3:.2f} ms "
+          f"(best of 20; {t_app_pre * 1e3:.2f} ms with the kernel values given)")
     np.savetxt(os.path.join(args.dir, "sklearn_mean.csv"), mean.reshape(SIDE, SIDE), delimiter=",", fmt="%.17g")
     with open(os.path.join(args.dir, "sklearn_times.txt"), "w") as f:
         f.write(f"{t_fit} {t_pred}\n")

@@ -64,12 +64,18 @@ impl Hyperparameters {
     }
 }
 
-/// `exp(x)` for `x <= 0`, returning `0.0` without calling `exp` below −746, where `exp` itself
-/// rounds to exactly `0.0` (the smallest subnormal is `exp(−744.44…)`). Bit-identical to
-/// `x.exp()`, and it skips libm's slow underflow path for far-apart points.
+/// Below this argument [`exp_neg`] returns 0: `exp(−345) ≈ 1.4e-150`.
+pub(crate) const EXP_FLUSH_BELOW: f64 = -345.0;
+
+/// `exp(x)` for `x <= 0`, flushed to `0.0` below [`EXP_FLUSH_BELOW`] (values under 1.4e-150,
+/// far below any tolerance: a kernel value of 1e-150·σ_f²). Bit-identical to `x.exp()` above it.
+/// The flush keeps subnormal numbers out of the arithmetic: a product of two kernel factors —
+/// the lattice mean multiplies an `exp` along y by one along x — is then at least 2e-300, a
+/// normal number, where unflushed factors made subnormal products that slowed faer's matrix
+/// product 5.6× (issue 15); and it skips libm's slow underflow path for far-apart points.
 #[inline]
 pub(crate) fn exp_neg(x: f64) -> f64 {
-    if x < -746.0 { 0.0 } else { x.exp() }
+    if x < EXP_FLUSH_BELOW { 0.0 } else { x.exp() }
 }
 
 #[cfg(test)]
@@ -88,14 +94,19 @@ mod tests {
     }
 
     #[test]
-    fn exp_neg_is_bit_identical_to_exp() {
+    fn exp_neg_is_exp_down_to_the_flush_and_zero_below() {
         let mut x = 0.0f64;
         while x > -2000.0 {
-            assert_eq!(exp_neg(x).to_bits(), x.exp().to_bits(), "{x}");
+            let want = if x < EXP_FLUSH_BELOW { 0.0 } else { x.exp() };
+            assert_eq!(exp_neg(x).to_bits(), want.to_bits(), "{x}");
             x -= 0.37;
         }
-        for x in [-745.0, -745.1, -745.13, -745.2, -746.0, -746.0001, -1e6, f64::NEG_INFINITY] {
-            assert_eq!(exp_neg(x).to_bits(), x.exp().to_bits(), "{x}");
+        assert_eq!(exp_neg(EXP_FLUSH_BELOW).to_bits(), EXP_FLUSH_BELOW.exp().to_bits());
+        assert!(EXP_FLUSH_BELOW.exp() < 1.5e-150 && EXP_FLUSH_BELOW.exp() > 1e-150);
+        // Two factors just above the flush multiply to a normal number.
+        assert!((EXP_FLUSH_BELOW.exp() * EXP_FLUSH_BELOW.exp()).is_normal());
+        for x in [-345.0001, -745.0, -746.0, -1e6, f64::NEG_INFINITY] {
+            assert_eq!(exp_neg(x).to_bits(), 0f64.to_bits(), "{x}");
         }
     }
 }

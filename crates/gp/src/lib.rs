@@ -23,12 +23,19 @@
 //! the new block, `10⁻¹⁰ · mean(diag)`, ×10 per try up to `10⁻⁴ · mean(diag)` (the approach of
 //! GPy's `jitchol`); the jitter used is recorded ([`Gp::jitter_added`]). If that still fails the
 //! error is [`GpError::NotPositiveDefinite`].
+//!
+//! Speed policy: every faer call runs on the calling thread (`Par::Seq`; parallelism is over
+//! classes and query blocks, with rayon) and is followed by a `vzeroupper` (`upper_state`:
+//! faer's AVX-512 kernels leave the vector registers dirty, which made every later `exp` 36×
+//! slower); `exp` of arguments below −345 is flushed to 0, keeping subnormal numbers out of the
+//! lattice product (docs/benchmarks.md).
 
 mod block;
 mod error;
 mod fit;
 mod kernel;
 mod single;
+mod upper_state;
 
 pub use block::ClassBlockGp;
 pub use error::GpError;

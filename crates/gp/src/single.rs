@@ -2,10 +2,11 @@
 
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
-use faer::{Accum, Mat, MatRef, Par, Side};
+use faer::{Accum, Mat, MatRef, Par};
 use rayon::prelude::*;
 
 use crate::kernel::exp_neg;
+use crate::upper_state::clear_upper_state;
 use crate::{GpError, Hyperparameters, Point};
 
 /// Queries per block in [`Gp::predict`]: fixed, so the arithmetic (and therefore every bit of the
@@ -148,9 +149,11 @@ impl Gp {
         let h = self.hyper;
         let mut z = Mat::from_fn(n, m, |i, j| h.kernel(self.points[i], points[j]));
         solve_lower_triangular_in_place(self.factor.as_ref(), z.as_mut(), Par::Seq);
+        clear_upper_state();
         let s2 = self.noise_std * self.noise_std;
         let mut s = Mat::from_fn(m, m, |i, j| h.kernel(points[i], points[j]) + if i == j { s2 } else { 0.0 });
         matmul(s.as_mut(), Accum::Add, z.transpose(), z.as_ref(), -1.0, Par::Seq);
+        clear_upper_state();
         let (l22, jitter) = jittered_cholesky(s)?;
         self.jitter_added += jitter;
         if n + m > self.capacity {
@@ -172,6 +175,7 @@ impl Gp {
         let mut w2 =
             Mat::from_fn(m, 1, |i, _| values[i] - mu - (0..n).map(|k| z[(k, i)] * self.whitened[k]).sum::<f64>());
         solve_lower_triangular_in_place(l22.as_ref(), w2.as_mut(), Par::Seq);
+        clear_upper_state();
         self.whitened.extend((0..m).map(|i| w2[(i, 0)]));
         self.points.extend_from_slice(points);
         self.values.extend_from_slice(values);
@@ -193,6 +197,7 @@ impl Gp {
     fn update_alpha(&mut self) {
         let mut r = Mat::from_fn(self.len(), 1, |i, _| self.whitened[i]);
         solve_upper_triangular_in_place(self.factor.transpose(), r.as_mut(), Par::Seq);
+        clear_upper_state();
         self.alpha = (0..self.len()).map(|i| r[(i, 0)]).collect();
     }
 
@@ -213,6 +218,7 @@ impl Gp {
                     .map(|j| h.mean + (0..self.len()).map(|i| ks[(i, j)] * self.alpha[i]).sum::<f64>())
                     .collect();
                 solve_lower_triangular_in_place(self.factor.as_ref(), ks.as_mut(), Par::Seq);
+                clear_upper_state();
                 let var: Vec<f64> = (0..block.len())
                     .map(|j| (prior_var - ks.col(j).iter().map(|v| v * v).sum::<f64>()).max(0.0))
                     .collect();
@@ -314,6 +320,7 @@ impl Gp {
         let mean = h.mean * w_sum + u.iter().zip(&self.alpha).map(|(a, b)| a * b).sum::<f64>();
         let mut v = Mat::from_fn(self.len(), 1, |i, _| u[i]);
         solve_lower_triangular_in_place(self.factor.as_ref(), v.as_mut(), Par::Seq);
+        clear_upper_state();
         let explained: f64 = v.col(0).iter().map(|x| x * x).sum();
         Ok((mean, (prior - explained).max(0.0)))
     }
@@ -360,6 +367,7 @@ impl Gp {
                 });
                 let mut out = Mat::<f64>::zeros(block.len(), w);
                 matmul(out.as_mut(), Accum::Replace, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
+                clear_upper_state();
                 let mut flat = Vec::with_capacity(block.len() * w);
                 for i in 0..block.len() {
                     flat.extend((0..w).map(|j| base + out[(i, j)]));
@@ -410,8 +418,8 @@ pub const MAX_MEASUREMENTS: usize = 1 << 18;
 /// (`10⁻¹⁰ · mean(diag)`, ×10 per try, up to `10⁻⁴ · mean(diag)`). Returns the factor and the
 /// jitter used (0 if none was needed).
 fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
-    if let Ok(llt) = a.llt(Side::Lower) {
-        return Ok((llt.L().to_owned(), 0.0));
+    if let Some(l) = cholesky_seq(&a) {
+        return Ok((l, 0.0));
     }
     let n = a.nrows();
     #[allow(clippy::cast_precision_loss, reason = "n is far below 2^52")]
@@ -426,10 +434,33 @@ fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
         for i in 0..n {
             b[(i, i)] += jitter;
         }
-        if let Ok(llt) = b.llt(Side::Lower) {
-            return Ok((llt.L().to_owned(), jitter));
+        if let Some(l) = cholesky_seq(&b) {
+            return Ok((l, jitter));
         }
         jitter *= 10.0;
     }
     Err(GpError::NotPositiveDefinite { jitter: jitter / 10.0 })
+}
+
+/// The lower Cholesky factor of the lower triangle of `a` on the calling thread (`Par::Seq`:
+/// faer's `Mat::llt` takes the global parallelism, whose rayon workers would be left with dirty
+/// vector registers, `upper_state`), strict upper triangle zero; `None` if a pivot is not
+/// positive.
+fn cholesky_seq(a: &Mat<f64>) -> Option<Mat<f64>> {
+    use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
+    let n = a.nrows();
+    let mut l = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { 0.0 });
+    let mut mem = faer::dyn_stack::MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()));
+    let stack = faer::dyn_stack::MemStack::new(&mut mem);
+    let ok = cholesky_in_place(l.as_mut(), Default::default(), Par::Seq, stack, Default::default()).is_ok();
+    clear_upper_state();
+    if !ok {
+        return None;
+    }
+    for j in 1..n {
+        for i in 0..j {
+            l[(i, j)] = 0.0;
+        }
+    }
+    Some(l)
 }
