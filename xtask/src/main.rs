@@ -30,6 +30,10 @@
 //!   the walkthrough of docs/field.md a DEM (`elevation.csv`) and a simulated robot log
 //!   (`robot-log.csv`).
 //!
+//! - `scale-episode --size N [--seed S]`: one "ours" episode corner to corner on the studies'
+//!   Voronoi world of side N (`experiments::scale`), printed as a table row: replans,
+//!   measurements, the time in the planning maps, in the appends and in the rest, peak memory.
+//!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
 //! Argument parsing is by hand to keep xtask's dependencies few.
 
@@ -52,7 +56,7 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--slope-expected FILE] [--field-expected FILE] [--calibration-expected FILE] [--data-dir DIR | --no-real-data] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR";
+const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--slope-expected FILE] [--field-expected FILE] [--calibration-expected FILE] [--data-dir DIR | --no-real-data] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR\n       cargo xtask scale-episode --size N [--seed S]";
 
 fn run(args: Vec<String>) -> Result<()> {
     match args.first().map(String::as_str) {
@@ -60,12 +64,41 @@ fn run(args: Vec<String>) -> Result<()> {
         Some("gen-grid") => gen_grid(&args[1..]),
         Some("gp-compare") => gp_compare(&args[1..]),
         Some("field-layout") => field_layout(&args[1..]),
+        Some("scale-episode") => scale_episode(&args[1..]),
         Some("-h" | "--help") | None => {
             println!("{USAGE}");
             Ok(())
         }
         Some(other) => bail!("unknown task {other:?}\n{USAGE}"),
     }
+}
+
+/// One "ours" episode on a `--size`² Voronoi world with its time split, as a Markdown table row
+/// (docs/benchmarks.md), and the process's peak memory.
+fn scale_episode(args: &[String]) -> Result<()> {
+    let size: usize = flag(args, "--size").context(USAGE)?.parse().context("--size must be a whole number")?;
+    let seed: u64 = flag(args, "--seed").unwrap_or("0").parse().context("--seed must be a whole number")?;
+    let b = experiments::scale::ours_episode(size, seed)?;
+    let peak = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_owned()))
+        .unwrap_or_else(|| "?".into());
+    println!(
+        "| map side | replans | measurements at the end | episode | planning maps (posterior mean) | measurements in (append) | search + drive + rest | peak RSS | energy |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {} | {} | {:.3} s | {:.3} s | {:.3} s | {:.3} s | {peak} | {:.3} J |",
+        b.size,
+        b.replans,
+        b.measured_cells,
+        b.episode_s,
+        b.plan_costs_s,
+        b.observe_s,
+        b.rest_s(),
+        b.energy_j
+    );
+    Ok(())
 }
 
 /// The value after `--name`, if present.

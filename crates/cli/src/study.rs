@@ -21,8 +21,23 @@ pub struct StudyArgs {
     #[arg(long, value_name = "A..B")]
     seeds: String,
     /// Run only shard K of N (every N-th seed from the K-th); merge shards with study-merge.
+    /// Without it, inside a Slurm job array task, the shard is the task's (SLURM_ARRAY_TASK_ID
+    /// within SLURM_ARRAY_TASK_MIN..MAX) and it writes to OUT/shard-K-of-N.
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
+    /// Skip the run if the output directory already holds this run's finished outputs (its
+    /// study.json matches and episodes.csv and summary.md verify): for requeued or restarted
+    /// shards.
+    #[arg(long)]
+    resume: bool,
+    /// Print a script that submits this study to Slurm as an array of N tasks (each a shard,
+    /// resumable) and then its merge into OUT, and exit without running anything.
+    #[arg(long, value_name = "N")]
+    sbatch: Option<u64>,
+    /// An extra `#SBATCH`-style option for the printed script's jobs (repeatable), e.g.
+    /// `--sbatch-arg=--time=02:00:00 --sbatch-arg=--partition=short`.
+    #[arg(long, value_name = "ARG", requires = "sbatch", allow_hyphen_values = true)]
+    sbatch_arg: Vec<String>,
     /// Map side in cells (default: the preset's).
     #[arg(long, value_name = "N")]
     size: Option<usize>,
@@ -111,16 +126,41 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         bail!("--preset {:?} is not known; presets: {}", args.preset, names.join(", "));
     };
     let range = parse_seeds(&args.seeds)?;
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let size = args.size.unwrap_or(p.size);
+    if let Some(n) = args.sbatch {
+        return print_sbatch(args, &range, size, n);
+    }
+    let (shard, out) = match args.shard.as_deref().map(parse_shard).transpose()? {
+        Some(s) => (Some(s), args.out.clone()),
+        None => match experiments::study::slurm_shard(|k| std::env::var(k).ok())? {
+            Some((k, n)) => {
+                let out = args.out.join(format!("shard-{k}-of-{n}"));
+                eprintln!("Slurm array task: shard {k}/{n}, writing {}", out.display());
+                (Some((k, n)), out)
+            }
+            None => (None, args.out.clone()),
+        },
+    };
     if size < 8 {
         bail!("--size must be at least 8 cells, got {size}");
     }
     args.limits.check_side(size, "--size")?;
     let per_shard = shard.map_or(range.end - range.start, |(_, n)| (range.end - range.start).div_ceil(n));
     args.seed_limit.check(&range, per_shard, "--seeds")?;
+    let mut manifest = Manifest {
+        preset: p.name.to_owned(),
+        size,
+        seeds: [range.start, range.end],
+        shard: shard.map(|(k, n)| [k, n]),
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+        rows: 0,
+    };
+    if args.resume && finished(&out, &manifest) {
+        eprintln!("study {}: {} already holds this run's verified outputs; skipped (--resume)", p.name, out.display());
+        return Ok(());
+    }
     let mut outputs = Outputs::default();
-    plan_outputs(&mut outputs, &args.out)?;
+    plan_outputs(&mut outputs, &out)?;
     if p.family == experiments::families::Family::Borealtc {
         experiments::borealtc::load_study_series(&args.data_dir).context("--data-dir")?;
     }
@@ -134,24 +174,103 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     let rows = merge_rows(run_study(&p, &seeds, size, &|| bar.inc(1))?)?;
     bar.finish_and_clear();
-    let manifest = Manifest {
-        preset: p.name.to_owned(),
-        size,
-        seeds: [range.start, range.end],
-        shard: shard.map(|(k, n)| [k, n]),
-        version: env!("CARGO_PKG_VERSION").to_owned(),
-        rows: rows.len(),
-    };
-    write_outputs(outputs, &args.out, &rows, &manifest)?;
+    manifest.rows = rows.len();
+    write_outputs(outputs, &out, &rows, &manifest)?;
     eprintln!(
         "study {}: {} environments × {} methods in {:.1} s; wrote {}",
         p.name,
         seeds.len(),
         4 + p.variants.len(),
         t0.elapsed().as_secs_f64(),
-        args.out.display()
+        out.display()
     );
     Ok(())
+}
+
+/// Whether `dir` holds the finished outputs of the run `expected` describes (its rows aside):
+/// the same manifest, an episodes.csv with the rows it promises, the summary those rows give,
+/// and the plot. Outputs are written all-or-nothing, so an interrupted run leaves none of them.
+fn finished(dir: &Path, expected: &Manifest) -> bool {
+    let Ok(text) = std::fs::read_to_string(dir.join(MANIFEST)) else { return false };
+    let Ok(m) = serde_json::from_str::<Manifest>(&text) else { return false };
+    if (Manifest { rows: expected.rows, ..m.clone() }) != *expected {
+        return false;
+    }
+    let Ok(rows) = read_episodes(&dir.join("episodes.csv")) else { return false };
+    rows.len() == m.rows
+        && std::fs::read_to_string(dir.join("summary.md")).is_ok_and(|s| s == summary_markdown(&rows))
+        && dir.join("plot.png").is_file()
+}
+
+/// Quotes a word for a POSIX shell (single quotes; a quote inside becomes `'\''`).
+fn shell_quote(word: &str) -> String {
+    if !word.is_empty() && word.bytes().all(|b| b.is_ascii_alphanumeric() || b"-_./=:,+@%".contains(&b)) {
+        word.to_owned()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
+}
+
+/// `terrawatt study --sbatch N`: prints the script that submits the study as a Slurm array and
+/// its merge (docs/scale.md).
+fn print_sbatch(args: &StudyArgs, range: &std::ops::Range<u64>, size: usize, n: u64) -> Result<()> {
+    use std::fmt::Write as _;
+    if n == 0 {
+        bail!("--sbatch needs at least one task, got 0");
+    }
+    if args.shard.is_some() || args.resume {
+        bail!("--sbatch prints the whole array's script; leave out --shard and --resume (every task resumes)");
+    }
+    let total = range.end - range.start;
+    if n > total {
+        bail!("--sbatch {n}: more tasks than the {total} seeds of --seeds {}", args.seeds);
+    }
+    let exe = std::env::current_exe().context("finding the terrawatt executable for the script")?;
+    let out = std::path::absolute(&args.out).with_context(|| format!("--out {}", args.out.display()))?;
+    let data =
+        std::path::absolute(&args.data_dir).with_context(|| format!("--data-dir {}", args.data_dir.display()))?;
+    let q = |p: &Path| shell_quote(&p.to_string_lossy());
+    let extra: String = args.sbatch_arg.iter().map(|a| format!(" {}", shell_quote(a))).collect();
+    let run = format!(
+        "{} study --preset {} --seeds {}..{} --size {size} --data-dir {} --max-cells {} --max-seeds {} --out {} --resume",
+        q(&exe),
+        shell_quote(&args.preset),
+        range.start,
+        range.end,
+        q(&data),
+        args.limits.max_cells,
+        args.seed_limit.max_seeds,
+        q(&out)
+    );
+    let shards: String = (1..=n).map(|k| format!(" {}", q(&out.join(format!("shard-{k}-of-{n}"))))).collect();
+    let merge = format!("{} study-merge --out {}{shards}", q(&exe), q(&out));
+    let name = shell_quote(&format!("terrawatt-{}", args.preset));
+    let mut s = String::new();
+    let _ = writeln!(s, "#!/bin/sh");
+    let _ = writeln!(
+        s,
+        "# terrawatt study {} (seeds {}..{}, {size}×{size}) as a Slurm array of {n} tasks and a merge.",
+        args.preset, range.start, range.end
+    );
+    let _ = writeln!(s, "# Run this script on the login node (it calls sbatch twice). Each task is shard K/{n}");
+    let _ = writeln!(s, "# (from SLURM_ARRAY_TASK_ID) and writes OUT/shard-K-of-{n}; a requeued task whose outputs");
+    let _ = writeln!(s, "# verify is skipped (--resume); the merge runs once every task succeeded and writes OUT.");
+    let _ = writeln!(s, "set -eu");
+    let _ = writeln!(s, "mkdir -p {}", q(&out));
+    let _ = writeln!(
+        s,
+        "array=$(sbatch --parsable --job-name={name} --array=1-{n} --output={}{extra} --wrap={})",
+        q(&out.join("slurm-%A_%a.out")),
+        shell_quote(&run)
+    );
+    let _ = writeln!(
+        s,
+        "merge=$(sbatch --parsable --job-name={name}-merge --dependency=afterok:\"${{array%%;*}}\" --output={}{extra} --wrap={})",
+        q(&out.join("slurm-merge-%j.out")),
+        shell_quote(&merge)
+    );
+    let _ = writeln!(s, "echo \"submitted array $array and merge $merge; results in {}\"", out.display());
+    crate::stdout::print(&s)
 }
 
 /// Runs `terrawatt study-merge`: every shard of one study must be there exactly once (their

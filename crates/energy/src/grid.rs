@@ -39,6 +39,12 @@ pub fn parse_energy(text: &str) -> Result<f64, ValueProblem> {
 impl EnergyGrid {
     /// An energy grid from costs in J/m; fails on NaN or negative values, naming the cell.
     pub fn new(costs: Grid<f64>) -> Result<Self, EnergyError> {
+        // The common case in one branch-free pass (NaN fails `>= 0`); the loop below finds
+        // and names the first bad cell.
+        let ok = |v: f64| v >= 0.0 && (v <= MAX_ENERGY_J_PER_M || v == f64::INFINITY);
+        if costs.as_slice().iter().fold(true, |all, &v| all & ok(v)) {
+            return Ok(Self { costs });
+        }
         for (cell, &value) in costs.iter_cells() {
             if value.is_nan() {
                 return Err(EnergyError::NaNCost { cell });

@@ -15,6 +15,7 @@ pub mod field;
 pub mod figures;
 mod generate;
 pub mod output;
+pub mod scale;
 mod scenario;
 pub mod stats;
 pub mod study;

@@ -192,8 +192,10 @@ pub struct Preset {
 /// informative Voronoi), and segmentation errors on the farm and blob families and with the
 /// uninformative prior (`ablation-segmentation-farm`, `-blobs`, `-uninformative`), and the
 /// worlds of real BorealTC measurements with either prior (`real-informative`,
-/// `real-uninformative`; they need the data, `terrawatt study --data-dir`).
-pub const PRESETS: [Preset; 18] = [
+/// `real-uninformative`; they need the data, `terrawatt study --data-dir`), and `scale`: the
+/// paper's four methods on big informative Voronoi maps (500 × 500 by default; docs/scale.md
+/// runs it at 500 and 1000).
+pub const PRESETS: [Preset; 19] = [
     Preset {
         name: "informative",
         family: Family::Voronoi,
@@ -338,6 +340,14 @@ pub const PRESETS: [Preset; 18] = [
         replan_every: 10,
         variants: &REAL,
     },
+    Preset {
+        name: "scale",
+        family: Family::Voronoi,
+        prior: Prior::Informative,
+        size: 500,
+        replan_every: 10,
+        variants: &[],
+    },
 ];
 
 /// The preset called `name`.
@@ -396,6 +406,50 @@ pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
         bail!("--shard {text}: need 1 <= K <= N");
     }
     Ok((k, n))
+}
+
+/// The shard `K/N` of a Slurm job array task, from its environment: `K = SLURM_ARRAY_TASK_ID −
+/// SLURM_ARRAY_TASK_MIN + 1` and `N = SLURM_ARRAY_TASK_MAX − SLURM_ARRAY_TASK_MIN + 1` (so
+/// `--array=0-3` and `--array=1-4` both give shards 1/4 … 4/4), or with only
+/// `SLURM_ARRAY_TASK_ID` and `SLURM_ARRAY_TASK_COUNT`, `K = ID + 1` of `N = COUNT` (IDs from 0).
+/// `None` outside an array task. An array with a step or gaps (`COUNT ≠ MAX − MIN + 1`) is
+/// refused: its tasks would not cover the shards. `get` reads a variable (`std::env::var`).
+pub fn slurm_shard(get: impl Fn(&str) -> Option<String>) -> Result<Option<(u64, u64)>> {
+    let Some(id) = get("SLURM_ARRAY_TASK_ID") else { return Ok(None) };
+    let num = |name: &str, text: &str| -> Result<u64> {
+        text.trim().parse().with_context(|| format!("{name}={text:?} is not a whole number"))
+    };
+    let id = num("SLURM_ARRAY_TASK_ID", &id)?;
+    let count = get("SLURM_ARRAY_TASK_COUNT").map(|c| num("SLURM_ARRAY_TASK_COUNT", &c)).transpose()?;
+    let (k, n) = match (get("SLURM_ARRAY_TASK_MIN"), get("SLURM_ARRAY_TASK_MAX")) {
+        (Some(lo), Some(hi)) => {
+            let (lo, hi) = (num("SLURM_ARRAY_TASK_MIN", &lo)?, num("SLURM_ARRAY_TASK_MAX", &hi)?);
+            if !(lo <= id && id <= hi) {
+                bail!("SLURM_ARRAY_TASK_ID={id} is outside SLURM_ARRAY_TASK_MIN..=MAX = {lo}..={hi}");
+            }
+            let n = hi - lo + 1;
+            if let Some(c) = count
+                && c != n
+            {
+                bail!(
+                    "the Slurm array {lo}-{hi} has {c} tasks, not {n}: an array with a step or gaps does not cover the shards; use --array={lo}-{hi} (or give --shard K/N)"
+                );
+            }
+            (id - lo + 1, n)
+        }
+        _ => {
+            let Some(c) = count else {
+                bail!(
+                    "SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_MIN/MAX nor SLURM_ARRAY_TASK_COUNT is; give --shard K/N"
+                )
+            };
+            if id >= c {
+                bail!("SLURM_ARRAY_TASK_ID={id} with SLURM_ARRAY_TASK_COUNT={c}: IDs must run from 0 (or set MIN/MAX)");
+            }
+            (id + 1, c)
+        }
+    };
+    Ok(Some((k, n)))
 }
 
 /// The seeds of shard `K/N` of `seeds`: every `N`-th seed starting at the `K`-th.
@@ -674,6 +728,32 @@ mod tests {
         assert_eq!(parse_seeds("0..200").unwrap(), 0..200);
         assert!(parse_seeds("5..5").is_err() && parse_seeds("a..b").is_err() && parse_seeds("3").is_err());
         assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
+        fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+            move |k: &str| vars.iter().find(|(n, _)| *n == k).map(|(_, v)| (*v).to_owned())
+        }
+        assert_eq!(slurm_shard(env(&[])).unwrap(), None);
+        let one_based = [
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_MAX", "4"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert_eq!(slurm_shard(env(&one_based)).unwrap(), Some((3, 4)));
+        let zero_based = [("SLURM_ARRAY_TASK_ID", "0"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "3")];
+        assert_eq!(slurm_shard(env(&zero_based)).unwrap(), Some((1, 4)));
+        assert_eq!(
+            slurm_shard(env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "5")])).unwrap(),
+            Some((3, 5))
+        );
+        let stepped = [
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "6"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert!(slurm_shard(env(&stepped)).unwrap_err().to_string().contains("step or gaps"));
+        assert!(slurm_shard(env(&[("SLURM_ARRAY_TASK_ID", "x"), ("SLURM_ARRAY_TASK_COUNT", "5")])).is_err());
+        assert!(slurm_shard(env(&[("SLURM_ARRAY_TASK_ID", "1")])).is_err());
         assert!(parse_shard("0/4").is_err() && parse_shard("5/4").is_err() && parse_shard("1/0").is_err());
         assert_eq!(shard_seeds(10..20, Some((2, 3))), vec![11, 14, 17]);
         let mut all: Vec<u64> = (1..=3).flat_map(|k| shard_seeds(10..20, Some((k, 3)))).collect();

@@ -180,21 +180,60 @@ impl ClassBlockGp {
                 right: labels.len(),
             });
         }
-        let present: Vec<u32> = {
-            let mut v: Vec<u32> = labels.to_vec();
-            v.sort_unstable();
-            v.dedup();
-            v
-        };
-        let fields: BTreeMap<u32, Vec<f64>> = present
+        let w = xs.len();
+        let block_rows = crate::single::LATTICE_BLOCK;
+        if w == 0 || ys.is_empty() {
+            return Ok(Vec::new());
+        }
+        // Each class's mean is needed only on its own cells: per block of rows, the column
+        // ranges its cells cover there (the runs along each row, merged where they overlap or
+        // lie less than `GAP` columns apart, so that no product is tiny). Cells of a class
+        // without data take its prior mean.
+        const GAP: usize = 32;
+        let blocks = ys.len().div_ceil(block_rows);
+        let mut spans: BTreeMap<u32, Vec<Vec<(usize, usize)>>> = BTreeMap::new();
+        let mut out = vec![0.0; labels.len()];
+        for (y, row) in labels.chunks(w).enumerate() {
+            let mut x = 0;
+            while x < row.len() {
+                let l = row[x];
+                let end = x + row[x..].iter().take_while(|&&v| v == l).count();
+                if self.classes.contains_key(&l) {
+                    spans.entry(l).or_insert_with(|| vec![Vec::new(); blocks])[y / block_rows].push((x, end));
+                } else {
+                    out[y * w + x..y * w + end].fill(self.hyperparameters(l).mean);
+                }
+                x = end;
+            }
+        }
+        for per_block in spans.values_mut() {
+            for runs in per_block.iter_mut() {
+                runs.sort_unstable();
+                let mut merged: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+                for &(lo, hi) in runs.iter() {
+                    match merged.last_mut() {
+                        Some(last) if lo <= last.1 + GAP => last.1 = last.1.max(hi),
+                        _ => merged.push((lo, hi)),
+                    }
+                }
+                *runs = merged;
+            }
+        }
+        /// A class with data: its label, GP, row-independent part and column ranges per block.
+        type ClassParts<'a> = (u32, &'a Gp, crate::single::LatticeColumns, &'a Vec<Vec<(usize, usize)>>);
+        let columns: Vec<ClassParts<'_>> = spans
             .par_iter()
-            .filter_map(|l| self.classes.get(l).map(|gp| (*l, gp.predict_mean_lattice(xs, ys))))
+            .filter_map(|(&l, s)| self.classes.get(&l).map(|gp| (l, gp, gp.lattice_columns(xs), s)))
             .collect();
-        Ok(labels
-            .iter()
-            .enumerate()
-            .map(|(i, l)| fields.get(l).map_or_else(|| self.hyperparameters(*l).mean, |f| f[i]))
-            .collect())
+        // Blocks of rows in parallel, each class's products within a block one after another:
+        // every cell is written once, by its class, so the result does not depend on threads.
+        out.par_chunks_mut(block_rows * w).zip(ys.par_chunks(block_rows)).enumerate().for_each(|(b, (rows, block))| {
+            for (l, gp, cols, spans) in &columns {
+                let first = b * block_rows * w;
+                gp.lattice_rows(cols, block, &spans[b], rows, |i, j| labels[first + i * w + j] == *l);
+            }
+        });
+        Ok(out)
     }
 
     /// Replaces a class's hyperparameters and refactorises its measurements with them (the

@@ -13,7 +13,7 @@ use crate::{GpError, Hyperparameters, Point};
 /// result) does not depend on the number of threads.
 const QUERY_BLOCK: usize = 256;
 /// Lattice rows per block in [`Gp::predict_mean_lattice`], for the same reason.
-const LATTICE_BLOCK: usize = 32;
+pub(crate) const LATTICE_BLOCK: usize = 32;
 
 /// Posterior mean and latent variance (without the measurement noise) at query points.
 #[derive(Debug, Clone, PartialEq)]
@@ -346,36 +346,72 @@ impl Gp {
     /// `B[k, j] = exp(−(xs_j − x_k)²/2σ²)`: one matrix product instead of `n` kernel
     /// evaluations per query.
     pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64]) -> Vec<f64> {
-        let (w, n) = (xs.len(), self.len());
-        let h = self.hyper;
-        if n == 0 {
-            return vec![h.mean; w * ys.len()];
+        let w = xs.len();
+        if self.is_empty() || w == 0 || ys.is_empty() {
+            return vec![self.hyper.mean; w * ys.len()];
         }
+        let columns = self.lattice_columns(xs);
+        let mut out = vec![0.0; w * ys.len()];
+        out.par_chunks_mut(LATTICE_BLOCK * w)
+            .zip(ys.par_chunks(LATTICE_BLOCK))
+            .for_each(|(rows, block)| self.lattice_rows(&columns, block, &[(0, w)], rows, |_, _| true));
+        out
+    }
+
+    /// The part of the lattice mean shared by every block of rows: `B[k, j] = exp(−(xs_j −
+    /// x_k)²/2σ²)` and the constant `μ + σ_b²·Σα`. Needs at least one measurement.
+    pub(crate) fn lattice_columns(&self, xs: &[f64]) -> LatticeColumns {
+        let h = self.hyper;
         let c = h.inv_two_l2();
-        let s2 = h.signal_std * h.signal_std;
-        let base = h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>();
-        let b = Mat::from_fn(n, w, |k, j| {
+        let b = Mat::from_fn(self.len(), xs.len(), |k, j| {
             let d = xs[j] - self.points[k][0];
             exp_neg(-d * d * c)
         });
-        let rows: Vec<Vec<f64>> = ys
-            .par_chunks(LATTICE_BLOCK)
-            .map(|block| {
-                let a = Mat::from_fn(block.len(), n, |i, k| {
-                    let d = block[i] - self.points[k][1];
-                    s2 * self.alpha[k] * exp_neg(-d * d * c)
-                });
-                let mut out = Mat::<f64>::zeros(block.len(), w);
-                matmul(out.as_mut(), Accum::Replace, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
-                clear_upper_state();
-                let mut flat = Vec::with_capacity(block.len() * w);
-                for i in 0..block.len() {
-                    flat.extend((0..w).map(|j| base + out[(i, j)]));
+        LatticeColumns { b, base: h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>() }
+    }
+
+    /// The lattice mean on the rows at `block` (their `ys`, at most [`LATTICE_BLOCK`]) and the
+    /// column ranges `spans`, written into `out` (`block.len()` rows of `out.len() /
+    /// block.len()` columns) where `keep(row, column)`: `A·B[:, lo..hi]` with `A[i, k] =
+    /// σ_f²·α_k·exp(−(ys_i − y_k)²/2σ²)`, one matrix product per range.
+    pub(crate) fn lattice_rows(
+        &self,
+        columns: &LatticeColumns,
+        block: &[f64],
+        spans: &[(usize, usize)],
+        out: &mut [f64],
+        keep: impl Fn(usize, usize) -> bool,
+    ) {
+        let (n, w) = (self.len(), columns.b.ncols());
+        let h = self.hyper;
+        let (c, s2) = (h.inv_two_l2(), h.signal_std * h.signal_std);
+        let a = Mat::from_fn(block.len(), n, |i, k| {
+            let d = block[i] - self.points[k][1];
+            s2 * self.alpha[k] * exp_neg(-d * d * c)
+        });
+        for &(lo, hi) in spans {
+            let (lo, hi) = (lo.min(w), hi.min(w));
+            if lo >= hi {
+                continue;
+            }
+            let mut product = Mat::<f64>::zeros(block.len(), hi - lo);
+            matmul(
+                product.as_mut(),
+                Accum::Replace,
+                a.as_ref(),
+                columns.b.as_ref().subcols(lo, hi - lo),
+                1.0,
+                Par::Seq,
+            );
+            clear_upper_state();
+            for i in 0..block.len() {
+                for (j, v) in out[i * w + lo..i * w + hi].iter_mut().enumerate() {
+                    if keep(i, lo + j) {
+                        *v = columns.base + product[(i, j)];
+                    }
                 }
-                flat
-            })
-            .collect();
-        rows.concat()
+            }
+        }
     }
 
     /// Log marginal likelihood `−½ (y−μ)ᵀ α − Σ log Lᵢᵢ − (n/2) log 2π` (0 with no data).
@@ -408,6 +444,14 @@ impl Clone for Gp {
             jitter_added: self.jitter_added,
         }
     }
+}
+
+/// The row-independent part of a lattice mean ([`Gp::lattice_columns`]).
+pub(crate) struct LatticeColumns {
+    /// `exp(−(xs_j − x_k)²/2σ²)`, measurements × columns.
+    b: Mat<f64>,
+    /// `μ + σ_b²·Σα`.
+    base: f64,
 }
 
 /// The most measurements one exact GP accepts: 2¹⁸ = 262 144 (a factor of 550 GB; callers set

@@ -161,6 +161,45 @@ proptest! {
         }
     }
 
+    /// The class-block lattice mean computes each class only on the column ranges its cells
+    /// cover per block of 32 rows: on maps of rectangles (several row blocks, classes far apart
+    /// in a row, classes with no data) it must still be the dense posterior mean at every cell.
+    #[test]
+    fn block_lattice_mean_on_regions_equals_the_dense_mean(
+        default in hyper(),
+        h1 in hyper(),
+        noise in 0.3f64..5.0,
+        measurements in proptest::collection::vec(((0u32..90, 0u32..70), 10.0f64..120.0), 1..30),
+        rects in proptest::collection::vec((0usize..90, 0usize..70, 1usize..60, 1usize..40, 0u32..5), 1..8),
+    ) {
+        let (w, h) = (90usize, 70usize);
+        let mut labels = vec![0u32; w * h];
+        for &(x0, y0, rw, rh, c) in &rects {
+            for y in y0..(y0 + rh).min(h) {
+                for x in x0..(x0 + rw).min(w) {
+                    labels[y * w + x] = c;
+                }
+            }
+        }
+        let overrides: BTreeMap<u32, Hyperparameters> = [(1u32, h1)].into_iter().collect();
+        let mut model = ClassBlockGp::new(default, overrides, noise).unwrap();
+        let cell = |x: u32, y: u32| labels[y as usize * w + x as usize];
+        // Only classes 0–2 get data; 3 and 4 stay at their prior.
+        let kept: Vec<&((u32, u32), f64)> = measurements.iter().filter(|m| cell(m.0.0, m.0.1) < 3).collect();
+        let pts: Vec<Point> = kept.iter().map(|m| [f64::from(m.0.0) + 0.5, f64::from(m.0.1) + 0.5]).collect();
+        let pl: Vec<u32> = kept.iter().map(|m| cell(m.0.0, m.0.1)).collect();
+        let ys: Vec<f64> = kept.iter().map(|m| m.1).collect();
+        model.add(&pts, &pl, &ys).unwrap();
+        let xs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
+        let yl: Vec<f64> = (0..h).map(|y| y as f64 + 0.5).collect();
+        let lat = model.predict_mean_lattice(&xs, &yl, &labels).unwrap();
+        let q: Vec<Point> = (0..w * h).map(|i| [xs[i % w], yl[i / w]]).collect();
+        let dense = model.predict(&q, &labels).unwrap();
+        for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
+            prop_assert!(a.is_finite() && rel_close(*a, *b, 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
+        }
+    }
+
     #[test]
     fn incremental_factor_equals_fresh_factorisation(
         h in hyper(),

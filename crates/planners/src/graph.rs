@@ -53,9 +53,17 @@ impl GridGraph {
             return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
         let padded_costs = pad(energy.grid(), f64::INFINITY);
-        let finite = || energy.as_slice().iter().copied().filter(|c| c.is_finite());
-        let min_cost_j_per_m = finite().reduce(f64::min).unwrap_or(f64::INFINITY);
-        let max_cost_j_per_m = finite().reduce(f64::max).unwrap_or(f64::INFINITY);
+        // One pass for both bounds (a graph is built at every replan of a million-cell map).
+        let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &c in energy.as_slice() {
+            if c.is_finite() {
+                min_cost_j_per_m = min_cost_j_per_m.min(c);
+                max_cost_j_per_m = max_cost_j_per_m.max(c);
+            }
+        }
+        if !min_cost_j_per_m.is_finite() {
+            max_cost_j_per_m = f64::INFINITY;
+        }
         Ok(Self { width, height, cell_size_m, padded_costs, gravity: None, min_cost_j_per_m, max_cost_j_per_m })
     }
 
