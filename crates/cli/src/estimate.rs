@@ -99,6 +99,66 @@ pub struct EstimateArgs {
     /// With --path-energy: also report P(energy ≤ B) for this budget, J.
     #[arg(long, value_name = "B", requires = "path_energy", allow_negative_numbers = true)]
     budget_j: Option<f64>,
+    /// Also write the posterior mean as a Nav2 map_server map: DIR/energy.yaml and
+    /// DIR/energy.pgm (`mode: raw`, J/m as OccupancyGrid values 0–99, `--impassable` classes
+    /// 100 = lethal) and DIR/energy_scale.yaml (the bounds that invert the values); docs/ros2.md.
+    #[arg(long, value_name = "DIR")]
+    nav2: Option<PathBuf>,
+    /// The J/m of values 0 and 99 in --nav2 (default: the least and largest mean on the map).
+    #[arg(long, value_name = "LO,HI", requires = "nav2", allow_hyphen_values = true)]
+    nav2_range: Option<String>,
+}
+
+/// `LO,HI` in J/m.
+fn parse_range(text: &str) -> Result<energy::occupancy::OccupancyScale> {
+    let (lo, hi) = text.split_once(',').with_context(|| format!("{text:?} is not LO,HI"))?;
+    let num = |s: &str| s.trim().parse::<f64>().with_context(|| format!("{s:?} is not a number of J/m"));
+    Ok(energy::occupancy::OccupancyScale::new(num(lo)?, num(hi)?)?)
+}
+
+/// The files `--nav2 DIR` writes.
+const NAV2_FILES: [&str; 3] = ["energy.yaml", "energy.pgm", "energy_scale.yaml"];
+
+/// Writes the Nav2 map of `mean` (J/m, `inf` impassable) into `dir`: the map_server pair in raw
+/// mode and the scale that inverts it. The origin is the class map's when it is a ROS map (so the
+/// energy map lies where the input map did), else `[0, 0, 0]`: the lower-left corner of the map
+/// at the world origin, x east along the columns, y north up the rows.
+fn write_nav2(
+    outputs: &mut Outputs,
+    dir: &std::path::Path,
+    mean: &terrain::Grid<f64>,
+    scale: Option<energy::occupancy::OccupancyScale>,
+    inputs: &GpInputs,
+) -> Result<()> {
+    use energy::occupancy::OccupancyScale;
+    let scale = match scale {
+        Some(s) => s,
+        None => OccupancyScale::spanning(mean)
+            .context("--nav2: every cell is impassable; there is no energy to scale (give --nav2-range)")?,
+    };
+    let values = scale.values(mean).context("--nav2")?;
+    let is_ros =
+        inputs.classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
+    let origin = if is_ros {
+        terrain::read_ros_map(&inputs.classes)
+            .with_context(|| format!("--classes {}", inputs.classes.display()))?
+            .origin
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    let (yaml, pgm) = terrain::raw_map_files(&values, NAV2_FILES[1], inputs.cell_size, origin).context("--nav2")?;
+    outputs.write_bytes(&dir.join(NAV2_FILES[0]), yaml.as_bytes())?;
+    outputs.write_bytes(&dir.join(NAV2_FILES[1]), &pgm)?;
+    let step = (scale.hi_j_per_m - scale.lo_j_per_m) / 99.0;
+    let scale_yaml = format!(
+        "# terrawatt estimate --nav2: how energy.pgm's OccupancyGrid values map to J/m (docs/ros2.md)\n\
+         # v in 0..99: e = lo + v / 99 * (hi - lo), within half a step; v = 100: impassable (lethal)\n\
+         # Nav2 static layer with trinary_costmap: false, lethal_cost_threshold: 100 gives cost floor(v / 100 * 254)\n\
+         lo_j_per_m: {:?}\nhi_j_per_m: {:?}\nstep_j_per_m: {step:?}\nmax_free_value: 99\nlethal_value: 100\n",
+        scale.lo_j_per_m, scale.hi_j_per_m
+    );
+    outputs.write_bytes(&dir.join(NAV2_FILES[2]), scale_yaml.as_bytes())?;
+    Ok(())
 }
 
 /// Reads a path CSV (header naming `x` and `y`), checking that the cells are on the map,
@@ -178,6 +238,12 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
             outputs.plan(p, what)?;
         }
     }
+    if let Some(dir) = &args.nav2 {
+        for f in NAV2_FILES {
+            outputs.plan_in_dir(&dir.join(f), "--nav2")?;
+        }
+    }
+    let nav2_scale = args.nav2_range.as_deref().map(parse_range).transpose().context("--nav2-range")?;
     if let Some(b) = args.budget_j
         && !b.is_finite()
     {
@@ -215,6 +281,9 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
     };
     if let Some(path) = &args.mean_grid {
         output::write_grid(&mut outputs, path, &masked(&posterior.mean))?;
+    }
+    if let Some(dir) = &args.nav2 {
+        write_nav2(&mut outputs, dir, &masked(&posterior.mean), nav2_scale, &args.inputs)?;
     }
     if let Some(png) = &args.png {
         let bytes = experiments::figures::scenario_figure(

@@ -351,3 +351,117 @@ fn budget_picks_the_cheapest_path_that_fits_with_the_confidence_asked() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("confidence level must be in (0, 1)"));
 }
+
+/// `--nav2 DIR`: a map_server map in raw mode whose values are the quantised mean, impassable
+/// classes lethal, read back by terrawatt's map_server reader (Nav2's raw-mode rules); the
+/// origin of a ROS class map carries over; a bad range is refused and writes nothing.
+#[test]
+fn nav2_map_is_the_quantised_mean_and_reads_back_in_raw_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let classes = write(d, "c.csv", "0,0,1,1,2\n0,0,1,1,2\n0,1,1,0,2\n");
+    let meas = write(d, "m.csv", "x,y,energy\n0,0,30\n3,0,80\n1,2,75\n");
+    let gp = write(d, "gp.ron", GP);
+    let (out, grid, nav2) = (d.join("out.csv"), d.join("mean.csv"), d.join("nav2"));
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "estimate",
+            "--classes",
+            &classes,
+            "--measurements",
+            &meas,
+            "--gp",
+            &gp,
+            "--cell-size",
+            "0.5",
+            "--impassable",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+            "--mean-grid",
+            grid.to_str().unwrap(),
+            "--nav2",
+            nav2.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        a.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(a).output().unwrap();
+    let o = run(args(&[]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mean = energy::EnergyGrid::read_csv(&grid).unwrap();
+    let map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
+    assert_eq!(map.mode, terrain::RosMapMode::Raw);
+    assert_eq!((map.resolution_m.to_bits(), map.origin), (0.5f64.to_bits(), (0.0, 0.0, 0.0)));
+    let scale = energy::occupancy::OccupancyScale::spanning(mean.grid()).unwrap();
+    let text = std::fs::read_to_string(nav2.join("energy_scale.yaml")).unwrap();
+    assert!(text.contains(&format!("lo_j_per_m: {:?}", scale.lo_j_per_m)), "{text}");
+    assert!(text.contains(&format!("hi_j_per_m: {:?}", scale.hi_j_per_m)), "{text}");
+    let (mut seen_lo, mut seen_hi) = (false, false);
+    for (cell, &e) in mean.grid().iter_cells() {
+        let v = map.classes[cell].0;
+        if e.is_infinite() {
+            assert_eq!(v, 100, "{cell}: impassable is lethal");
+            continue;
+        }
+        assert_eq!(v, u16::from(scale.value(e).unwrap()), "{cell}");
+        assert!(
+            (scale.energy_j_per_m(u8::try_from(v).unwrap()) - e).abs()
+                <= (scale.hi_j_per_m - scale.lo_j_per_m) / 198.0 + 1e-9
+        );
+        seen_lo |= v == 0;
+        seen_hi |= v == 99;
+    }
+    assert!(seen_lo && seen_hi, "the default range spans the map's means");
+    // A given range; values clamp to it.
+    let o = run(args(&["--nav2-range", "0,1000"]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
+    let c = terrain::Cell::new(0, 0);
+    assert_eq!(
+        map.classes[c].0,
+        u16::from(energy::occupancy::OccupancyScale::new(0.0, 1000.0).unwrap().value(mean.grid()[c]).unwrap())
+    );
+    // A ROS class map's origin carries over to the energy map.
+    let pgm = d.join("classes.pgm");
+    image::GrayImage::from_raw(4, 2, vec![0, 0, 254, 254, 0, 100, 100, 0]).unwrap().save(&pgm).unwrap();
+    let yaml = write(
+        d,
+        "classes.yaml",
+        "image: classes.pgm\nmode: raw\nresolution: 0.5\norigin: [12.5, -3.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+    );
+    let ros_meas = write(d, "rm.csv", "x,y,energy\n0,0,30\n1,1,70\n");
+    let ros_nav2 = d.join("ros-nav2");
+    let o = terrawatt(&[
+        "estimate",
+        "--classes",
+        &yaml,
+        "--measurements",
+        &ros_meas,
+        "--gp",
+        &gp,
+        "--cell-size",
+        "0.5",
+        "--impassable",
+        "255",
+        "--out",
+        d.join("ros.csv").to_str().unwrap(),
+        "--nav2",
+        ros_nav2.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = terrain::read_ros_map(&ros_nav2.join("energy.yaml")).unwrap();
+    assert_eq!(m.origin, (12.5, -3.0, 0.0));
+    assert_eq!(m.classes[terrain::Cell::new(2, 0)].0, 100, "unknown (255) was --impassable: lethal");
+    // Bad ranges are refused and nothing is written.
+    let fresh = d.join("never");
+    for range in ["5,4", "nan,4"] {
+        let mut a = args(&["--nav2-range", range]);
+        let k = a.iter().position(|x| x == "--nav2").unwrap();
+        a[k + 1] = fresh.to_string_lossy().into_owned();
+        let o = run(a);
+        assert_eq!(o.status.code(), Some(1), "{range}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--nav2-range"), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(!fresh.exists(), "a refused run writes nothing");
+    }
+}

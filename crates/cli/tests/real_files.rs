@@ -154,3 +154,77 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     ];
     common::assert_clean_failure(&common::terrawatt(&args), "gdalwarp", &args);
 }
+
+/// `estimate --nav2` read the way Nav2 loads it, by PyYAML and Pillow (`scripts/read_nav2.py`):
+/// the OccupancyGrid rows bottom-up, the values the quantised mean, impassable lethal, and the
+/// static layer's costs increasing with the energy.
+#[test]
+fn nav2_map_reads_with_pyyaml_and_pillow_as_map_server_does() {
+    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&candidate).args(["-c", "import yaml, PIL"]).output().is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
+            "TERRAWATT_REQUIRE_PYTHON is set but {candidate} lacks PyYAML or Pillow"
+        );
+        eprintln!("skipped: no Python with PyYAML and Pillow (set TERRAWATT_PYTHON)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let classes = common::write(d, "c.csv", "0,0,1,1,2,2\n0,0,1,1,2,1\n0,1,1,0,0,1\n");
+    let meas = common::write(d, "m.csv", "x,y,energy\n0,0,30\n3,0,80\n1,2,75\n5,2,60\n");
+    let gp = common::write(
+        d,
+        "gp.ron",
+        "(kernel: PerClass, noise_std: 2.0, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 0.0), classes: {})",
+    );
+    let (mean, nav2) = (d.join("mean.csv"), d.join("nav2"));
+    let out = common::terrawatt(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--cell-size",
+        "0.25",
+        "--impassable",
+        "2",
+        "--out",
+        &common::path(d, "out.csv"),
+        "--mean-grid",
+        mean.to_str().unwrap(),
+        "--nav2",
+        nav2.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/read_nav2.py");
+    let read = Command::new(&candidate).arg(&script).arg(nav2.join("energy.yaml")).output().unwrap();
+    assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let mean = energy::EnergyGrid::read_csv(&mean).unwrap();
+    let (w, h) = mean.grid().shape();
+    assert_eq!((v["width"].as_u64(), v["height"].as_u64()), (Some(w as u64), Some(h as u64)));
+    assert_eq!(v["resolution"].as_f64(), Some(0.25));
+    assert_eq!(v["origin"], serde_json::json!([0.0, 0.0, 0.0]));
+    let scale = energy::occupancy::OccupancyScale::spanning(mean.grid()).unwrap();
+    let data: Vec<i64> = v["data"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
+    let costs: Vec<i64> = v["costs"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
+    let mut by_energy: Vec<(f64, i64)> = Vec::new();
+    for (cell, &e) in mean.grid().iter_cells() {
+        // OccupancyGrid index: row 0 is the map's bottom row (terrawatt's row h − 1).
+        let i = (h - 1 - cell.y) * w + cell.x;
+        let want = i64::from(scale.value(e).unwrap());
+        assert_eq!(data[i], want, "{cell}: e = {e}");
+        if e.is_infinite() {
+            assert_eq!(costs[i], 254, "{cell}: impassable is lethal in the costmap");
+        } else {
+            by_energy.push((e, costs[i]));
+        }
+    }
+    by_energy.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(by_energy.windows(2).all(|p| p[0].1 <= p[1].1), "costs rise with the energy: {by_energy:?}");
+    assert_eq!((by_energy[0].1, by_energy.last().unwrap().1), (0, 251), "the range spans costs 0..=251");
+}

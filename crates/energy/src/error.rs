@@ -32,6 +32,14 @@ pub enum EnergyError {
         /// The cost.
         value: f64,
     },
+    /// An occupancy scale's range is not two finite J/m values `lo <= hi`.
+    #[error("the energy range must be two finite J/m values LO <= HI, got {lo}, {hi}")]
+    BadRange {
+        /// J/m of value 0.
+        lo: f64,
+        /// J/m of value 99.
+        hi: f64,
+    },
     /// A robot-model parameter is out of range.
     #[error("robot model: {field} must be {what}, got {value}")]
     BadParameter {

@@ -11,6 +11,8 @@
 //! - [`Measurement`] and [`read_measurements_csv`]: measured J/m per cell (the input of the GP).
 //! - [`telemetry`]: robot logs (`t_s,x_m,y_m,voltage_v,current_a`) to one measurement per cell
 //!   visit, with gravity removed given an elevation grid; writing logs back as CSV.
+//! - [`occupancy`]: J/m as ROS `OccupancyGrid` values 0–99 (impassable 100) for Nav2's static
+//!   costmap layer, and back.
 //! - [`telemetry_sim`]: the robot's logger simulated along a path (physics or a per-cell cost
 //!   grid, turning energy, sensor noise, seeded).
 //!
@@ -22,6 +24,7 @@ mod grid;
 mod measurements;
 mod model;
 pub mod move_energy;
+pub mod occupancy;
 pub mod telemetry;
 pub mod telemetry_sim;
 

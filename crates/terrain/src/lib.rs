@@ -32,4 +32,4 @@ pub use geotiff::{Elevation, GeoReference, read_elevation, read_elevation_geotif
 pub use grid::{Cell, Grid};
 pub use map::{ClassId, MAX_CELL_SIZE_M, MIN_CELL_SIZE_M, TerrainMap, cell_centre_m};
 pub use png::{Palette, PaletteEntry, decode_class_png, read_class_map, read_class_png};
-pub use ros_map::{RosMap, RosMapMode, read_ros_map};
+pub use ros_map::{RosMap, RosMapMode, raw_map_files, read_ros_map};

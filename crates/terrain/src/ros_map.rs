@@ -89,6 +89,47 @@ impl RosMap {
     }
 }
 
+/// A map_server map in `mode: raw` (docs/ros2.md): the YAML text naming `image_name` (beside
+/// it), and the 8-bit binary PGM of `values` — the `OccupancyGrid` values map_server will
+/// publish, `0..=100`, or 255 for unknown (−1) — row 0 at the top, as map_server stores the
+/// image's top row last in the grid. `origin` is the world pose `(x, y, yaw)` of the lower-left
+/// corner of the lower-left pixel. Written by `image`'s PNM encoder; read back by
+/// [`read_ros_map`] (and by Nav2's map_server, which ignores the thresholds in raw mode but
+/// requires them).
+pub fn raw_map_files(
+    values: &Grid<u8>,
+    image_name: &str,
+    resolution_m: f64,
+    origin: (f64, f64, f64),
+) -> Result<(String, Vec<u8>), TerrainError> {
+    let bad = |message: String| TerrainError::RosMap { path: PathBuf::from(image_name), message };
+    if !(resolution_m.is_finite() && resolution_m > 0.0) {
+        return Err(bad(format!("the resolution must be a positive number of metres, got {resolution_m}")));
+    }
+    if ![origin.0, origin.1, origin.2].iter().all(|v| v.is_finite()) {
+        return Err(bad(format!("the origin must be finite, got {origin:?}")));
+    }
+    if image_name.is_empty() || image_name.contains(['\n', '"', '\\']) {
+        return Err(bad("the image name must be a plain file name".into()));
+    }
+    let (w, h) = values.shape();
+    let (w32, h32) = (u32::try_from(w), u32::try_from(h));
+    let (Ok(w32), Ok(h32)) = (w32, h32) else {
+        return Err(bad(format!("a {w}×{h} map is too large for an image")));
+    };
+    use image::ImageEncoder as _;
+    let mut pgm = Vec::new();
+    image::codecs::pnm::PnmEncoder::new(&mut pgm)
+        .with_subtype(image::codecs::pnm::PnmSubtype::Graymap(image::codecs::pnm::SampleEncoding::Binary))
+        .write_image(values.as_slice(), w32, h32, image::ExtendedColorType::L8)
+        .map_err(|e| bad(format!("encoding the PGM: {e}")))?;
+    let yaml = format!(
+        "image: \"{image_name}\"\nmode: raw\nresolution: {resolution_m:?}\norigin: [{:?}, {:?}, {:?}]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+        origin.0, origin.1, origin.2
+    );
+    Ok((yaml, pgm))
+}
+
 /// Reads a ROS `map_server` YAML file and the image it names (relative to the YAML's directory).
 pub fn read_ros_map(path: &Path) -> Result<RosMap, TerrainError> {
     let bad = |message: String| TerrainError::RosMap { path: path.to_owned(), message };
