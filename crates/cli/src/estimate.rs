@@ -104,8 +104,13 @@ pub struct EstimateArgs {
     /// 100 = lethal) and DIR/energy_scale.yaml (the bounds that invert the values); docs/ros2.md.
     #[arg(long, value_name = "DIR")]
     nav2: Option<PathBuf>,
+    /// Also write the estimate as ROS 2 messages in an MCAP file (for Foxglove, rerun, ROS
+    /// tools): `nav_msgs/msg/OccupancyGrid` on `/terrawatt/energy_mean` (the --nav2 values) and
+    /// `/terrawatt/energy_std` (the posterior std, 0–99 over its own range), frame `map`.
+    #[arg(long, value_name = "OUT.mcap")]
+    mcap: Option<PathBuf>,
     /// The J/m of values 0 and 99 in --nav2 (default: the least and largest mean on the map).
-    #[arg(long, value_name = "LO,HI", requires = "nav2", allow_hyphen_values = true)]
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
     nav2_range: Option<String>,
 }
 
@@ -114,6 +119,21 @@ fn parse_range(text: &str) -> Result<energy::occupancy::OccupancyScale> {
     let (lo, hi) = text.split_once(',').with_context(|| format!("{text:?} is not LO,HI"))?;
     let num = |s: &str| s.trim().parse::<f64>().with_context(|| format!("{s:?} is not a number of J/m"));
     Ok(energy::occupancy::OccupancyScale::new(num(lo)?, num(hi)?)?)
+}
+
+/// Where the class map lies in the ROS world frame: a map_server class map's origin, else the
+/// lower-left corner at the world origin (docs/ros2.md).
+pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<experiments::ros2::MapFrame> {
+    let is_ros =
+        inputs.classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
+    let origin = if is_ros {
+        terrain::read_ros_map(&inputs.classes)
+            .with_context(|| format!("--classes {}", inputs.classes.display()))?
+            .origin
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    Ok(experiments::ros2::MapFrame { resolution_m: inputs.cell_size, origin, height })
 }
 
 /// The files `--nav2 DIR` writes.
@@ -238,12 +258,18 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
             outputs.plan(p, what)?;
         }
     }
+    if let Some(p) = &args.mcap {
+        outputs.plan(p, "--mcap")?;
+    }
     if let Some(dir) = &args.nav2 {
         for f in NAV2_FILES {
             outputs.plan_in_dir(&dir.join(f), "--nav2")?;
         }
     }
     let nav2_scale = args.nav2_range.as_deref().map(parse_range).transpose().context("--nav2-range")?;
+    if nav2_scale.is_some() && args.nav2.is_none() && args.mcap.is_none() {
+        anyhow::bail!("--nav2-range needs --nav2 or --mcap");
+    }
     if let Some(b) = args.budget_j
         && !b.is_finite()
     {
@@ -284,6 +310,26 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
     }
     if let Some(dir) = &args.nav2 {
         write_nav2(&mut outputs, dir, &masked(&posterior.mean), nav2_scale, &args.inputs)?;
+    }
+    if let Some(path) = &args.mcap {
+        use energy::occupancy::OccupancyScale;
+        let mean = masked(&posterior.mean);
+        let std = masked(&posterior.variance.map(|v| v.max(0.0).sqrt()));
+        let mean_scale = match nav2_scale {
+            Some(s) => s,
+            None => OccupancyScale::spanning(&mean).context("--mcap: every cell is impassable")?,
+        };
+        let std_scale = OccupancyScale::spanning(&std).context("--mcap: every cell is impassable")?;
+        let frame = map_frame(&args.inputs, mean.height())?;
+        let mut file = experiments::ros2::McapFile::new()?;
+        for (topic, grid, scale) in
+            [("/terrawatt/energy_mean", &mean, mean_scale), ("/terrawatt/energy_std", &std, std_scale)]
+        {
+            let values = scale.values(grid).context("--mcap")?.map(|&v| i8::try_from(v).unwrap_or(i8::MAX));
+            let msg = experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?;
+            file.write(topic, "nav_msgs/msg/OccupancyGrid", 0, &msg)?;
+        }
+        outputs.write_bytes(path, &file.finish()?)?;
     }
     if let Some(png) = &args.png {
         let bytes = experiments::figures::scenario_figure(

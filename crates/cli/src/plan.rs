@@ -34,7 +34,15 @@ pub struct PlanArgs {
     geojson: Option<PathBuf>,
     /// Write the GeoJSON in the world frame of this ROS map (its origin and yaw; the map must
     /// have the energy grid's shape and --cell-size as resolution).
-    #[arg(long, value_name = "MAP.yaml", requires = "geojson", conflicts_with = "geo_frame")]
+    /// Also write the path and the energy grid as ROS 2 messages in an MCAP file:
+    /// `nav_msgs/msg/Path` on `/terrawatt/plan` (cell centres, each pose heading to the next) and
+    /// `nav_msgs/msg/OccupancyGrid` on `/terrawatt/energy` (J/m as values 0–99, impassable 100),
+    /// frame `map` — in the world frame of --ros-frame if given.
+    #[arg(long, value_name = "OUT.mcap")]
+    mcap: Option<PathBuf>,
+    /// Write the GeoJSON (and --mcap) in the world frame of this ROS map (its origin and yaw; the
+    /// map must have the energy grid's shape and --cell-size as resolution).
+    #[arg(long, value_name = "MAP.yaml", conflicts_with = "geo_frame")]
     ros_frame: Option<PathBuf>,
     /// Write the GeoJSON in the coordinate reference system of this georeferenced GeoTIFF
     /// (e.g. the DEM: its tiepoint and pixel scale; it must have the energy grid's shape and
@@ -87,6 +95,9 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
     if let Some(out) = &args.out {
         outputs.plan(out, "--out")?;
+    }
+    if let Some(out) = &args.mcap {
+        outputs.plan(out, "--mcap")?;
     }
     if let Some(out) = &args.geojson {
         outputs.plan(out, "--geojson")?;
@@ -187,6 +198,30 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             feature["crs"] = serde_json::json!({ "type": "name", "properties": { "name": format!("urn:ogc:def:crs:EPSG::{code}") } });
         }
         outputs.write(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))?;
+    }
+    if let Some(out) = &args.mcap {
+        let frame = experiments::ros2::MapFrame {
+            resolution_m: args.cell_size,
+            origin: ros.as_ref().map_or((0.0, 0.0, 0.0), |r| r.origin),
+            height: energy.grid().height(),
+        };
+        let scale =
+            energy::occupancy::OccupancyScale::spanning(energy.grid()).context("--mcap: every cell is impassable")?;
+        let values = scale.values(energy.grid()).context("--mcap")?.map(|&v| i8::try_from(v).unwrap_or(i8::MAX));
+        let mut file = experiments::ros2::McapFile::new()?;
+        file.write(
+            "/terrawatt/energy",
+            "nav_msgs/msg/OccupancyGrid",
+            0,
+            &experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?,
+        )?;
+        file.write(
+            "/terrawatt/plan",
+            "nav_msgs/msg/Path",
+            0,
+            &experiments::ros2::path(&path.cells, &frame, "map", 0)?,
+        )?;
+        outputs.write_bytes(out, &file.finish()?)?;
     }
     let json = PlanJson { cost_j: path.cost_j, length_m: path.length_m, cells: path.cells };
     let text = serde_json::to_string(&json)?;

@@ -4,7 +4,8 @@
 //! writes them with those libraries and records what they hold; this test reads them with
 //! terrawatt and compares.
 //!
-//! It needs a Python with numpy, Pillow and rasterio: `TERRAWATT_PYTHON` (set by `.ci/run`,
+//! It needs a Python with numpy, Pillow and rasterio (and PyYAML, mcap and mcap-ros2-support for
+//! the files terrawatt writes for ROS: a Nav2 map, MCAP): `TERRAWATT_PYTHON` (set by `.ci/run`,
 //! which installs them in a virtual environment), else `python3` if it has them. With
 //! `TERRAWATT_REQUIRE_PYTHON=1` (CI) a missing Python is a failure, not a skip.
 
@@ -227,4 +228,144 @@ fn nav2_map_reads_with_pyyaml_and_pillow_as_map_server_does() {
     by_energy.sort_by(|a, b| a.0.total_cmp(&b.0));
     assert!(by_energy.windows(2).all(|p| p[0].1 <= p[1].1), "costs rise with the energy: {by_energy:?}");
     assert_eq!((by_energy[0].1, by_energy.last().unwrap().1), (0, 251), "the range spans costs 0..=251");
+}
+
+/// `estimate --mcap` and `plan --mcap` decoded by the official `mcap` and `mcap-ros2-support`
+/// packages through the schemas in the file (`scripts/read_mcap.py`): OccupancyGrid info,
+/// origin and data (rows bottom-up, the --nav2 values), Path poses at the cell centres in the
+/// ROS world frame heading along the path.
+#[test]
+fn mcap_decodes_with_the_official_ros2_packages() {
+    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&candidate).args(["-c", "import mcap, mcap_ros2"]).output().is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
+            "TERRAWATT_REQUIRE_PYTHON is set but {candidate} lacks mcap or mcap-ros2-support"
+        );
+        eprintln!("skipped: no Python with mcap and mcap-ros2-support (set TERRAWATT_PYTHON)");
+        return;
+    }
+    let decode = |file: &Path| -> serde_json::Value {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/read_mcap.py");
+        let out = Command::new(&candidate).arg(&script).arg(file).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A ROS class map with an origin and a yaw, 5 × 3 pixels of 0.5 m; 254 is unknown (255).
+    let pgm = d.join("classes.pgm");
+    image::GrayImage::from_raw(5, 3, vec![0, 0, 100, 100, 254, 0, 0, 100, 0, 0, 0, 100, 100, 0, 0])
+        .unwrap()
+        .save(&pgm)
+        .unwrap();
+    let yaml = common::write(
+        d,
+        "classes.yaml",
+        "image: classes.pgm\nmode: raw\nresolution: 0.5\norigin: [2.0, -1.0, 0.5]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+    );
+    let meas = common::write(d, "m.csv", "x,y,energy\n0,0,30\n2,1,80\n4,2,50\n");
+    let gp = common::write(
+        d,
+        "gp.ron",
+        "(kernel: PerClass, noise_std: 2.0, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 0.0), classes: {})",
+    );
+    let (mean, nav2, est_mcap) = (d.join("mean.csv"), d.join("nav2"), d.join("estimate.mcap"));
+    let out = common::terrawatt(&[
+        "estimate",
+        "--classes",
+        &yaml,
+        "--measurements",
+        &meas,
+        "--gp",
+        &gp,
+        "--cell-size",
+        "0.5",
+        "--impassable",
+        "255",
+        "--out",
+        &common::path(d, "out.csv"),
+        "--mean-grid",
+        mean.to_str().unwrap(),
+        "--nav2",
+        nav2.to_str().unwrap(),
+        "--mcap",
+        est_mcap.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let v = decode(&est_mcap);
+    assert_eq!(v["profile"], "ros2");
+    let msgs = v["messages"].as_array().unwrap();
+    assert_eq!(msgs.len(), 2);
+    let nav2_map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
+    let (w, h) = nav2_map.classes.shape();
+    for (m, topic) in msgs.iter().zip(["/terrawatt/energy_mean", "/terrawatt/energy_std"]) {
+        assert_eq!(m["topic"], topic);
+        assert_eq!(
+            (m["schema"].as_str(), m["schema_encoding"].as_str(), m["message_encoding"].as_str()),
+            (Some("nav_msgs/msg/OccupancyGrid"), Some("ros2msg"), Some("cdr"))
+        );
+        assert_eq!(m["header"]["frame_id"], "map");
+        assert_eq!((m["info"]["width"].as_u64(), m["info"]["height"].as_u64()), (Some(w as u64), Some(h as u64)));
+        assert_eq!(m["info"]["resolution"].as_f64(), Some(0.5));
+        let o = &m["info"]["origin"];
+        assert_eq!(o["position"], serde_json::json!([2.0, -1.0, 0.0]));
+        let q: Vec<f64> = o["orientation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!((q[2] - 0.25f64.sin()).abs() < 1e-12 && (q[3] - 0.25f64.cos()).abs() < 1e-12, "{q:?}: yaw 0.5");
+        assert_eq!(m["data"].as_array().unwrap().len(), w * h);
+    }
+    // The mean's data are the --nav2 values, rows from the bottom.
+    let data: Vec<i64> = msgs[0]["data"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
+    for (cell, c) in nav2_map.classes.iter_cells() {
+        assert_eq!(data[(h - 1 - cell.y) * w + cell.x], i64::from(c.0), "{cell}");
+    }
+    // plan --mcap: the path in the world frame of the ROS map.
+    let plan_mcap = d.join("plan.mcap");
+    let out = common::terrawatt(&[
+        "plan",
+        "--energy",
+        mean.to_str().unwrap(),
+        "--from",
+        "0,0",
+        "--to",
+        "3,2",
+        "--cell-size",
+        "0.5",
+        "--ros-frame",
+        &yaml,
+        "--mcap",
+        plan_mcap.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let plan: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cells: Vec<(f64, f64)> =
+        plan["cells"].as_array().unwrap().iter().map(|c| (c[0].as_f64().unwrap(), c[1].as_f64().unwrap())).collect();
+    let v = decode(&plan_mcap);
+    let msgs = v["messages"].as_array().unwrap();
+    let topics: Vec<&str> = msgs.iter().map(|m| m["topic"].as_str().unwrap()).collect();
+    assert_eq!(topics, ["/terrawatt/energy", "/terrawatt/plan"]);
+    let poses = msgs[1]["poses"].as_array().unwrap();
+    assert_eq!(poses.len(), cells.len());
+    let (s, c) = 0.5f64.sin_cos();
+    for (p, &(x, y)) in poses.iter().zip(&cells) {
+        assert_eq!(p["header"]["frame_id"], "map");
+        // Cell centre in the map's lower-left frame, then the origin's rotation and shift.
+        let (u, v) = ((x + 0.5) * 0.5, (h as f64 - y - 0.5) * 0.5);
+        let want = (2.0 + c * u - s * v, -1.0 + s * u + c * v);
+        let pos: Vec<f64> = p["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!((pos[0] - want.0).abs() < 1e-12 && (pos[1] - want.1).abs() < 1e-12, "{pos:?} vs {want:?}");
+        let q: Vec<f64> = p["orientation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!((q[2] * q[2] + q[3] * q[3] - 1.0).abs() < 1e-12, "a unit quaternion about z: {q:?}");
+    }
+    // Each pose heads to the next one.
+    let xy = |p: &serde_json::Value| (p["position"][0].as_f64().unwrap(), p["position"][1].as_f64().unwrap());
+    for pair in poses.windows(2) {
+        let ((x0, y0), (x1, y1)) = (xy(&pair[0]), xy(&pair[1]));
+        let (qz, qw) = (pair[0]["orientation"][2].as_f64().unwrap(), pair[0]["orientation"][3].as_f64().unwrap());
+        let yaw = 2.0 * qz.atan2(qw);
+        let want = (y1 - y0).atan2(x1 - x0);
+        let diff = (yaw - want + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+        assert!(diff.abs() < 1e-9, "heading {yaw} vs {want}");
+    }
 }

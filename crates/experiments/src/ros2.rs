@@ -1,0 +1,278 @@
+//! ROS 2 messages in MCAP files for Foxglove, rerun and ROS tools (docs/ros2.md): the energy
+//! estimate as `nav_msgs/msg/OccupancyGrid` and a path as `nav_msgs/msg/Path`, CDR-encoded
+//! (little-endian, the encoding rosbag2 writes), with their `ros2msg` schemas, written with the
+//! `mcap` crate. CDR is encoded here, by [`Cdr`]: it is a dozen lines for these fixed messages,
+//! and the Rust CDR crates serialise through serde derives that would have to mirror each ROS
+//! message anyway. Tests read the files back with the official Python `mcap` and
+//! `mcap-ros2-support` packages and decode every field.
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+
+use anyhow::{Context, Result, bail};
+use terrain::{Cell, Grid};
+
+/// A CDR (little-endian, XCDR1 "plain") encoder: the 4-byte encapsulation header, then fields
+/// aligned to their size from the start of the payload.
+pub struct Cdr {
+    buf: Vec<u8>,
+}
+
+impl Default for Cdr {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Cdr {
+    /// An empty message (the encapsulation header `00 01 00 00`: CDR, little-endian).
+    pub fn new() -> Self {
+        Self { buf: vec![0x00, 0x01, 0x00, 0x00] }
+    }
+
+    fn align(&mut self, n: usize) {
+        while !(self.buf.len() - 4).is_multiple_of(n) {
+            self.buf.push(0);
+        }
+    }
+
+    /// `uint32`.
+    pub fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// `int32`.
+    pub fn i32(&mut self, v: i32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// `float32`.
+    pub fn f32(&mut self, v: f32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// `float64`.
+    pub fn f64(&mut self, v: f64) {
+        self.align(8);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// `string`: length with the terminating NUL, the bytes, the NUL.
+    pub fn string(&mut self, s: &str) -> Result<()> {
+        self.u32(u32::try_from(s.len() + 1).context("a string too long for CDR")?);
+        self.buf.extend_from_slice(s.as_bytes());
+        self.buf.push(0);
+        Ok(())
+    }
+
+    /// The length of a sequence that follows.
+    pub fn len(&mut self, n: usize) -> Result<()> {
+        self.u32(u32::try_from(n).context("a sequence too long for CDR")?);
+        Ok(())
+    }
+
+    /// `int8[]`.
+    pub fn i8_sequence(&mut self, v: &[i8]) -> Result<()> {
+        self.len(v.len())?;
+        self.buf.extend(v.iter().map(|&b| b.to_le_bytes()[0]));
+        Ok(())
+    }
+
+    /// `builtin_interfaces/Time` from nanoseconds.
+    pub fn time(&mut self, nanos: u64) -> Result<()> {
+        self.i32(
+            i32::try_from(nanos / 1_000_000_000).context("a time past 2038 does not fit builtin_interfaces/Time")?,
+        );
+        self.u32(u32::try_from(nanos % 1_000_000_000).context("nanoseconds")?);
+        Ok(())
+    }
+
+    /// `std_msgs/Header`.
+    pub fn header(&mut self, nanos: u64, frame_id: &str) -> Result<()> {
+        self.time(nanos)?;
+        self.string(frame_id)
+    }
+
+    /// `geometry_msgs/Pose` at `(x, y, 0)` with heading `yaw` about z.
+    pub fn pose(&mut self, x: f64, y: f64, yaw: f64) {
+        for v in [x, y, 0.0] {
+            self.f64(v);
+        }
+        let (s, c) = (0.5 * yaw).sin_cos();
+        for v in [0.0, 0.0, s, c] {
+            self.f64(v);
+        }
+    }
+
+    /// The encoded message.
+    pub fn finish(self) -> Vec<u8> {
+        self.buf
+    }
+}
+
+const SEPARATOR: &str = "================================================================================\n";
+
+/// The `ros2msg` definitions this module writes, with their dependencies.
+fn definition(name: &str) -> &'static str {
+    match name {
+        "nav_msgs/msg/OccupancyGrid" => "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data\n",
+        "nav_msgs/msg/Path" => "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n",
+        "std_msgs/Header" => "builtin_interfaces/Time stamp\nstring frame_id\n",
+        "builtin_interfaces/Time" => "int32 sec\nuint32 nanosec\n",
+        "nav_msgs/MapMetaData" => {
+            "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\ngeometry_msgs/Pose origin\n"
+        }
+        "geometry_msgs/Pose" => "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+        "geometry_msgs/Point" => "float64 x\nfloat64 y\nfloat64 z\n",
+        "geometry_msgs/Quaternion" => "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
+        "geometry_msgs/PoseStamped" => "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+        _ => "",
+    }
+}
+
+/// The full `ros2msg` schema of a message: its definition, then each dependency after a line of
+/// `=` and `MSG: package/Type`, as rosbag2 writes them.
+pub fn schema(name: &str) -> String {
+    let deps: &[&str] = match name {
+        "nav_msgs/msg/OccupancyGrid" => &[
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "nav_msgs/MapMetaData",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+        ],
+        "nav_msgs/msg/Path" => &[
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/PoseStamped",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+        ],
+        _ => &[],
+    };
+    let mut s = definition(name).to_owned();
+    for d in deps {
+        s.push_str(SEPARATOR);
+        s.push_str("MSG: ");
+        s.push_str(d);
+        s.push('\n');
+        s.push_str(definition(d));
+    }
+    s
+}
+
+/// Where a map lies in the ROS world frame: its cell size and the world pose `(x, y, yaw)` of
+/// the lower-left corner of its lower-left cell (a map_server origin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapFrame {
+    /// Metres per cell.
+    pub resolution_m: f64,
+    /// World pose of the lower-left corner.
+    pub origin: (f64, f64, f64),
+    /// Rows of the map (to flip terrawatt's rows, which run down, into ROS's, which run up).
+    pub height: usize,
+}
+
+impl MapFrame {
+    /// The world position of a cell's centre.
+    pub fn cell_centre(&self, cell: Cell) -> (f64, f64) {
+        #[allow(clippy::cast_precision_loss, reason = "map sizes are far below 2^52")]
+        let (u, v) =
+            ((cell.x as f64 + 0.5) * self.resolution_m, (self.height as f64 - cell.y as f64 - 0.5) * self.resolution_m);
+        let (ox, oy, yaw) = self.origin;
+        let (s, c) = yaw.sin_cos();
+        (ox + c * u - s * v, oy + s * u + c * v)
+    }
+}
+
+/// A `nav_msgs/msg/OccupancyGrid` of `values` (0–100, or −1 unknown), row 0 of the message the
+/// map's bottom row.
+pub fn occupancy_grid(values: &Grid<i8>, frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+    let (w, h) = values.shape();
+    let mut c = Cdr::new();
+    c.header(nanos, frame_id)?;
+    c.time(nanos)?;
+    #[allow(clippy::cast_possible_truncation, reason = "OccupancyGrid's resolution is a float32")]
+    c.f32(frame.resolution_m as f32);
+    c.u32(u32::try_from(w).context("map width")?);
+    c.u32(u32::try_from(h).context("map height")?);
+    c.pose(frame.origin.0, frame.origin.1, frame.origin.2);
+    let mut data = Vec::with_capacity(w * h);
+    for y in (0..h).rev() {
+        data.extend_from_slice(values.row(y));
+    }
+    c.i8_sequence(&data)?;
+    Ok(c.finish())
+}
+
+/// A `nav_msgs/msg/Path` through the centres of `cells`, each pose heading to the next cell.
+pub fn path(cells: &[Cell], frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+    let mut c = Cdr::new();
+    c.header(nanos, frame_id)?;
+    c.len(cells.len())?;
+    let points: Vec<(f64, f64)> = cells.iter().map(|&cell| frame.cell_centre(cell)).collect();
+    for (i, &(x, y)) in points.iter().enumerate() {
+        let next = points.get(i + 1).or_else(|| i.checked_sub(1).and_then(|p| points.get(p)));
+        let yaw = match next {
+            Some(&(nx, ny)) if i + 1 < points.len() => (ny - y).atan2(nx - x),
+            Some(&(px, py)) => (y - py).atan2(x - px),
+            None => 0.0,
+        };
+        c.header(nanos, frame_id)?;
+        c.pose(x, y, yaw);
+    }
+    Ok(c.finish())
+}
+
+/// An MCAP file in memory: ROS 2 messages on topics, each with its schema.
+pub struct McapFile {
+    writer: mcap::Writer<Cursor<Vec<u8>>>,
+    channels: BTreeMap<String, u16>,
+}
+
+impl McapFile {
+    /// An empty file (profile `ros2`, no compression: the files are small and every reader
+    /// opens them).
+    pub fn new() -> Result<Self> {
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .create(Cursor::new(Vec::new()))
+            .context("starting the MCAP file")?;
+        Ok(Self { writer, channels: BTreeMap::new() })
+    }
+
+    /// Writes one CDR message of type `schema_name` on `topic` at `nanos` (log and publish time).
+    pub fn write(&mut self, topic: &str, schema_name: &str, nanos: u64, data: &[u8]) -> Result<()> {
+        let channel_id = match self.channels.get(topic) {
+            Some(&id) => id,
+            None => {
+                let text = schema(schema_name);
+                if text.is_empty() {
+                    bail!("no schema for {schema_name}");
+                }
+                let schema_id = self.writer.add_schema(schema_name, "ros2msg", text.as_bytes())?;
+                let id = self.writer.add_channel(schema_id, topic, "cdr", &BTreeMap::new())?;
+                self.channels.insert(topic.to_owned(), id);
+                id
+            }
+        };
+        let sequence = u32::try_from(self.channels.len()).unwrap_or(u32::MAX);
+        self.writer.write_to_known_channel(
+            &mcap::records::MessageHeader { channel_id, sequence, log_time: nanos, publish_time: nanos },
+            data,
+        )?;
+        Ok(())
+    }
+
+    /// The file's bytes.
+    pub fn finish(mut self) -> Result<Vec<u8>> {
+        self.writer.finish().context("finishing the MCAP file")?;
+        Ok(self.writer.into_inner().into_inner())
+    }
+}
