@@ -136,6 +136,20 @@ pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<experiments::ros2::
     Ok(experiments::ros2::MapFrame { resolution_m: inputs.cell_size, origin, height })
 }
 
+/// The given scale, else the one spanning `grid`'s finite values.
+fn scale_or_spanning(
+    scale: Option<energy::occupancy::OccupancyScale>,
+    grid: &terrain::Grid<f64>,
+    option: &str,
+) -> Result<energy::occupancy::OccupancyScale> {
+    match scale {
+        Some(s) => Ok(s),
+        None => energy::occupancy::OccupancyScale::spanning(grid).with_context(|| {
+            format!("{option}: every cell is impassable; there is no energy to scale (give --nav2-range)")
+        }),
+    }
+}
+
 /// The files `--nav2 DIR` writes.
 const NAV2_FILES: [&str; 3] = ["energy.yaml", "energy.pgm", "energy_scale.yaml"];
 
@@ -150,22 +164,9 @@ fn write_nav2(
     scale: Option<energy::occupancy::OccupancyScale>,
     inputs: &GpInputs,
 ) -> Result<()> {
-    use energy::occupancy::OccupancyScale;
-    let scale = match scale {
-        Some(s) => s,
-        None => OccupancyScale::spanning(mean)
-            .context("--nav2: every cell is impassable; there is no energy to scale (give --nav2-range)")?,
-    };
+    let scale = scale_or_spanning(scale, mean, "--nav2")?;
     let values = scale.values(mean).context("--nav2")?;
-    let is_ros =
-        inputs.classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
-    let origin = if is_ros {
-        terrain::read_ros_map(&inputs.classes)
-            .with_context(|| format!("--classes {}", inputs.classes.display()))?
-            .origin
-    } else {
-        (0.0, 0.0, 0.0)
-    };
+    let origin = map_frame(inputs, mean.height())?.origin;
     let (yaml, pgm) = terrain::raw_map_files(&values, NAV2_FILES[1], inputs.cell_size, origin).context("--nav2")?;
     outputs.write_bytes(&dir.join(NAV2_FILES[0]), yaml.as_bytes())?;
     outputs.write_bytes(&dir.join(NAV2_FILES[1]), &pgm)?;
@@ -312,14 +313,10 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         write_nav2(&mut outputs, dir, &masked(&posterior.mean), nav2_scale, &args.inputs)?;
     }
     if let Some(path) = &args.mcap {
-        use energy::occupancy::OccupancyScale;
         let mean = masked(&posterior.mean);
         let std = masked(&posterior.variance.map(|v| v.max(0.0).sqrt()));
-        let mean_scale = match nav2_scale {
-            Some(s) => s,
-            None => OccupancyScale::spanning(&mean).context("--mcap: every cell is impassable")?,
-        };
-        let std_scale = OccupancyScale::spanning(&std).context("--mcap: every cell is impassable")?;
+        let mean_scale = scale_or_spanning(nav2_scale, &mean, "--mcap")?;
+        let std_scale = scale_or_spanning(None, &std, "--mcap")?;
         let frame = map_frame(&args.inputs, mean.height())?;
         let mut file = experiments::ros2::McapFile::new()?;
         for (topic, grid, scale) in

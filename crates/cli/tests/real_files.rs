@@ -16,17 +16,20 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-fn python() -> Option<String> {
+/// The Python that imports `modules` (`TERRAWATT_PYTHON`, else `python3`); `None` (the test
+/// skips, saying so) when it lacks them, a failure under `TERRAWATT_REQUIRE_PYTHON`.
+fn python_with(modules: &str) -> Option<String> {
     let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
     let ok =
-        Command::new(&candidate).args(["-c", "import numpy, PIL, rasterio"]).output().is_ok_and(|o| o.status.success());
+        Command::new(&candidate).args(["-c", &format!("import {modules}")]).output().is_ok_and(|o| o.status.success());
     if ok {
         return Some(candidate);
     }
     assert!(
         std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
-        "TERRAWATT_REQUIRE_PYTHON is set but {candidate} lacks numpy, Pillow or rasterio"
+        "TERRAWATT_REQUIRE_PYTHON is set but {candidate} cannot import {modules}"
     );
+    eprintln!("skipped: no Python that imports {modules} (set TERRAWATT_PYTHON)");
     None
 }
 
@@ -37,10 +40,7 @@ fn close(a: f64, b: f64) -> bool {
 
 #[test]
 fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
-    let Some(py) = python() else {
-        eprintln!("skipped: no Python with numpy, Pillow and rasterio (set TERRAWATT_PYTHON)");
-        return;
-    };
+    let Some(py) = python_with("numpy, PIL, rasterio") else { return };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/real_files.py");
@@ -161,16 +161,7 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
 /// static layer's costs increasing with the energy.
 #[test]
 fn nav2_map_reads_with_pyyaml_and_pillow_as_map_server_does() {
-    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&candidate).args(["-c", "import yaml, PIL"]).output().is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
-            "TERRAWATT_REQUIRE_PYTHON is set but {candidate} lacks PyYAML or Pillow"
-        );
-        eprintln!("skipped: no Python with PyYAML and Pillow (set TERRAWATT_PYTHON)");
-        return;
-    }
+    let Some(candidate) = python_with("yaml, PIL") else { return };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let classes = common::write(d, "c.csv", "0,0,1,1,2,2\n0,0,1,1,2,1\n0,1,1,0,0,1\n");
@@ -236,16 +227,7 @@ fn nav2_map_reads_with_pyyaml_and_pillow_as_map_server_does() {
 /// ROS world frame heading along the path.
 #[test]
 fn mcap_decodes_with_the_official_ros2_packages() {
-    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&candidate).args(["-c", "import mcap, mcap_ros2"]).output().is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
-            "TERRAWATT_REQUIRE_PYTHON is set but {candidate} lacks mcap or mcap-ros2-support"
-        );
-        eprintln!("skipped: no Python with mcap and mcap-ros2-support (set TERRAWATT_PYTHON)");
-        return;
-    }
+    let Some(candidate) = python_with("mcap, mcap_ros2") else { return };
     let decode = |file: &Path| -> serde_json::Value {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/read_mcap.py");
         let out = Command::new(&candidate).arg(&script).arg(file).output().unwrap();
