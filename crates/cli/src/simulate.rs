@@ -17,6 +17,11 @@ pub struct SimulateArgs {
     /// Which method to run: ours, local, shortest, optimal or all.
     #[arg(long, value_name = "METHOD", default_value = "all")]
     method: String,
+    /// Also write each episode as ROS 2 messages on a time axis in an MCAP file, to scrub
+    /// through the online loop in Foxglove: per replan the planning map, the plan and the
+    /// trajectory so far, per move the robot's pose, on `/terrawatt/METHOD/...` (docs/ros2.md).
+    #[arg(long, value_name = "OUT.mcap")]
+    mcap: Option<PathBuf>,
     #[command(flatten)]
     limits: crate::limits::CellLimit,
 }
@@ -42,9 +47,22 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
     args.limits.apply();
     let scenario = Scenario::load(&args.scenario)?;
+    let mut outputs = crate::output::Outputs::new([args.scenario.as_path()]);
+    if let Some(p) = &args.mcap {
+        outputs.plan(p, "--mcap")?;
+    }
+    let mut file = args.mcap.as_ref().map(|_| experiments::ros2::McapFile::new()).transpose()?;
+    let frame = experiments::ros2::MapFrame {
+        resolution_m: scenario.world.map.cell_size_m(),
+        origin: (0.0, 0.0, 0.0),
+        height: scenario.world.map.height(),
+    };
     let mut out = Vec::new();
     for m in methods {
-        let e = scenario.run(m, false)?;
+        let e = scenario.run(m, file.is_some())?;
+        if let Some(f) = file.as_mut() {
+            experiments::ros2::write_episode(f, &format!("/terrawatt/{}", m.name()), &e, &frame)?;
+        }
         if !e.energy_j.is_finite() {
             bail!("method {} produced a non-finite energy", m.name());
         }
@@ -57,5 +75,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             cells: e.cells,
         });
     }
+    if let (Some(f), Some(p)) = (file, &args.mcap) {
+        outputs.write_bytes(p, &f.finish()?)?;
+    }
+    outputs.commit()?;
     crate::stdout::println(&serde_json::to_string(&out)?)
 }

@@ -351,3 +351,46 @@ fn mcap_decodes_with_the_official_ros2_packages() {
         assert!(diff.abs() < 1e-9, "heading {yaw} vs {want}");
     }
 }
+
+/// `simulate --mcap`: every method's episode on a time axis, decoded by the official packages:
+/// a planning map, a plan and the trajectory so far at every replan (and the estimate at the
+/// goal), the pose at every move, times one second per move, poses at the trajectory's cells.
+#[test]
+fn simulate_mcap_replays_the_online_loop() {
+    let Some(candidate) = python_with("mcap, mcap_ros2") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("run.mcap");
+    let scenario = common::fixture("scenarios/1-costly-middle.ron");
+    let out =
+        common::terrawatt(&["simulate", "--scenario", &scenario, "--method", "all", "--mcap", file.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let episodes: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/read_mcap.py");
+    let read = Command::new(&candidate).arg(&script).arg(&file).output().unwrap();
+    assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let msgs = v["messages"].as_array().unwrap();
+    for ep in episodes.as_array().unwrap() {
+        let method = ep["method"].as_str().unwrap();
+        let on = |t: &str| -> Vec<&serde_json::Value> {
+            msgs.iter().filter(|m| m["topic"] == format!("/terrawatt/{method}/{t}")).collect()
+        };
+        let cells = ep["cells"].as_array().unwrap();
+        let replans = usize::try_from(ep["replans"].as_u64().unwrap()).unwrap();
+        let maps = on("planning_map");
+        assert_eq!(maps.len(), replans + 1, "{method}: a map per replan and the estimate at the goal");
+        assert_eq!(on("trajectory").len(), replans + 1, "{method}");
+        let poses = on("pose");
+        assert_eq!(poses.len(), cells.len(), "{method}: a pose per cell of the trajectory");
+        for (k, p) in poses.iter().enumerate() {
+            assert_eq!(p["log_time"].as_u64(), Some(k as u64 * 1_000_000_000), "{method}: one second per move");
+            assert_eq!(p["schema"], "geometry_msgs/msg/PoseStamped");
+            assert_eq!(p["header"]["sec"].as_u64(), Some(k as u64));
+        }
+        let times: Vec<u64> = maps.iter().map(|m| m["log_time"].as_u64().unwrap()).collect();
+        assert!(times.windows(2).all(|w| w[0] <= w[1]), "{method}: maps in time order");
+        // The last trajectory is the whole episode's.
+        let last = on("trajectory").last().unwrap()["poses"].as_array().unwrap().len();
+        assert_eq!(last, cells.len(), "{method}");
+    }
+}

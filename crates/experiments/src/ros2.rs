@@ -120,6 +120,9 @@ fn definition(name: &str) -> &'static str {
     match name {
         "nav_msgs/msg/OccupancyGrid" => "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data\n",
         "nav_msgs/msg/Path" => "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n",
+        "geometry_msgs/msg/PoseStamped" | "geometry_msgs/PoseStamped" => {
+            "std_msgs/Header header\ngeometry_msgs/Pose pose\n"
+        }
         "std_msgs/Header" => "builtin_interfaces/Time stamp\nstring frame_id\n",
         "builtin_interfaces/Time" => "int32 sec\nuint32 nanosec\n",
         "nav_msgs/MapMetaData" => {
@@ -128,7 +131,6 @@ fn definition(name: &str) -> &'static str {
         "geometry_msgs/Pose" => "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
         "geometry_msgs/Point" => "float64 x\nfloat64 y\nfloat64 z\n",
         "geometry_msgs/Quaternion" => "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
-        "geometry_msgs/PoseStamped" => "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
         _ => "",
     }
 }
@@ -149,6 +151,13 @@ pub fn schema(name: &str) -> String {
             "std_msgs/Header",
             "builtin_interfaces/Time",
             "geometry_msgs/PoseStamped",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+        ],
+        "geometry_msgs/msg/PoseStamped" => &[
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
             "geometry_msgs/Pose",
             "geometry_msgs/Point",
             "geometry_msgs/Quaternion",
@@ -210,23 +219,95 @@ pub fn occupancy_grid(values: &Grid<i8>, frame: &MapFrame, frame_id: &str, nanos
     Ok(c.finish())
 }
 
+/// The heading at each of `points`: towards the next point, the last one along its incoming
+/// move (0 for a single point).
+fn headings(points: &[(f64, f64)]) -> Vec<f64> {
+    (0..points.len())
+        .map(|i| {
+            let (a, b) = match (i.checked_sub(1), points.get(i + 1)) {
+                (_, Some(&next)) => (points[i], next),
+                (Some(prev), None) => (points[prev], points[i]),
+                (None, None) => return 0.0,
+            };
+            (b.1 - a.1).atan2(b.0 - a.0)
+        })
+        .collect()
+}
+
 /// A `nav_msgs/msg/Path` through the centres of `cells`, each pose heading to the next cell.
 pub fn path(cells: &[Cell], frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
     let mut c = Cdr::new();
     c.header(nanos, frame_id)?;
     c.len(cells.len())?;
     let points: Vec<(f64, f64)> = cells.iter().map(|&cell| frame.cell_centre(cell)).collect();
-    for (i, &(x, y)) in points.iter().enumerate() {
-        let next = points.get(i + 1).or_else(|| i.checked_sub(1).and_then(|p| points.get(p)));
-        let yaw = match next {
-            Some(&(nx, ny)) if i + 1 < points.len() => (ny - y).atan2(nx - x),
-            Some(&(px, py)) => (y - py).atan2(x - px),
-            None => 0.0,
-        };
+    for (&(x, y), yaw) in points.iter().zip(headings(&points)) {
         c.header(nanos, frame_id)?;
         c.pose(x, y, yaw);
     }
     Ok(c.finish())
+}
+
+/// A `geometry_msgs/msg/PoseStamped` at the centre of `cell` heading `yaw`.
+pub fn pose_stamped(cell: Cell, yaw: f64, frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+    let mut c = Cdr::new();
+    c.header(nanos, frame_id)?;
+    let (x, y) = frame.cell_centre(cell);
+    c.pose(x, y, yaw);
+    Ok(c.finish())
+}
+
+/// One episode of the online loop as messages on a time axis (the robot takes one second per
+/// move): at every replan the planning map (`OccupancyGrid` of J/m on one scale for the whole
+/// episode), the plan and the trajectory so far (`Path`); at every move the robot's pose
+/// (`PoseStamped`). Topics `{prefix}/planning_map`, `{prefix}/plan`, `{prefix}/trajectory`,
+/// `{prefix}/pose`. `episode` must have been run with snapshots recorded.
+pub fn write_episode(file: &mut McapFile, prefix: &str, episode: &nav::Episode, frame: &MapFrame) -> Result<()> {
+    const SECOND: u64 = 1_000_000_000;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &episode.snapshots {
+        for &v in s.costs.as_slice() {
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    if !lo.is_finite() {
+        bail!("{prefix}: the episode has no planning maps (run it with snapshots recorded)");
+    }
+    let scale = energy::occupancy::OccupancyScale::new(lo, hi)?;
+    let at = |step: usize| -> Result<u64> {
+        u64::try_from(step)
+            .ok()
+            .and_then(|s| s.checked_mul(SECOND))
+            .context("an episode too long for nanosecond stamps")
+    };
+    for s in &episode.snapshots {
+        let t = at(s.at_step)?;
+        let values = scale.values(&s.costs)?.map(|&v| i8::try_from(v).unwrap_or(i8::MAX));
+        file.write(
+            &format!("{prefix}/planning_map"),
+            "nav_msgs/msg/OccupancyGrid",
+            t,
+            &occupancy_grid(&values, frame, "map", t)?,
+        )?;
+        if s.plan.len() > 1 {
+            file.write(&format!("{prefix}/plan"), "nav_msgs/msg/Path", t, &path(&s.plan, frame, "map", t)?)?;
+        }
+        let so_far = &episode.cells[..=s.at_step.min(episode.cells.len().saturating_sub(1))];
+        file.write(&format!("{prefix}/trajectory"), "nav_msgs/msg/Path", t, &path(so_far, frame, "map", t)?)?;
+    }
+    let points: Vec<(f64, f64)> = episode.cells.iter().map(|&c| frame.cell_centre(c)).collect();
+    for (step, (&cell, yaw)) in episode.cells.iter().zip(headings(&points)).enumerate() {
+        let t = at(step)?;
+        file.write(
+            &format!("{prefix}/pose"),
+            "geometry_msgs/msg/PoseStamped",
+            t,
+            &pose_stamped(cell, yaw, frame, "map", t)?,
+        )?;
+    }
+    Ok(())
 }
 
 /// An MCAP file in memory: ROS 2 messages on topics, each with its schema.
