@@ -5,11 +5,13 @@ Usage: python scripts/read_mcap.py FILE.mcap > messages.json
 
 Every message is decoded from its CDR bytes through the `ros2msg` schema stored in the file
 (so a wrong schema, a misaligned field or a wrong type fails here), and printed as JSON with the
-fields terrawatt writes: the header, an OccupancyGrid's info and data, a Path's poses. Dev and
+fields terrawatt writes: the header, an OccupancyGrid's info and data, a GridMap's info, layers
+and arrays, a Path's poses. Dev and
 test tool only: the product does not depend on Python.
 """
 
 import json
+import math
 import sys
 
 from mcap.reader import make_reader
@@ -49,6 +51,26 @@ def main(path: str) -> None:
                     "origin": pose(ros.info.origin),
                 }
                 m["data"] = list(ros.data)
+            elif schema.name == "grid_map_msgs/msg/GridMap":
+                m["info"] = {
+                    "resolution": ros.info.resolution,
+                    "length_x": ros.info.length_x,
+                    "length_y": ros.info.length_y,
+                    "pose": pose(ros.info.pose),
+                }
+                m["layers"] = list(ros.layers)
+                m["basic_layers"] = list(ros.basic_layers)
+                m["data"] = [
+                    {
+                        "dim": [{"label": d.label, "size": d.size, "stride": d.stride} for d in a.layout.dim],
+                        "data_offset": a.layout.data_offset,
+                        # NaN (no value) as null: JSON has no NaN.
+                        "data": [None if math.isnan(x) else x for x in a.data],
+                    }
+                    for a in ros.data
+                ]
+                m["outer_start_index"] = ros.outer_start_index
+                m["inner_start_index"] = ros.inner_start_index
             elif schema.name == "nav_msgs/msg/Path":
                 m["poses"] = [{"header": header(p.header), **pose(p.pose)} for p in ros.poses]
             out["messages"].append(m)

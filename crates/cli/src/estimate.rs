@@ -106,7 +106,9 @@ pub struct EstimateArgs {
     nav2: Option<PathBuf>,
     /// Also write the estimate as ROS 2 messages in an MCAP file (for Foxglove, rerun, ROS
     /// tools): `nav_msgs/msg/OccupancyGrid` on `/terrawatt/energy_mean` (the --nav2 values) and
-    /// `/terrawatt/energy_std` (the posterior std, 0–99 over its own range), frame `map`.
+    /// `/terrawatt/energy_std` (the posterior std, 0–99 over its own range), and
+    /// `grid_map_msgs/msg/GridMap` on `/terrawatt/grid_map` (layers `energy_mean_j_per_m`,
+    /// `energy_std_j_per_m`, `class`), frame `map`.
     #[arg(long, value_name = "OUT.mcap")]
     mcap: Option<PathBuf>,
     /// The J/m of values 0 and 99 in --nav2 (default: the least and largest mean on the map).
@@ -326,6 +328,15 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
             let msg = experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?;
             file.write(topic, "nav_msgs/msg/OccupancyGrid", 0, &msg)?;
         }
+        let nan_where_impassable = |g: &terrain::Grid<f64>| g.map(|&v| if v.is_finite() { v } else { f64::NAN });
+        let class = map.classes().map(|c| f64::from(c.0));
+        let layers = [
+            ("energy_mean_j_per_m", &nan_where_impassable(&mean)),
+            ("energy_std_j_per_m", &nan_where_impassable(&std)),
+            ("class", &class),
+        ];
+        let msg = experiments::ros2::grid_map(&layers, &frame, "map", 0)?;
+        file.write("/terrawatt/grid_map", "grid_map_msgs/msg/GridMap", 0, &msg)?;
         outputs.write_bytes(path, &file.finish()?)?;
     }
     if let Some(png) = &args.png {

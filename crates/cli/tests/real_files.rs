@@ -279,7 +279,7 @@ fn mcap_decodes_with_the_official_ros2_packages() {
     let v = decode(&est_mcap);
     assert_eq!(v["profile"], "ros2");
     let msgs = v["messages"].as_array().unwrap();
-    assert_eq!(msgs.len(), 2);
+    assert_eq!(msgs.len(), 3);
     let nav2_map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
     let (w, h) = nav2_map.classes.shape();
     for (m, topic) in msgs.iter().zip(["/terrawatt/energy_mean", "/terrawatt/energy_std"]) {
@@ -301,6 +301,47 @@ fn mcap_decodes_with_the_official_ros2_packages() {
     let data: Vec<i64> = msgs[0]["data"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
     for (cell, c) in nav2_map.classes.iter_cells() {
         assert_eq!(data[(h - 1 - cell.y) * w + cell.x], i64::from(c.0), "{cell}");
+    }
+    // The GridMap: grid_map's layout (pose at the centre; matrix rows along x from its largest,
+    // columns along y from its largest; column-major) holds the mean, NaN on impassable cells.
+    let g = &msgs[2];
+    assert_eq!(
+        (g["topic"].as_str(), g["schema"].as_str()),
+        (Some("/terrawatt/grid_map"), Some("grid_map_msgs/msg/GridMap"))
+    );
+    assert_eq!(g["layers"], serde_json::json!(["energy_mean_j_per_m", "energy_std_j_per_m", "class"]));
+    assert_eq!(
+        (g["info"]["length_x"].as_f64(), g["info"]["length_y"].as_f64()),
+        (Some(w as f64 * 0.5), Some(h as f64 * 0.5))
+    );
+    let (s, c) = 0.5f64.sin_cos();
+    let (u, v2) = (w as f64 * 0.25, h as f64 * 0.25);
+    let centre: Vec<f64> =
+        g["info"]["pose"]["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!(
+        (centre[0] - (2.0 + c * u - s * v2)).abs() < 1e-12 && (centre[1] - (-1.0 + s * u + c * v2)).abs() < 1e-12,
+        "{centre:?}"
+    );
+    let layer = &g["data"][0];
+    assert_eq!(
+        layer["dim"],
+        serde_json::json!([{"label": "column_index", "size": h, "stride": w * h}, {"label": "row_index", "size": w, "stride": w}])
+    );
+    let values = layer["data"].as_array().unwrap();
+    let mean_grid = energy::EnergyGrid::read_csv(&mean).unwrap();
+    for (cell, &e) in mean_grid.grid().iter_cells() {
+        let got = &values[(w - 1 - cell.x) + cell.y * w];
+        if e.is_finite() {
+            #[allow(clippy::cast_possible_truncation, reason = "float32 layers")]
+            let want = f64::from(e as f32);
+            assert_eq!(got.as_f64().map(f64::to_bits), Some(want.to_bits()), "{cell}");
+        } else {
+            assert!(got.is_null(), "{cell}: impassable is NaN");
+        }
+    }
+    let classes = g["data"][2]["data"].as_array().unwrap();
+    for (cell, cl) in terrain::read_ros_map(Path::new(&yaml)).unwrap().classes.iter_cells() {
+        assert_eq!(classes[(w - 1 - cell.x) + cell.y * w].as_f64(), Some(f64::from(cl.0)), "{cell}");
     }
     // plan --mcap: the path in the world frame of the ROS map.
     let plan_mcap = d.join("plan.mcap");

@@ -48,6 +48,12 @@ impl Cdr {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
 
+    /// `uint16`.
+    pub fn u16(&mut self, v: u16) {
+        self.align(2);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
     /// `float32`.
     pub fn f32(&mut self, v: f32) {
         self.align(4);
@@ -131,6 +137,15 @@ fn definition(name: &str) -> &'static str {
         "geometry_msgs/Pose" => "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
         "geometry_msgs/Point" => "float64 x\nfloat64 y\nfloat64 z\n",
         "geometry_msgs/Quaternion" => "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
+        "grid_map_msgs/msg/GridMap" => {
+            "std_msgs/Header header\ngrid_map_msgs/GridMapInfo info\nstring[] layers\nstring[] basic_layers\nstd_msgs/Float32MultiArray[] data\nuint16 outer_start_index\nuint16 inner_start_index\n"
+        }
+        "grid_map_msgs/GridMapInfo" => {
+            "float64 resolution\nfloat64 length_x\nfloat64 length_y\ngeometry_msgs/Pose pose\n"
+        }
+        "std_msgs/Float32MultiArray" => "std_msgs/MultiArrayLayout layout\nfloat32[] data\n",
+        "std_msgs/MultiArrayLayout" => "std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n",
+        "std_msgs/MultiArrayDimension" => "string label\nuint32 size\nuint32 stride\n",
         _ => "",
     }
 }
@@ -161,6 +176,17 @@ pub fn schema(name: &str) -> String {
             "geometry_msgs/Pose",
             "geometry_msgs/Point",
             "geometry_msgs/Quaternion",
+        ],
+        "grid_map_msgs/msg/GridMap" => &[
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "grid_map_msgs/GridMapInfo",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+            "std_msgs/Float32MultiArray",
+            "std_msgs/MultiArrayLayout",
+            "std_msgs/MultiArrayDimension",
         ],
         _ => &[],
     };
@@ -216,6 +242,59 @@ pub fn occupancy_grid(values: &Grid<i8>, frame: &MapFrame, frame_id: &str, nanos
         data.extend_from_slice(values.row(y));
     }
     c.i8_sequence(&data)?;
+    Ok(c.finish())
+}
+
+/// A `grid_map_msgs/msg/GridMap` with one float layer per `(name, grid)` (NaN where a layer
+/// has no value, grid_map's convention), in grid_map's layout: the pose is the map's centre;
+/// the matrix has one row per cell along the map's x axis and one column per cell along its y,
+/// index `(0, 0)` the cell of largest x and y, so terrawatt's cell `(cx, cy)` is
+/// `(W − 1 − cx, cy)`; each layer a column-major `Float32MultiArray` with dimensions
+/// `column_index` (size H, stride W·H) and `row_index` (size W, stride W), as
+/// `grid_map_ros`'s converter writes them.
+pub fn grid_map(layers: &[(&str, &Grid<f64>)], frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+    let Some((_, first)) = layers.first() else { bail!("a grid map needs at least one layer") };
+    let (w, h) = first.shape();
+    if layers.iter().any(|(_, g)| g.shape() != (w, h)) {
+        bail!("every layer of a grid map must have the same shape");
+    }
+    let mut c = Cdr::new();
+    c.header(nanos, frame_id)?;
+    #[allow(clippy::cast_precision_loss, reason = "map sizes are far below 2^52")]
+    let (lx, ly) = (w as f64 * frame.resolution_m, h as f64 * frame.resolution_m);
+    c.f64(frame.resolution_m);
+    c.f64(lx);
+    c.f64(ly);
+    let (ox, oy, yaw) = frame.origin;
+    let (s, co) = yaw.sin_cos();
+    let (u, v) = (0.5 * lx, 0.5 * ly);
+    c.pose(ox + co * u - s * v, oy + s * u + co * v, yaw);
+    c.len(layers.len())?;
+    for (name, _) in layers {
+        c.string(name)?;
+    }
+    c.len(0)?;
+    c.len(layers.len())?;
+    let (w32, h32) = (u32::try_from(w).context("map width")?, u32::try_from(h).context("map height")?);
+    for (_, g) in layers {
+        c.len(2)?;
+        c.string("column_index")?;
+        c.u32(h32);
+        c.u32(w32.checked_mul(h32).context("map size")?);
+        c.string("row_index")?;
+        c.u32(w32);
+        c.u32(w32);
+        c.u32(0);
+        c.len(w * h)?;
+        for cy in 0..h {
+            for i in 0..w {
+                #[allow(clippy::cast_possible_truncation, reason = "grid_map layers are float32")]
+                c.f32(g[Cell::new(w - 1 - i, cy)] as f32);
+            }
+        }
+    }
+    c.u16(0);
+    c.u16(0);
     Ok(c.finish())
 }
 
@@ -355,5 +434,56 @@ impl McapFile {
     pub fn finish(mut self) -> Result<Vec<u8>> {
         self.writer.finish().context("finishing the MCAP file")?;
         Ok(self.writer.into_inner().into_inner())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every schema defines its message and every message type its fields use, once.
+    #[test]
+    fn schemas_are_closed_over_their_field_types() {
+        for name in [
+            "nav_msgs/msg/OccupancyGrid",
+            "nav_msgs/msg/Path",
+            "geometry_msgs/msg/PoseStamped",
+            "grid_map_msgs/msg/GridMap",
+        ] {
+            let text = schema(name);
+            let parts: Vec<&str> = text.split(SEPARATOR).collect();
+            assert!(!parts[0].is_empty(), "{name}: no definition");
+            let mut defined: Vec<String> = Vec::new();
+            for p in &parts[1..] {
+                let first = p.lines().next().unwrap_or("");
+                let dep = first.strip_prefix("MSG: ").unwrap_or_else(|| panic!("{name}: {first:?}"));
+                assert!(!p.lines().nth(1).unwrap_or("").is_empty(), "{name}: {dep} has no definition");
+                assert!(!defined.contains(&dep.to_owned()), "{name}: {dep} twice");
+                defined.push(dep.to_owned());
+            }
+            for p in &parts {
+                for line in p.lines().filter(|l| !l.starts_with("MSG: ")) {
+                    let ty = line.split_whitespace().next().unwrap_or("").trim_end_matches("[]");
+                    if ty.contains('/') {
+                        assert!(defined.iter().any(|d| d == ty), "{name}: {ty} is used but not defined");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cdr_aligns_fields_from_the_payload_start() {
+        let mut c = Cdr::new();
+        c.u16(1);
+        c.f64(2.0);
+        c.string("ab").unwrap();
+        c.u32(3);
+        let b = c.finish();
+        assert_eq!(&b[..4], &[0, 1, 0, 0], "CDR little-endian encapsulation");
+        assert_eq!(&b[4..6], &1u16.to_le_bytes());
+        assert_eq!(&b[12..20], &2f64.to_le_bytes(), "the float64 at payload offset 8");
+        assert_eq!(&b[20..27], &[3, 0, 0, 0, b'a', b'b', 0], "length with the NUL, the bytes, the NUL");
+        assert_eq!(&b[28..32], &3u32.to_le_bytes(), "the uint32 aligned to 4 after the string");
     }
 }
