@@ -11,10 +11,38 @@ use crate::output::{self, Outputs};
 
 /// Arguments of `terrawatt measure`.
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("log").required(true).args(["telemetry", "bag"])))]
 pub struct MeasureArgs {
     /// Robot log CSV with at least t_s,x_m,y_m,voltage_v,current_a (map frame, metres).
     #[arg(long, value_name = "LOG.csv")]
-    telemetry: PathBuf,
+    telemetry: Option<PathBuf>,
+    /// A rosbag2 recording in MCAP instead of --telemetry: power and pose topics (below), poses
+    /// interpolated at the power samples, in the world frame of --ros-frame (required).
+    #[arg(long, value_name = "RUN.mcap", requires = "ros_frame")]
+    bag: Option<PathBuf>,
+    /// With --bag: the sensor_msgs/msg/BatteryState topic (power = voltage × current).
+    #[arg(long, value_name = "TOPIC", requires = "bag", conflicts_with_all = ["voltage_topic", "current_topic"])]
+    power_topic: Option<String>,
+    /// With --bag: a std_msgs/msg/Float32 or Float64 voltage topic (with --current-topic).
+    #[arg(long, value_name = "TOPIC", requires_all = ["bag", "current_topic"])]
+    voltage_topic: Option<String>,
+    /// With --bag: a std_msgs/msg/Float32 or Float64 current topic (with --voltage-topic).
+    #[arg(long, value_name = "TOPIC", requires_all = ["bag", "voltage_topic"])]
+    current_topic: Option<String>,
+    /// With --bag: the nav_msgs/msg/Odometry or geometry_msgs/msg/PoseStamped topic of the pose.
+    #[arg(long, value_name = "TOPIC", requires = "bag", conflicts_with = "tf")]
+    pose_topic: Option<String>,
+    /// With --bag: the pose as the /tf transform PARENT → CHILD (e.g. `map,base_link`).
+    #[arg(long, value_name = "PARENT,CHILD", requires = "bag")]
+    tf: Option<String>,
+    /// With --bag: stamp messages by their header (`header`, default; Float topics have none and
+    /// use the log time) or by the bag's log time (`log`).
+    #[arg(long, value_name = "CLOCK", default_value = "header", requires = "bag")]
+    clock: String,
+    /// With --bag: the sign of a discharging battery's current: `negative` (ROS's BatteryState
+    /// convention, default) or `positive`.
+    #[arg(long, value_name = "SIGN", default_value = "negative", requires = "bag")]
+    discharge_current: String,
     /// Class map (CSV grid, PNG mask or ROS map YAML): gives the map's cells.
     #[arg(long, value_name = "C.(csv|png|yaml)")]
     classes: PathBuf,
@@ -60,6 +88,46 @@ struct Row {
     energy: f64,
 }
 
+/// Reads `--bag` with the topic options.
+fn read_bag(args: &MeasureArgs, bag: &std::path::Path) -> Result<Vec<energy::telemetry::Sample>> {
+    use experiments::rosbag::{BagOptions, Clock, PoseSource, PowerSource};
+    let power = match (&args.power_topic, &args.voltage_topic, &args.current_topic) {
+        (Some(t), _, _) => PowerSource::Battery(t.clone()),
+        (None, Some(v), Some(c)) => PowerSource::Separate { voltage: v.clone(), current: c.clone() },
+        _ => bail!("--bag needs --power-topic (BatteryState) or --voltage-topic and --current-topic"),
+    };
+    let pose = match (&args.pose_topic, &args.tf) {
+        (Some(t), _) => PoseSource::Topic(t.clone()),
+        (None, Some(frames)) => {
+            let (parent, child) =
+                frames.split_once(',').with_context(|| format!("--tf {frames:?} is not PARENT,CHILD"))?;
+            PoseSource::Tf { parent: parent.trim().to_owned(), child: child.trim().to_owned() }
+        }
+        (None, None) => bail!("--bag needs --pose-topic (Odometry or PoseStamped) or --tf PARENT,CHILD"),
+    };
+    let clock = match args.clock.as_str() {
+        "header" => Clock::Header,
+        "log" => Clock::Log,
+        other => bail!("--clock {other:?} is not header or log"),
+    };
+    let discharge_negative = match args.discharge_current.as_str() {
+        "negative" => true,
+        "positive" => false,
+        other => bail!("--discharge-current {other:?} is not negative or positive"),
+    };
+    let options = BagOptions { power, pose, clock, discharge_negative, max_gap_s: args.max_gap_s };
+    let (samples, report) = experiments::rosbag::read_bag(bag, &options).context("reading --bag")?;
+    eprintln!(
+        "--bag {}: {} power samples, {} poses; {} samples without a pose (outside the poses or in a gap of them) and {} with a repeated time dropped",
+        bag.display(),
+        report.power_samples,
+        report.poses,
+        report.without_pose,
+        report.duplicate_times
+    );
+    Ok(samples)
+}
+
 /// Runs `terrawatt measure`.
 pub fn run(args: &MeasureArgs) -> Result<()> {
     crate::inputs::check_cell_size(args.cell_size)?;
@@ -73,7 +141,8 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         bail!("--min-distance-m must be a number of metres >= 0, got {d}");
     }
     let inputs = [
-        Some(&args.telemetry),
+        args.telemetry.as_ref(),
+        args.bag.as_ref(),
         Some(&args.classes),
         args.palette.as_ref(),
         args.elevation.as_ref(),
@@ -102,7 +171,11 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         mass_kg: *mass,
         drivetrain_efficiency: args.drivetrain_efficiency,
     });
-    let mut samples = read_telemetry_csv(&args.telemetry).context("reading the robot log (--telemetry)")?;
+    let mut samples = match (&args.telemetry, &args.bag) {
+        (Some(csv), _) => read_telemetry_csv(csv).context("reading the robot log (--telemetry)")?,
+        (None, Some(bag)) => read_bag(args, bag)?,
+        (None, None) => bail!("give --telemetry LOG.csv or --bag RUN.mcap"),
+    };
     if let Some(path) = &args.ros_frame {
         let ros = crate::inputs::ros_map(path, "--ros-frame", args.cell_size, Some(classes.shape()))?;
         for s in &mut samples {

@@ -435,3 +435,97 @@ fn simulate_mcap_replays_the_online_loop() {
         assert_eq!(last, cells.len(), "{method}");
     }
 }
+
+/// `measure --bag` on a rosbag2 recording written by the official `mcap` + `mcap-ros2-support`
+/// writers (`scripts/write_bag.py`: zstd chunks, BatteryState with a negative discharge current,
+/// Odometry, /tf with a second, unrelated transform, Float32 voltage and current, a 3 s gap)
+/// gives byte for byte the measurements of `measure --telemetry` on the same drive as CSV, with
+/// every power and pose source; a missing topic or a wrong type lists the bag's topics; a
+/// truncated bag is refused.
+#[test]
+fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
+    let Some(py) = python_with("numpy, mcap, mcap_ros2") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/write_bag.py");
+    let out = Command::new(&py).arg(&script).arg(d).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let row = "0,".repeat(19) + "0\n";
+    let classes = common::write(d, "classes.csv", row.repeat(10));
+    image::GrayImage::from_raw(20, 10, vec![0; 200]).unwrap().save(d.join("map.pgm")).unwrap();
+    let map = common::write(
+        d,
+        "map.yaml",
+        "image: map.pgm\nmode: raw\nresolution: 1.0\norigin: [3.0, -2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+    );
+    let measure = |source: &[&str], out_name: &str| -> (std::process::Output, Vec<u8>) {
+        let out_path = d.join(out_name);
+        let mut args = vec!["measure", "--classes", &classes, "--ros-frame", &map, "--out", out_path.to_str().unwrap()];
+        args.extend_from_slice(source);
+        let o = common::terrawatt(&args);
+        let bytes = std::fs::read(&out_path).unwrap_or_default();
+        (o, bytes)
+    };
+    let csv = d.join("drive.csv");
+    let bag = d.join("run.mcap");
+    let (o, want) = measure(&["--telemetry", csv.to_str().unwrap()], "csv.csv");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert!(String::from_utf8_lossy(&want).lines().count() > 10, "the drive crosses cells");
+    let b = bag.to_str().unwrap();
+    for (name, source) in [
+        ("battery+odom", vec!["--bag", b, "--power-topic", "/battery", "--pose-topic", "/odom"]),
+        ("battery+tf", vec!["--bag", b, "--power-topic", "/battery", "--tf", "map,base_link"]),
+        (
+            "floats+odom",
+            vec!["--bag", b, "--voltage-topic", "/voltage", "--current-topic", "/current", "--pose-topic", "/odom"],
+        ),
+    ] {
+        let (o, got) = measure(&source, &format!("{name}.csv"));
+        assert!(o.status.success(), "{name}: {}", common::stderr(&o));
+        assert_eq!(
+            String::from_utf8_lossy(&got),
+            String::from_utf8_lossy(&want),
+            "{name}: the bag's measurements differ from the CSV's"
+        );
+    }
+    // The log clock stamps the battery 5 ms and the odometry 7 ms after the header: close, not equal.
+    let (o, got) =
+        measure(&["--bag", b, "--power-topic", "/battery", "--pose-topic", "/odom", "--clock", "log"], "log.csv");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_ne!(got, want);
+    // Errors name what is wrong and list the bag's topics.
+    for (source, needle) in [
+        (vec!["--bag", b, "--power-topic", "/nope", "--pose-topic", "/odom"], "no topic /nope"),
+        (
+            vec!["--bag", b, "--power-topic", "/odom", "--pose-topic", "/odom"],
+            "topic /odom is nav_msgs/msg/Odometry, not sensor_msgs/msg/BatteryState",
+        ),
+        (vec!["--bag", b, "--power-topic", "/battery", "--tf", "map,wheel"], "no map → wheel transform"),
+    ] {
+        let (o, _) = measure(&source, "bad.csv");
+        assert_eq!(o.status.code(), Some(1), "{source:?}");
+        let err = common::stderr(&o);
+        assert!(err.contains(needle), "{source:?}: {err}");
+        assert!(err.contains("/battery (sensor_msgs/msg/BatteryState)"), "the topics are listed: {err}");
+    }
+    let bytes = std::fs::read(&bag).unwrap();
+    let cut = common::write(d, "cut.mcap", &bytes[..bytes.len() / 2]);
+    let (o, _) = measure(&["--bag", &cut, "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(common::stderr(&o).contains("cut.mcap"), "{}", common::stderr(&o));
+    // A bag needs its world frame.
+    let o = common::terrawatt(&[
+        "measure",
+        "--classes",
+        &classes,
+        "--bag",
+        b,
+        "--power-topic",
+        "/battery",
+        "--pose-topic",
+        "/odom",
+        "--out",
+        d.join("x.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "clap refuses --bag without --ros-frame");
+}

@@ -3,7 +3,8 @@
 //! expectation, the figures ([`figures`]), the studies over generated environments
 //! ([`families`], [`study`], [`stats`]), the simulated field test ([`field`]), real robot
 //! measurements ([`borealtc`]), the calibration of path-energy predictions per family
-//! ([`calibration`]), ROS 2 messages in MCAP files ([`ros2`]) and all-or-nothing output files
+//! ([`calibration`]), ROS 2 messages in MCAP files ([`ros2`]), telemetry from rosbag2
+//! recordings ([`rosbag`]) and all-or-nothing output files
 //! ([`output`]).
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
@@ -17,6 +18,7 @@ pub mod figures;
 mod generate;
 pub mod output;
 pub mod ros2;
+pub mod rosbag;
 pub mod scale;
 mod scenario;
 pub mod stats;
