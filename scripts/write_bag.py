@@ -10,7 +10,10 @@ negative while discharging, float32 as in the message), `nav_msgs/msg/Odometry` 
 `std_msgs/msg/Float32` voltage and current on /voltage and /current, all stamped at the same
 instants (100 ms apart, with a 3 s gap in the middle). Beside it, `drive.csv`: the same samples
 as t_s,x_m,y_m,voltage_v,current_a in the ROS world frame (the float32 values as the bag holds
-them), for `terrawatt measure --telemetry ... --ros-frame`. Dev and test tool only.
+them), for `terrawatt measure --telemetry ... --ros-frame`. And `rosbags_run/`: the same
+BatteryState and Odometry written by `rosbags` as a rosbag2 directory with MCAP storage
+(`metadata.yaml` beside the `.mcap`, the layout `ros2 bag record` makes), its message
+definitions and CDR from rosbags' ROS 2 Humble type store. Dev and test tool only.
 """
 
 import math
@@ -125,10 +128,46 @@ def main(out: Path) -> None:
             rows.append((t, x, y, voltage, current))
             k += 1
         w.finish()
+    write_rosbags(out / "rosbags_run", rows)
     with open(out / "drive.csv", "w") as f:
         f.write("t_s,x_m,y_m,voltage_v,current_a\n")
         for r in rows:
             f.write(",".join(repr(v) for v in r) + "\n")
+
+
+def write_rosbags(path: Path, rows) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer as BagWriter
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
+    Battery, Odometry = T["sensor_msgs/msg/BatteryState"], T["nav_msgs/msg/Odometry"]
+    Pose, Point, Quat = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
+    PoseCov, TwistCov = T["geometry_msgs/msg/PoseWithCovariance"], T["geometry_msgs/msg/TwistWithCovariance"]
+    Twist, Vec3 = T["geometry_msgs/msg/Twist"], T["geometry_msgs/msg/Vector3"]
+    with BagWriter(path, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+        battery = w.add_connection("/battery", Battery.__msgtype__, typestore=ts)
+        odom = w.add_connection("/odom", Odometry.__msgtype__, typestore=ts)
+        for t, x, y, voltage, current in rows:
+            ns = round(t * 1e9)
+            stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            b = Battery(
+                header=Header(stamp=stamp, frame_id="battery"), voltage=voltage, temperature=25.0, current=-current,
+                charge=10.0, capacity=20.0, design_capacity=20.0, percentage=0.5, power_supply_status=2,
+                power_supply_health=1, power_supply_technology=2, present=True,
+                cell_voltage=np.full(6, voltage / 6, dtype=np.float32), cell_temperature=np.zeros(0, dtype=np.float32),
+                location="slot0", serial_number="X1",
+            )
+            w.write(battery, ns + 5_000_000, ts.serialize_cdr(b, Battery.__msgtype__))
+            o = Odometry(
+                header=Header(stamp=stamp, frame_id="map"), child_frame_id="base_link",
+                pose=PoseCov(pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0)),
+                             covariance=np.zeros(36)),
+                twist=TwistCov(twist=Twist(linear=Vec3(x=0.7, y=0.0, z=0.0), angular=Vec3(x=0.0, y=0.0, z=0.0)),
+                               covariance=np.zeros(36)),
+            )
+            w.write(odom, ns + 7_000_000, ts.serialize_cdr(o, Odometry.__msgtype__))
 
 
 if __name__ == "__main__":

@@ -4,8 +4,8 @@
 //! writes them with those libraries and records what they hold; this test reads them with
 //! terrawatt and compares.
 //!
-//! It needs a Python with numpy, Pillow and rasterio (and PyYAML, mcap and mcap-ros2-support for
-//! the files terrawatt writes for ROS: a Nav2 map, MCAP): `TERRAWATT_PYTHON` (set by `.ci/run`,
+//! It needs a Python with numpy, Pillow and rasterio (and PyYAML, mcap, mcap-ros2-support and
+//! rosbags for the ROS files: a Nav2 map, MCAP, rosbag2 recordings): `TERRAWATT_PYTHON` (set by `.ci/run`,
 //! which installs them in a virtual environment), else `python3` if it has them. With
 //! `TERRAWATT_REQUIRE_PYTHON=1` (CI) a missing Python is a failure, not a skip.
 
@@ -444,7 +444,7 @@ fn simulate_mcap_replays_the_online_loop() {
 /// truncated bag is refused.
 #[test]
 fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
-    let Some(py) = python_with("numpy, mcap, mcap_ros2") else { return };
+    let Some(py) = python_with("numpy, mcap, mcap_ros2, rosbags") else { return };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/write_bag.py");
@@ -488,6 +488,14 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
             "{name}: the bag's measurements differ from the CSV's"
         );
     }
+    // The same drive written by rosbags as a rosbag2 directory (metadata.yaml beside the .mcap).
+    let dir_bag = d.join("rosbags_run");
+    let (o, got) = measure(
+        &["--bag", dir_bag.to_str().unwrap(), "--power-topic", "/battery", "--pose-topic", "/odom"],
+        "rosbags.csv",
+    );
+    assert!(o.status.success(), "rosbags: {}", common::stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&got), String::from_utf8_lossy(&want), "rosbags' bag differs from the CSV");
     // The log clock stamps the battery 5 ms and the odometry 7 ms after the header: close, not equal.
     let (o, got) =
         measure(&["--bag", b, "--power-topic", "/battery", "--pose-topic", "/odom", "--clock", "log"], "log.csv");
@@ -513,6 +521,19 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
     let (o, _) = measure(&["--bag", &cut, "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
     assert_eq!(o.status.code(), Some(1));
     assert!(common::stderr(&o).contains("cut.mcap"), "{}", common::stderr(&o));
+    // A record declaring 10 GB is refused before anything is allocated for it: the first record
+    // (after the 8-byte magic and its 1-byte opcode) gets a length of 10^10.
+    let mut huge = bytes.clone();
+    huge[9..17].copy_from_slice(&10_000_000_000u64.to_le_bytes());
+    let huge = common::write(d, "huge.mcap", &huge);
+    let (o, _) = measure(&["--bag", &huge, "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(common::stderr(&o).contains("huge.mcap"), "{}", common::stderr(&o));
+    // rosbag2's SQLite storage: refused with the conversion.
+    let db = common::write(d, "run.db3", b"SQLite format 3\0rest of a database");
+    let (o, _) = measure(&["--bag", &db, "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(common::stderr(&o).contains("ros2 bag convert"), "{}", common::stderr(&o));
     // A bag needs its world frame.
     let o = common::terrawatt(&[
         "measure",

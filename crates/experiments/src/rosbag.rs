@@ -244,6 +244,43 @@ fn read_messages(path: &Path, wanted: &[&str]) -> Result<(Vec<(String, String, u
     Ok((out, topics))
 }
 
+/// The MCAP files of a recording: the file itself, or in a rosbag2 directory (as `ros2 bag
+/// record` writes it, `metadata.yaml` beside `NAME_0.mcap`, `NAME_1.mcap`, …) every `.mcap` in
+/// name order. rosbag2's SQLite storage is refused with the command that converts it.
+fn bag_files(path: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let convert = |what: &Path| {
+        anyhow::anyhow!(
+            "{} is rosbag2's SQLite storage, which terrawatt does not read; convert it to MCAP: `ros2 bag convert -i {} -o out.yaml` with out.yaml holding `output_bags: [{{uri: run_mcap, storage_id: mcap}}]`",
+            what.display(),
+            path.display()
+        )
+    };
+    if path.is_dir() {
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(path)
+            .with_context(|| format!("reading the bag directory {}", path.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        files.sort();
+        let mcaps: Vec<std::path::PathBuf> =
+            files.iter().filter(|f| f.extension().is_some_and(|e| e == "mcap")).cloned().collect();
+        if mcaps.is_empty() {
+            if let Some(db) = files.iter().find(|f| f.extension().is_some_and(|e| e == "db3")) {
+                return Err(convert(db));
+            }
+            bail!("{} is a directory with no .mcap file; give a rosbag2 recording in MCAP", path.display());
+        }
+        return Ok(mcaps);
+    }
+    let mut head = [0u8; 16];
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| f.read(&mut head))
+        .with_context(|| format!("opening {}", path.display()))?;
+    if head[..n].starts_with(b"SQLite format 3") || path.extension().is_some_and(|e| e == "db3") {
+        return Err(convert(path));
+    }
+    Ok(vec![path.to_owned()])
+}
+
 /// Linear interpolation of `series` (sorted by time, ns) at `t`; `None` outside it or across a
 /// gap longer than `max_gap_ns`.
 fn interpolate<const N: usize>(series: &[(u64, [f64; N])], t: u64, max_gap_ns: u64) -> Option<[f64; N]> {
@@ -279,7 +316,15 @@ pub fn read_bag(path: &Path, options: &BagOptions) -> Result<(Vec<Sample>, BagRe
         PowerSource::Separate { voltage, current } => vec![voltage.clone(), current.clone()],
     };
     let wanted: Vec<&str> = pose_topics.iter().chain(&power_topics).map(String::as_str).collect();
-    let (messages, topics) = read_messages(path, &wanted)?;
+    let mut messages = Vec::new();
+    let mut topics = Vec::new();
+    for file in bag_files(path)? {
+        let (m, t) = read_messages(&file, &wanted)?;
+        messages.extend(m);
+        topics.extend(t);
+    }
+    topics.sort();
+    topics.dedup();
     let listing = || {
         if topics.is_empty() {
             "the bag has no topics".to_owned()
