@@ -6,7 +6,8 @@ Usage: python scripts/write_bag.py OUT_DIR
 With the official `mcap` and `mcap-ros2-support` writers (ROS 2 message definitions as rosbag2
 stores them, CDR, zstd-compressed chunks): `sensor_msgs/msg/BatteryState` on /battery (current
 negative while discharging, float32 as in the message), `nav_msgs/msg/Odometry` on /odom,
-`tf2_msgs/msg/TFMessage` on /tf (map -> base_link, plus an unrelated odom -> base_link), and
+`tf2_msgs/msg/TFMessage` on /tf (map -> base_link, plus an unrelated odom -> base_link),
+`geometry_msgs/msg/PoseStamped` on /pose, and
 `std_msgs/msg/Float32` voltage and current on /voltage and /current, all stamped at the same
 instants (100 ms apart, with a 3 s gap in the middle). Beside it, `drive.csv`: the same samples
 as t_s,x_m,y_m,voltage_v,current_a in the ROS world frame (the float32 values as the bag holds
@@ -81,6 +82,11 @@ def main(out: Path) -> None:
         odom = w.register_msgdef("nav_msgs/msg/Odometry", ODOM)
         tf = w.register_msgdef("tf2_msgs/msg/TFMessage", TF)
         f32 = w.register_msgdef("std_msgs/msg/Float32", FLOAT32)
+        pose_stamped = w.register_msgdef(
+            "geometry_msgs/msg/PoseStamped",
+            msgdef("std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+                   {"std_msgs/Header": HEADER, "builtin_interfaces/Time": TIME, **POSE_DEPS}),
+        )
         k = 0
         for i in range(260):
             if 130 <= i < 160:
@@ -121,6 +127,11 @@ def main(out: Path) -> None:
                      "transform": {"translation": {"x": x, "y": y, "z": 0.0}, "rotation": quat}},
                 ]},
                 log_time=ns + 6_000_000, publish_time=ns, sequence=k,
+            )
+            w.write_message(
+                "/pose", pose_stamped,
+                {"header": header, "pose": {"position": {"x": x, "y": y, "z": 0.0}, "orientation": quat}},
+                log_time=ns + 8_000_000, publish_time=ns, sequence=k,
             )
             # Float topics have no header: their log time is the sample time.
             w.write_message("/voltage", f32, {"data": voltage}, log_time=ns, publish_time=ns, sequence=k)

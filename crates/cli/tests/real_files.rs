@@ -475,6 +475,7 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
     for (name, source) in [
         ("battery+odom", vec!["--bag", b, "--power-topic", "/battery", "--pose-topic", "/odom"]),
         ("battery+tf", vec!["--bag", b, "--power-topic", "/battery", "--tf", "map,base_link"]),
+        ("battery+posestamped", vec!["--bag", b, "--power-topic", "/battery", "--pose-topic", "/pose"]),
         (
             "floats+odom",
             vec!["--bag", b, "--voltage-topic", "/voltage", "--current-topic", "/current", "--pose-topic", "/odom"],
@@ -549,4 +550,109 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
         d.join("x.csv").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2), "clap refuses --bag without --ros-frame");
+}
+
+/// docs/ros2.md's walk, end to end: a rosbag2 recording (written by `rosbags`, as `ros2 bag
+/// record` lays it out) → `measure --bag` → `estimate --nav2 --mcap` → `plan --mcap`; the Nav2 map
+/// read as map_server does, the MCAPs decoded by the official packages.
+#[test]
+fn ros2_walk_from_a_bag_to_nav2_and_foxglove() {
+    let Some(py) = python_with("numpy, yaml, PIL, mcap, mcap_ros2, rosbags") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |script: &str, args: &[&std::ffi::OsStr]| -> Vec<u8> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts").join(script);
+        let out = Command::new(&py).arg(&path).args(args).output().unwrap();
+        assert!(out.status.success(), "{script}: {}", String::from_utf8_lossy(&out.stderr));
+        out.stdout
+    };
+    run("write_bag.py", &[d.as_os_str()]);
+    // A two-class map in the bag's world frame: class 0 on the left half, class 1 on the right.
+    let mut pixels = Vec::new();
+    for _y in 0..10 {
+        for x in 0..20u8 {
+            pixels.push(if x < 10 { 0 } else { 1 });
+        }
+    }
+    image::GrayImage::from_raw(20, 10, pixels).unwrap().save(d.join("classes.pgm")).unwrap();
+    let classes = common::write(
+        d,
+        "classes.yaml",
+        "image: classes.pgm\nmode: raw\nresolution: 1.0\norigin: [3.0, -2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+    );
+    let p = |n: &str| d.join(n).to_string_lossy().into_owned();
+    let ok = |args: &[&str]| {
+        let o = common::terrawatt(args);
+        assert!(o.status.success(), "{args:?}: {}", common::stderr(&o));
+        o
+    };
+    ok(&[
+        "measure",
+        "--bag",
+        &p("rosbags_run"),
+        "--power-topic",
+        "/battery",
+        "--pose-topic",
+        "/odom",
+        "--classes",
+        &classes,
+        "--ros-frame",
+        &classes,
+        "--out",
+        &p("measured.csv"),
+    ]);
+    let gp = common::write(
+        d,
+        "gp.ron",
+        "(kernel: PerClass, noise_std: 5.0, default: (mean: 100.0, signal_std: 40.0, length_scale_m: 4.0, offset_std: 30.0), classes: {})",
+    );
+    ok(&[
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &p("measured.csv"),
+        "--gp",
+        &gp,
+        "--out",
+        &p("estimate.csv"),
+        "--mean-grid",
+        &p("mean.csv"),
+        "--nav2",
+        &p("nav2"),
+        "--mcap",
+        &p("estimate.mcap"),
+    ]);
+    let plan = ok(&[
+        "plan",
+        "--energy",
+        &p("mean.csv"),
+        "--from",
+        "0,9",
+        "--to",
+        "19,0",
+        "--ros-frame",
+        &classes,
+        "--mcap",
+        &p("plan.mcap"),
+    ]);
+    // Nav2 loads the energy map: 20 × 10 at the class map's origin, costs from 0 up.
+    let nav2: serde_json::Value =
+        serde_json::from_slice(&run("read_nav2.py", &[d.join("nav2/energy.yaml").as_os_str()])).unwrap();
+    assert_eq!((nav2["width"].as_u64(), nav2["height"].as_u64()), (Some(20), Some(10)));
+    assert_eq!(nav2["origin"], serde_json::json!([3.0, -2.0, 0.0]));
+    let costs: Vec<i64> = nav2["costs"].as_array().unwrap().iter().map(|c| c.as_i64().unwrap()).collect();
+    assert!(costs.iter().all(|&c| (0..=251).contains(&c)) && costs.contains(&0) && costs.contains(&251), "{costs:?}");
+    // Foxglove opens the estimate and the plan.
+    let est: serde_json::Value =
+        serde_json::from_slice(&run("read_mcap.py", &[d.join("estimate.mcap").as_os_str()])).unwrap();
+    let topics: Vec<&str> = est["messages"].as_array().unwrap().iter().map(|m| m["topic"].as_str().unwrap()).collect();
+    assert_eq!(topics, ["/terrawatt/energy_mean", "/terrawatt/energy_std", "/terrawatt/grid_map"]);
+    let pl: serde_json::Value =
+        serde_json::from_slice(&run("read_mcap.py", &[d.join("plan.mcap").as_os_str()])).unwrap();
+    let planned: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    let poses = pl["messages"][1]["poses"].as_array().unwrap();
+    assert_eq!(poses.len(), planned["cells"].as_array().unwrap().len());
+    // The path starts at cell (0, 9)'s centre in the world frame: (3.5, -1.5).
+    assert_eq!(poses[0]["position"], serde_json::json!([3.5, -1.5, 0.0]));
 }
