@@ -77,3 +77,32 @@ pub fn check_pixel_size(
     }
     Ok(())
 }
+
+/// Reads `--geo-frame`: a GeoTIFF with a georeference, its pixel size the cell size and its
+/// shape the energy grid's.
+pub fn geo_frame(
+    path: &std::path::Path,
+    cell_size_m: f64,
+    shape: (usize, usize),
+    of: &str,
+) -> anyhow::Result<terrain::GeoReference> {
+    use anyhow::Context as _;
+    let e = terrain::read_elevation_geotiff(path).context("reading --geo-frame")?;
+    if e.grid.shape() != shape {
+        let (w, h) = e.grid.shape();
+        anyhow::bail!(
+            "--geo-frame {}: the GeoTIFF is {w}×{h} pixels but {of} is {}×{} cells",
+            path.display(),
+            shape.0,
+            shape.1
+        );
+    }
+    let Some(g) = e.georef else {
+        anyhow::bail!(
+            "--geo-frame {}: the GeoTIFF has no georeference (ModelTiepointTag and ModelPixelScaleTag)",
+            path.display()
+        );
+    };
+    check_pixel_size(path, "--geo-frame", g.pixel_size, cell_size_m)?;
+    Ok(g)
+}

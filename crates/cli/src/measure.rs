@@ -12,13 +12,15 @@ use crate::output::{self, Outputs};
 /// Arguments of `terrawatt measure`.
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("log").required(true).args(["telemetry", "bag"])))]
+#[command(group(clap::ArgGroup::new("frame").args(["ros_frame", "geo_frame"])))]
 pub struct MeasureArgs {
     /// Robot log CSV with at least t_s,x_m,y_m,voltage_v,current_a (map frame, metres).
     #[arg(long, value_name = "LOG.csv")]
     telemetry: Option<PathBuf>,
     /// A rosbag2 recording in MCAP instead of --telemetry: power and pose topics (below), poses
-    /// interpolated at the power samples, in the world frame of --ros-frame (required).
-    #[arg(long, value_name = "RUN.mcap", requires = "ros_frame")]
+    /// interpolated at the power samples, in the world frame of --ros-frame or the CRS of
+    /// --geo-frame (one of them required).
+    #[arg(long, value_name = "RUN.mcap", requires = "frame")]
     bag: Option<PathBuf>,
     /// With --bag: the sensor_msgs/msg/BatteryState topic (power = voltage × current).
     #[arg(long, value_name = "TOPIC", requires = "bag", conflicts_with_all = ["voltage_topic", "current_topic"])]
@@ -63,8 +65,13 @@ pub struct MeasureArgs {
     /// The log's positions are in the world frame of this ROS map (e.g. a pose in ROS's `map`
     /// frame); they are converted with its origin and yaw. The map must have the class map's
     /// shape and --cell-size as resolution (it may be the --classes file itself).
-    #[arg(long, value_name = "MAP.yaml")]
+    #[arg(long, value_name = "MAP.yaml", conflicts_with = "geo_frame")]
     ros_frame: Option<PathBuf>,
+    /// The log's positions are in the coordinate reference system of this georeferenced GeoTIFF
+    /// (e.g. the DEM, in UTM metres); it must have the class map's shape and --cell-size as its
+    /// pixel size.
+    #[arg(long, value_name = "DEM.tif")]
+    geo_frame: Option<PathBuf>,
     /// Side of a cell in metres.
     #[arg(long, value_name = "M", default_value_t = 1.0, allow_negative_numbers = true)]
     cell_size: f64,
@@ -147,6 +154,7 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         args.palette.as_ref(),
         args.elevation.as_ref(),
         args.ros_frame.as_ref(),
+        args.geo_frame.as_ref(),
     ];
     let mut outputs = Outputs::new(inputs.into_iter().flatten().map(PathBuf::as_path));
     outputs.plan(&args.out, "--out")?;
@@ -180,6 +188,12 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
         let ros = crate::inputs::ros_map(path, "--ros-frame", args.cell_size, Some(classes.shape()))?;
         for s in &mut samples {
             (s.x_m, s.y_m) = ros.world_to_map_m(s.x_m, s.y_m);
+        }
+    }
+    if let Some(path) = &args.geo_frame {
+        let g = crate::inputs::geo_frame(path, args.cell_size, classes.shape(), "the class map")?;
+        for s in &mut samples {
+            (s.x_m, s.y_m) = g.crs_to_map(s.x_m, s.y_m, args.cell_size);
         }
     }
     let opts = TelemetryOptions {

@@ -132,7 +132,11 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         .as_deref()
         .map(|p| crate::inputs::ros_map(p, "--ros-frame", args.cell_size, Some(energy.grid().shape())))
         .transpose()?;
-    let geo = args.geo_frame.as_deref().map(|p| geo_frame(p, args.cell_size, energy.grid().shape())).transpose()?;
+    let geo = args
+        .geo_frame
+        .as_deref()
+        .map(|p| crate::inputs::geo_frame(p, args.cell_size, energy.grid().shape(), "the energy grid"))
+        .transpose()?;
     let path = match args.algorithm {
         Algorithm::Dijkstra => planners::dijkstra(&graph, args.from, args.to),
         Algorithm::Astar => planners::astar(&graph, args.from, args.to),
@@ -227,29 +231,6 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let text = serde_json::to_string(&json)?;
     outputs.commit()?;
     crate::stdout::println(&text)
-}
-
-/// Reads `--geo-frame`: a GeoTIFF with a georeference, its pixel size the cell size and its
-/// shape the energy grid's.
-fn geo_frame(path: &std::path::Path, cell_size_m: f64, shape: (usize, usize)) -> Result<terrain::GeoReference> {
-    let e = terrain::read_elevation_geotiff(path).context("reading --geo-frame")?;
-    if e.grid.shape() != shape {
-        let (w, h) = e.grid.shape();
-        anyhow::bail!(
-            "--geo-frame {}: the GeoTIFF is {w}×{h} pixels but the energy grid is {}×{} cells",
-            path.display(),
-            shape.0,
-            shape.1
-        );
-    }
-    let Some(g) = e.georef else {
-        anyhow::bail!(
-            "--geo-frame {}: the GeoTIFF has no georeference (ModelTiepointTag and ModelPixelScaleTag)",
-            path.display()
-        );
-    };
-    crate::inputs::check_pixel_size(path, "--geo-frame", g.pixel_size, cell_size_m)?;
-    Ok(g)
 }
 
 #[cfg(test)]

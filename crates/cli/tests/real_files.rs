@@ -535,6 +535,51 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
     let (o, _) = measure(&["--bag", &db, "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
     assert_eq!(o.status.code(), Some(1));
     assert!(common::stderr(&o).contains("ros2 bag convert"), "{}", common::stderr(&o));
+    // The same world frame as a GeoTIFF's CRS (top-left corner at (3, 8), 1 m pixels): the same
+    // measurements, up to rounding in the conversion.
+    let dem = d.join("dem.tif");
+    {
+        use tiff::encoder::{TiffEncoder, colortype};
+        use tiff::tags::Tag;
+        let mut enc = TiffEncoder::new(std::fs::File::create(&dem).unwrap()).unwrap();
+        let mut img = enc.new_image::<colortype::Gray32Float>(20, 10).unwrap();
+        img.encoder().write_tag(Tag::ModelPixelScaleTag, &[1.0f64, 1.0, 0.0][..]).unwrap();
+        img.encoder().write_tag(Tag::ModelTiepointTag, &[0.0f64, 0.0, 0.0, 3.0, 8.0, 0.0][..]).unwrap();
+        img.encoder().write_tag(Tag::GeoKeyDirectoryTag, &[1u16, 1, 0, 1, 3072, 0, 1, 32615][..]).unwrap();
+        img.write_data(&[0.0f32; 200]).unwrap();
+    }
+    let geo_out = d.join("geo.csv");
+    let o = common::terrawatt(&[
+        "measure",
+        "--classes",
+        &classes,
+        "--geo-frame",
+        dem.to_str().unwrap(),
+        "--bag",
+        b,
+        "--power-topic",
+        "/battery",
+        "--pose-topic",
+        "/odom",
+        "--out",
+        geo_out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let rows = |text: &str| -> Vec<(String, String, f64)> {
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].to_owned(), f[1].to_owned(), f[2].parse().unwrap())
+            })
+            .collect()
+    };
+    let (a, b2) = (rows(&std::fs::read_to_string(&geo_out).unwrap()), rows(&String::from_utf8_lossy(&want)));
+    assert_eq!(a.len(), b2.len());
+    for (p, q) in a.iter().zip(&b2) {
+        assert_eq!((&p.0, &p.1), (&q.0, &q.1));
+        assert!((p.2 - q.2).abs() <= 1e-9 * q.2.abs(), "{p:?} vs {q:?}");
+    }
     // A bag needs its world frame.
     let o = common::terrawatt(&[
         "measure",

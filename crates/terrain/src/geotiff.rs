@@ -84,6 +84,13 @@ impl GeoReference {
         let (sx, sy) = self.pixel_size;
         (self.top_left_x + x_m / cell_size_m * sx, self.top_left_y - y_m / cell_size_m * sy)
     }
+
+    /// The map-frame position (m) of a point in the CRS: the inverse of
+    /// [`GeoReference::map_to_crs`].
+    pub fn crs_to_map(&self, x: f64, y: f64, cell_size_m: f64) -> (f64, f64) {
+        let (sx, sy) = self.pixel_size;
+        ((x - self.top_left_x) / sx * cell_size_m, (self.top_left_y - y) / sy * cell_size_m)
+    }
 }
 
 /// The GeoKeys of a GeoTIFF: a header of 4 shorts, then `(key, location, count, value)` per key.
@@ -322,6 +329,17 @@ pub fn read_elevation(path: &Path) -> Result<Elevation, TerrainError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn crs_to_map_inverts_map_to_crs() {
+        let g =
+            GeoReference { top_left_x: 500_000.0, top_left_y: 5_200_000.0, pixel_size: (0.5, 0.5), epsg: Some(32633) };
+        for (x, y) in [(0.0, 0.0), (12.25, 3.5), (999.75, 0.125)] {
+            let (e, n) = g.map_to_crs(x, y, 0.5);
+            let (bx, by) = g.crs_to_map(e, n, 0.5);
+            assert!((bx - x).abs() < 1e-9 && (by - y).abs() < 1e-9, "{x},{y} -> {e},{n} -> {bx},{by}");
+        }
+    }
     use tiff::encoder::{TiffEncoder, colortype};
 
     fn write_tiff(path: &Path, w: u32, h: u32, data: &[f32], scale: Option<[f64; 3]>) {
