@@ -129,3 +129,40 @@ fn simulate_on_mutated_scenarios() {
         (["simulate", "--scenario", &sc].iter().map(|a| (*a).to_owned()).collect(), vec![])
     });
 }
+
+/// `measure --bag` on mutated bags: `fixtures/ros/run.mcap` (written by `scripts/write_bag.py`
+/// with the official mcap-ros2-support writer: zstd chunks, BatteryState and Odometry) with bytes
+/// flipped, inserted, deleted, truncated. Every run ends with measurements or one clear error,
+/// within the memory and time limits (a mutated length must not allocate without bound).
+#[test]
+fn measure_on_mutated_bags() {
+    let base = std::fs::read(common::fixture("ros/run.mcap")).unwrap();
+    let row = "0,".repeat(19) + "0\n";
+    fuzz_command("measure --bag", 100, &base, |d, bytes| {
+        let bag = common::write(d, "run.mcap", bytes);
+        let classes = common::write(d, "c.csv", row.repeat(10));
+        image::GrayImage::from_raw(20, 10, vec![0; 200]).unwrap().save(d.join("map.pgm")).unwrap();
+        let map = common::write(
+            d,
+            "map.yaml",
+            "image: map.pgm\nmode: raw\nresolution: 1.0\norigin: [3.0, -2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+        );
+        let out = s(&d.join("m.csv"));
+        let args = [
+            "measure",
+            "--bag",
+            &bag,
+            "--power-topic",
+            "/battery",
+            "--pose-topic",
+            "/odom",
+            "--classes",
+            &classes,
+            "--ros-frame",
+            &map,
+            "--out",
+            &out,
+        ];
+        (args.iter().map(|a| (*a).to_owned()).collect(), vec![out])
+    });
+}
