@@ -141,12 +141,7 @@ fn measure_on_mutated_bags() {
     fuzz_command("measure --bag", 100, &base, |d, bytes| {
         let bag = common::write(d, "run.mcap", bytes);
         let classes = common::write(d, "c.csv", row.repeat(10));
-        image::GrayImage::from_raw(20, 10, vec![0; 200]).unwrap().save(d.join("map.pgm")).unwrap();
-        let map = common::write(
-            d,
-            "map.yaml",
-            "image: map.pgm\nmode: raw\nresolution: 1.0\norigin: [3.0, -2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-        );
+        let map = common::raw_ros_map(d, "map", 20, vec![0; 200], 1.0, [3.0, -2.0, 0.0]);
         let out = s(&d.join("m.csv"));
         let args = [
             "measure",

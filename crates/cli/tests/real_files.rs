@@ -237,15 +237,13 @@ fn mcap_decodes_with_the_official_ros2_packages() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A ROS class map with an origin and a yaw, 5 × 3 pixels of 0.5 m; 254 is unknown (255).
-    let pgm = d.join("classes.pgm");
-    image::GrayImage::from_raw(5, 3, vec![0, 0, 100, 100, 254, 0, 0, 100, 0, 0, 0, 100, 100, 0, 0])
-        .unwrap()
-        .save(&pgm)
-        .unwrap();
-    let yaml = common::write(
+    let yaml = common::raw_ros_map(
         d,
-        "classes.yaml",
-        "image: classes.pgm\nmode: raw\nresolution: 0.5\norigin: [2.0, -1.0, 0.5]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+        "classes",
+        5,
+        vec![0, 0, 100, 100, 254, 0, 0, 100, 0, 0, 0, 100, 100, 0, 0],
+        0.5,
+        [2.0, -1.0, 0.5],
     );
     let meas = common::write(d, "m.csv", "x,y,energy\n0,0,30\n2,1,80\n4,2,50\n");
     let gp = common::write(
@@ -452,12 +450,7 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let row = "0,".repeat(19) + "0\n";
     let classes = common::write(d, "classes.csv", row.repeat(10));
-    image::GrayImage::from_raw(20, 10, vec![0; 200]).unwrap().save(d.join("map.pgm")).unwrap();
-    let map = common::write(
-        d,
-        "map.yaml",
-        "image: map.pgm\nmode: raw\nresolution: 1.0\norigin: [3.0, -2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-    );
+    let map = common::raw_ros_map(d, "map", 20, vec![0; 200], 1.0, [3.0, -2.0, 0.0]);
     let measure = |source: &[&str], out_name: &str| -> (std::process::Output, Vec<u8>) {
         let out_path = d.join(out_name);
         let mut args = vec!["measure", "--classes", &classes, "--ros-frame", &map, "--out", out_path.to_str().unwrap()];
@@ -619,12 +612,7 @@ fn ros2_walk_from_a_bag_to_nav2_and_foxglove() {
             pixels.push(if x < 10 { 0 } else { 1 });
         }
     }
-    image::GrayImage::from_raw(20, 10, pixels).unwrap().save(d.join("classes.pgm")).unwrap();
-    let classes = common::write(
-        d,
-        "classes.yaml",
-        "image: classes.pgm\nmode: raw\nresolution: 1.0\norigin: [3.0, -2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-    );
+    let classes = common::raw_ros_map(d, "classes", 20, pixels, 1.0, [3.0, -2.0, 0.0]);
     let p = |n: &str| d.join(n).to_string_lossy().into_owned();
     let ok = |args: &[&str]| {
         let o = common::terrawatt(args);

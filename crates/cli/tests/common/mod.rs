@@ -145,3 +145,18 @@ pub fn validate_geojson(text: &str) -> Result<(), String> {
 pub fn pb(s: &str) -> PathBuf {
     PathBuf::from(s)
 }
+
+/// Writes a map_server map in raw mode: `NAME.pgm` of `pixels` (`width` per row, row 0 at the
+/// top) and `NAME.yaml` with `resolution` and `origin` `[x, y, yaw]`; returns the YAML's path.
+pub fn raw_ros_map(dir: &Path, name: &str, width: u32, pixels: Vec<u8>, resolution: f64, origin: [f64; 3]) -> String {
+    let height = u32::try_from(pixels.len()).unwrap() / width;
+    image::GrayImage::from_raw(width, height, pixels).unwrap().save(dir.join(format!("{name}.pgm"))).unwrap();
+    write(
+        dir,
+        &format!("{name}.yaml"),
+        format!(
+            "image: {name}.pgm\nmode: raw\nresolution: {resolution:?}\norigin: [{:?}, {:?}, {:?}]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+            origin[0], origin[1], origin[2]
+        ),
+    )
+}
