@@ -80,7 +80,7 @@ pub struct CalibrationRow {
     /// The predicted energy of the return path: its latent part.
     pub latent: PathEnergy,
     /// The prediction as driven: measured cells exact, the others latent plus their per-metre
-    /// fluctuation ([`predict`]).
+    /// fluctuation (`predict`).
     pub driven: PathEnergy,
     /// Its energy on the truth, J.
     pub realised_j: f64,
