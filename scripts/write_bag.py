@@ -14,7 +14,8 @@ as t_s,x_m,y_m,voltage_v,current_a in the ROS world frame (the float32 values as
 them), for `terrawatt measure --telemetry ... --ros-frame`. And `rosbags_run/`: the same
 BatteryState and Odometry written by `rosbags` as a rosbag2 directory with MCAP storage
 (`metadata.yaml` beside the `.mcap`, the layout `ros2 bag record` makes), its message
-definitions and CDR from rosbags' ROS 2 Humble type store. Dev and test tool only.
+definitions and CDR from rosbags' ROS 2 Humble type store. And `empty.mcap`: the /battery and
+/odom topics with no message. Dev and test tool only.
 """
 
 import math
@@ -140,10 +141,24 @@ def main(out: Path) -> None:
             k += 1
         w.finish()
     write_rosbags(out / "rosbags_run", rows)
+    write_empty(out / "empty.mcap")
     with open(out / "drive.csv", "w") as f:
         f.write("t_s,x_m,y_m,voltage_v,current_a\n")
         for r in rows:
             f.write(",".join(repr(v) for v in r) + "\n")
+
+
+def write_empty(path: Path) -> None:
+    """A recording whose /battery and /odom topics exist but carry no message."""
+    from mcap.writer import Writer as McapWriter
+
+    with open(path, "wb") as f:
+        w = McapWriter(f)
+        w.start(profile="ros2", library="terrawatt test")
+        for topic, name, text in (("/battery", "sensor_msgs/msg/BatteryState", BATTERY), ("/odom", "nav_msgs/msg/Odometry", ODOM)):
+            schema = w.register_schema(name=name, encoding="ros2msg", data=text.encode())
+            w.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+        w.finish()
 
 
 def write_rosbags(path: Path, rows) -> None:

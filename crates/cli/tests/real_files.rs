@@ -510,6 +510,12 @@ fn measure_bag_equals_measure_telemetry_on_the_same_drive() {
         assert!(err.contains(needle), "{source:?}: {err}");
         assert!(err.contains("/battery (sensor_msgs/msg/BatteryState)"), "the topics are listed: {err}");
     }
+    // Topics that exist but carry no message.
+    let empty = d.join("empty.mcap");
+    let (o, _) =
+        measure(&["--bag", empty.to_str().unwrap(), "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(common::stderr(&o).contains("no power samples on /battery"), "{}", common::stderr(&o));
     let bytes = std::fs::read(&bag).unwrap();
     let cut = common::write(d, "cut.mcap", &bytes[..bytes.len() / 2]);
     let (o, _) = measure(&["--bag", &cut, "--power-topic", "/battery", "--pose-topic", "/odom"], "bad.csv");
