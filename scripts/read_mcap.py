@@ -41,6 +41,7 @@ def main(path: str) -> None:
                 "schema_encoding": schema.encoding,
                 "message_encoding": channel.message_encoding,
                 "log_time": message.log_time,
+                "sequence": message.sequence,
                 "header": header(ros.header),
             }
             if schema.name == "nav_msgs/msg/OccupancyGrid":

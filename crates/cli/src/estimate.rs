@@ -111,7 +111,8 @@ pub struct EstimateArgs {
     /// `energy_std_j_per_m`, `class`), frame `map`.
     #[arg(long, value_name = "OUT.mcap")]
     mcap: Option<PathBuf>,
-    /// The J/m of values 0 and 99 in --nav2 (default: the least and largest mean on the map).
+    /// The J/m of values 0 and 99 in --nav2 and in --mcap's mean grid (default: the least and
+    /// largest mean on the map).
     #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
     nav2_range: Option<String>,
 }
@@ -324,7 +325,7 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         for (topic, grid, scale) in
             [("/terrawatt/energy_mean", &mean, mean_scale), ("/terrawatt/energy_std", &std, std_scale)]
         {
-            let values = scale.values(grid).context("--mcap")?.map(|&v| i8::try_from(v).unwrap_or(i8::MAX));
+            let values = scale.values(grid).context("--mcap")?;
             let msg = experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?;
             file.write(topic, "nav_msgs/msg/OccupancyGrid", 0, &msg)?;
         }

@@ -211,7 +211,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         };
         let scale =
             energy::occupancy::OccupancyScale::spanning(energy.grid()).context("--mcap: every cell is impassable")?;
-        let values = scale.values(energy.grid()).context("--mcap")?.map(|&v| i8::try_from(v).unwrap_or(i8::MAX));
+        let values = scale.values(energy.grid()).context("--mcap")?;
         let mut file = experiments::ros2::McapFile::new()?;
         file.write(
             "/terrawatt/energy",

@@ -423,6 +423,7 @@ fn simulate_mcap_replays_the_online_loop() {
         assert_eq!(poses.len(), cells.len(), "{method}: a pose per cell of the trajectory");
         for (k, p) in poses.iter().enumerate() {
             assert_eq!(p["log_time"].as_u64(), Some(k as u64 * 1_000_000_000), "{method}: one second per move");
+            assert_eq!(p["sequence"].as_u64(), Some(k as u64), "{method}: each topic counts its own messages");
             assert_eq!(p["schema"], "geometry_msgs/msg/PoseStamped");
             assert_eq!(p["header"]["sec"].as_u64(), Some(k as u64));
         }

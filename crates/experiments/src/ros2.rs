@@ -225,9 +225,9 @@ impl MapFrame {
     }
 }
 
-/// A `nav_msgs/msg/OccupancyGrid` of `values` (0–100, or −1 unknown), row 0 of the message the
-/// map's bottom row.
-pub fn occupancy_grid(values: &Grid<i8>, frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+/// A `nav_msgs/msg/OccupancyGrid` of `values` (0–100; anything above is unknown, −1), row 0 of
+/// the message the map's bottom row.
+pub fn occupancy_grid(values: &Grid<u8>, frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
     let (w, h) = values.shape();
     let mut c = Cdr::new();
     c.header(nanos, frame_id)?;
@@ -239,7 +239,7 @@ pub fn occupancy_grid(values: &Grid<i8>, frame: &MapFrame, frame_id: &str, nanos
     c.pose(frame.origin.0, frame.origin.1, frame.origin.2);
     let mut data = Vec::with_capacity(w * h);
     for y in (0..h).rev() {
-        data.extend_from_slice(values.row(y));
+        data.extend(values.row(y).iter().map(|&v| i8::try_from(v).ok().filter(|&v| v <= 100).unwrap_or(-1)));
     }
     c.i8_sequence(&data)?;
     Ok(c.finish())
@@ -342,19 +342,13 @@ pub fn pose_stamped(cell: Cell, yaw: f64, frame: &MapFrame, frame_id: &str, nano
 /// `{prefix}/pose`. `episode` must have been run with snapshots recorded.
 pub fn write_episode(file: &mut McapFile, prefix: &str, episode: &nav::Episode, frame: &MapFrame) -> Result<()> {
     const SECOND: u64 = 1_000_000_000;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for s in &episode.snapshots {
-        for &v in s.costs.as_slice() {
-            if v.is_finite() {
-                lo = lo.min(v);
-                hi = hi.max(v);
-            }
-        }
-    }
-    if !lo.is_finite() {
+    let spans = episode.snapshots.iter().filter_map(|s| energy::occupancy::OccupancyScale::spanning(&s.costs));
+    let Some(scale) = spans.reduce(|a, b| energy::occupancy::OccupancyScale {
+        lo_j_per_m: a.lo_j_per_m.min(b.lo_j_per_m),
+        hi_j_per_m: a.hi_j_per_m.max(b.hi_j_per_m),
+    }) else {
         bail!("{prefix}: the episode has no planning maps (run it with snapshots recorded)");
-    }
-    let scale = energy::occupancy::OccupancyScale::new(lo, hi)?;
+    };
     let at = |step: usize| -> Result<u64> {
         u64::try_from(step)
             .ok()
@@ -363,7 +357,7 @@ pub fn write_episode(file: &mut McapFile, prefix: &str, episode: &nav::Episode, 
     };
     for s in &episode.snapshots {
         let t = at(s.at_step)?;
-        let values = scale.values(&s.costs)?.map(|&v| i8::try_from(v).unwrap_or(i8::MAX));
+        let values = scale.values(&s.costs)?;
         file.write(
             &format!("{prefix}/planning_map"),
             "nav_msgs/msg/OccupancyGrid",
@@ -392,7 +386,8 @@ pub fn write_episode(file: &mut McapFile, prefix: &str, episode: &nav::Episode, 
 /// An MCAP file in memory: ROS 2 messages on topics, each with its schema.
 pub struct McapFile {
     writer: mcap::Writer<Cursor<Vec<u8>>>,
-    channels: BTreeMap<String, u16>,
+    /// Per topic: the channel id and the next message's sequence number.
+    channels: BTreeMap<String, (u16, u32)>,
 }
 
 impl McapFile {
@@ -409,8 +404,8 @@ impl McapFile {
 
     /// Writes one CDR message of type `schema_name` on `topic` at `nanos` (log and publish time).
     pub fn write(&mut self, topic: &str, schema_name: &str, nanos: u64, data: &[u8]) -> Result<()> {
-        let channel_id = match self.channels.get(topic) {
-            Some(&id) => id,
+        let (channel_id, sequence) = match self.channels.get(topic) {
+            Some(&entry) => entry,
             None => {
                 let text = schema(schema_name);
                 if text.is_empty() {
@@ -418,11 +413,10 @@ impl McapFile {
                 }
                 let schema_id = self.writer.add_schema(schema_name, "ros2msg", text.as_bytes())?;
                 let id = self.writer.add_channel(schema_id, topic, "cdr", &BTreeMap::new())?;
-                self.channels.insert(topic.to_owned(), id);
-                id
+                (id, 0)
             }
         };
-        let sequence = u32::try_from(self.channels.len()).unwrap_or(u32::MAX);
+        self.channels.insert(topic.to_owned(), (channel_id, sequence.wrapping_add(1)));
         self.writer.write_to_known_channel(
             &mcap::records::MessageHeader { channel_id, sequence, log_time: nanos, publish_time: nanos },
             data,

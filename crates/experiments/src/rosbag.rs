@@ -105,12 +105,14 @@ impl<'a> CdrReader<'a> {
         Ok((self.time_ns()?, self.string()?))
     }
 
-    /// `geometry_msgs/Point` (or `Vector3`) and `Quaternion`: `(x, y, yaw)`.
-    pub fn pose_2d(&mut self) -> Result<(f64, f64, f64)> {
-        let (x, y, _z) = (self.f64()?, self.f64()?, self.f64()?);
-        let (qx, qy, qz, qw) = (self.f64()?, self.f64()?, self.f64()?, self.f64()?);
-        let yaw = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
-        Ok((x, y, yaw))
+    /// `geometry_msgs/Pose` (or `Transform`: a `Vector3` then a `Quaternion`): the position's
+    /// `(x, y)`; `z` and the orientation are read past (the telemetry has no heading).
+    pub fn position_xy(&mut self) -> Result<(f64, f64)> {
+        let (x, y) = (self.f64()?, self.f64()?);
+        for _ in 0..5 {
+            self.f64()?;
+        }
+        Ok((x, y))
     }
 }
 
@@ -393,7 +395,7 @@ pub fn read_bag(path: &Path, options: &BagOptions) -> Result<(Vec<Sample>, BagRe
                 if schema == "nav_msgs/msg/Odometry" {
                     let _child = r.string().with_context(what)?;
                 }
-                let (x, y, _) = r.pose_2d().with_context(what)?;
+                let (x, y) = r.position_xy().with_context(what)?;
                 poses.push((stamp(*log, Some(h)), [x, y]));
             }
             "tf2_msgs/msg/TFMessage" => {
@@ -402,7 +404,7 @@ pub fn read_bag(path: &Path, options: &BagOptions) -> Result<(Vec<Sample>, BagRe
                 for _ in 0..n {
                     let (h, frame) = r.header().with_context(what)?;
                     let child_frame = r.string().with_context(what)?;
-                    let (x, y, _) = r.pose_2d().with_context(what)?;
+                    let (x, y) = r.position_xy().with_context(what)?;
                     let norm = |f: &str| f.trim_start_matches('/').to_owned();
                     if norm(&frame) == norm(parent) && norm(&child_frame) == norm(child) {
                         poses.push((stamp(*log, Some(h)), [x, y]));
