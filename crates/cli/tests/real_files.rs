@@ -112,22 +112,26 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
 
     // A plan on GDAL's DEM with nodata goes around the nodata cells, at finite cost.
     let energy = common::write(d, "e.csv", "10,10,10,10,10,10\n".repeat(4));
-    let dem = d.join("dem-nodata.tif").to_string_lossy().into_owned();
-    let args = [
-        "plan",
-        "--energy",
-        &energy,
-        "--from",
-        "1,0",
-        "--to",
-        "5,3",
-        "--cell-size",
-        "0.5",
-        "--elevation",
-        &dem,
-        "--mass-kg",
-        "20",
-    ];
+    let plan_args = |dem: &str| -> Vec<String> {
+        let a = [
+            "plan",
+            "--energy",
+            &energy,
+            "--from",
+            "1,0",
+            "--to",
+            "5,3",
+            "--cell-size",
+            "0.5",
+            "--elevation",
+            dem,
+            "--mass-kg",
+            "20",
+        ];
+        a.iter().map(|s| (*s).to_owned()).collect()
+    };
+    let args = plan_args(&d.join("dem-nodata.tif").to_string_lossy());
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = common::terrawatt(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -137,22 +141,8 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     // Heights of 100–110 m and 20 kg: the climb term stays below m·g·10 m = 1962 J.
     assert!(v["cost_j"].as_f64().unwrap() < 2000.0, "{v}");
     // The DEM in EPSG:4326 as the CLI user meets it.
-    let geo = d.join("dem-4326.tif").to_string_lossy().into_owned();
-    let args = [
-        "plan",
-        "--energy",
-        &energy,
-        "--from",
-        "1,0",
-        "--to",
-        "5,3",
-        "--cell-size",
-        "0.5",
-        "--elevation",
-        &geo,
-        "--mass-kg",
-        "20",
-    ];
+    let args = plan_args(&d.join("dem-4326.tif").to_string_lossy());
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     common::assert_clean_failure(&common::terrawatt(&args), "gdalwarp", &args);
 }
 
