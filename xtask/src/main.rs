@@ -17,7 +17,7 @@
 //!   ([`real`]). `--expected FILE`, `--field-expected FILE`, `--calibration-expected FILE` and
 //!   `--results DIR` point elsewhere (for tests).
 //! - `gen-grid --size N [--seed S] --out FILE`: writes the seeded random energy grid the search
-//!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid, so that
+//!   benchmarks use (`EnergyGrid::random_uniform(N, N, 1, 100, S)`) as a CSV grid (or `.npy` by extension), so that
 //!   `scripts/bench_scipy_dijkstra.py` times SciPy on exactly the same graph.
 //!
 //! - `gp-compare --dir DIR`: the terrawatt half of `scripts/bench_sklearn_gp.py`. Reads the
@@ -31,7 +31,7 @@
 //!   (`robot-log.csv`).
 //!
 //! - `scale-episode --size N [--seed S]`: one "ours" episode corner to corner on the studies'
-//!   Voronoi world of side N (`experiments::scale`), printed as a table row: replans,
+//!   Voronoi world of side N (`terrawatt_experiments::scale`), printed as a table row: replans,
 //!   measurements, the time in the planning maps, in the appends and in the rest, peak memory.
 //!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
@@ -78,7 +78,7 @@ fn run(args: Vec<String>) -> Result<()> {
 fn scale_episode(args: &[String]) -> Result<()> {
     let size: usize = flag(args, "--size").context(USAGE)?.parse().context("--size must be a whole number")?;
     let seed: u64 = flag(args, "--seed").unwrap_or("0").parse().context("--seed must be a whole number")?;
-    let b = experiments::scale::ours_episode(size, seed)?;
+    let b = terrawatt_experiments::scale::ours_episode(size, seed)?;
     let peak = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_owned()))
@@ -110,17 +110,14 @@ fn gen_grid(args: &[String]) -> Result<()> {
     let size: usize = flag(args, "--size").context(USAGE)?.parse().context("--size must be a whole number")?;
     let seed: u64 = flag(args, "--seed").unwrap_or("1").parse().context("--seed must be a whole number")?;
     let out = PathBuf::from(flag(args, "--out").context(USAGE)?);
-    let grid = energy::EnergyGrid::random_uniform(size, size, 1.0, 100.0, seed)?;
+    let grid = terrawatt_energy::EnergyGrid::random_uniform(size, size, 1.0, 100.0, seed)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let mut w =
         std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("creating {}", out.display()))?);
-    for y in 0..grid.height() {
-        let row = &grid.as_slice()[y * size..(y + 1) * size];
-        let line: Vec<String> = row.iter().map(|v| format!("{v:?}")).collect();
-        writeln!(w, "{}", line.join(","))?;
-    }
+    let layer = terrawatt_terrain::GridLayer::Number(grid.grid());
+    terrawatt_terrain::write_grid(&mut w, &out, layer, terrawatt_energy::ENERGY_RULE.member)?;
     w.flush()?;
     println!("wrote {size}×{size} grid (seed {seed}) to {}", out.display());
     Ok(())
@@ -131,18 +128,18 @@ fn gp_compare(args: &[String]) -> Result<()> {
     const SIDE: usize = 500;
     const N_BASE: usize = 2000;
     let dir = PathBuf::from(flag(args, "--dir").context(USAGE)?);
-    let measurements = energy::read_measurements_csv(&dir.join("measurements.csv"), SIDE, SIDE)?;
-    let point = |m: &energy::Measurement| {
+    let measurements = terrawatt_energy::read_measurements_csv(&dir.join("measurements.csv"), SIDE, SIDE)?;
+    let point = |m: &terrawatt_energy::Measurement| {
         #[allow(clippy::cast_precision_loss, reason = "cell indices are small")]
         [m.cell.x as f64 + 0.5, m.cell.y as f64 + 0.5]
     };
-    let pts: Vec<gp::Point> = measurements.iter().map(point).collect();
+    let pts: Vec<terrawatt_gp::Point> = measurements.iter().map(point).collect();
     let ys: Vec<f64> = measurements.iter().map(|m| m.energy_j_per_m).collect();
     if pts.len() <= N_BASE {
         bail!("expected more than {N_BASE} measurements, found {}", pts.len());
     }
-    let hyper = gp::Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0 };
-    let mut base = gp::Gp::new(hyper, 1.0)?;
+    let hyper = terrawatt_gp::Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0 };
+    let mut base = terrawatt_gp::Gp::new(hyper, 1.0)?;
     base.add(&pts[..N_BASE], &ys[..N_BASE])?;
     let mut append_s = Vec::new();
     let mut grown_s = Vec::new();
@@ -166,14 +163,14 @@ fn gp_compare(args: &[String]) -> Result<()> {
     #[allow(clippy::cast_precision_loss, reason = "small")]
     let centres: Vec<f64> = (0..SIDE).map(|i| i as f64 + 0.5).collect();
     let mut mean_s = Vec::new();
-    let mut mean = Vec::new();
+    let mut mean = terrawatt_terrain::ndarray::Array2::zeros((0, 0));
     for _ in 0..5 {
         let t = std::time::Instant::now();
         mean = base.predict_mean_lattice(&centres, &centres);
         mean_s.push(t.elapsed().as_secs_f64());
     }
     mean_s.sort_by(f64::total_cmp);
-    let sk = terrain::read_csv_grid(&dir.join("sklearn_mean.csv"), terrain::parse_number)?;
+    let sk = terrawatt_terrain::read_csv_grid(&dir.join("sklearn_mean.csv"), terrawatt_terrain::parse_number)?;
     let (mut max_abs, mut max_rel) = (0.0f64, 0.0f64);
     for (a, b) in mean.iter().zip(sk.as_slice()) {
         max_abs = max_abs.max((a - b).abs());
@@ -239,47 +236,47 @@ fn field_layout(args: &[String]) -> Result<()> {
     }
     std::fs::write(out.join("palette.csv"), text)?;
     // The same map as a CSV grid of class ids (numpy-readable; scripts/field_pairs.py uses it).
-    let mut csv = String::new();
-    for row in classes.chunks(w) {
-        let line: Vec<String> = row.iter().map(u8::to_string).collect();
-        csv.push_str(&line.join(","));
-        csv.push('\n');
-    }
+    let class_grid = terrawatt_terrain::Grid::from_vec(
+        w,
+        h,
+        classes.iter().map(|&k| terrawatt_terrain::ClassId(u16::from(k))).collect(),
+    )?;
+    let mut csv = Vec::new();
+    terrawatt_terrain::write_csv_grid(&mut csv, terrawatt_terrain::GridLayer::Class(&class_grid))?;
     std::fs::write(out.join("classes.csv"), csv)?;
     // The farm's DEM (field.ron and the walkthrough of docs/field.md): flat, with the dirt
     // roads and tracks 5 cm below the grass beside them (the paper's "height gap on the
     // boundary between the dirt area and the grass").
     let elevation: Vec<f64> = classes.iter().map(|&k| if k == 0 { -0.05 } else { 0.0 }).collect();
-    let mut text = String::new();
-    for row in elevation.chunks(w) {
-        let line: Vec<String> = row.iter().map(|v| format!("{v:.4}")).collect();
-        text.push_str(&line.join(","));
-        text.push('\n');
-    }
+    let elevation = terrawatt_terrain::Grid::from_vec(w, h, elevation)?;
+    let mut text = Vec::new();
+    terrawatt_terrain::write_csv_grid(&mut text, terrawatt_terrain::GridLayer::Number(&elevation))?;
     std::fs::write(out.join("elevation.csv"), text)?;
     // And a robot log: the field robot of field.ron driving a loop over grass and dirt on that
     // ground (north track, a road, back over the grass), logged by the telemetry simulator.
-    let map = terrain::TerrainMap::new(
-        terrain::Grid::from_vec(w, h, classes.iter().map(|&k| terrain::ClassId(u16::from(k))).collect())?,
-        CELL_M,
-    )?
-    .with_impassable([terrain::ClassId(2)])
-    .with_elevation(terrain::Grid::from_vec(w, h, elevation)?)?;
-    let unit =
-        energy::EnergyGrid::new(map.classes().map(|c| if *c == terrain::ClassId(2) { f64::INFINITY } else { 1.0 }))?;
-    let graph = planners::GridGraph::new(&unit, CELL_M)?;
+    let map = terrawatt_terrain::TerrainMap::new(class_grid, CELL_M)?
+        .with_impassable([terrawatt_terrain::ClassId(2)])
+        .with_elevation(elevation)?;
+    let unit = terrawatt_energy::EnergyGrid::new(
+        map.classes().map(|c| if *c == terrawatt_terrain::ClassId(2) { f64::INFINITY } else { 1.0 }),
+    )?;
+    let graph = terrawatt_planners::GridGraph::new(&unit, CELL_M)?;
     let waypoints = [(20, 20), (76, 12), (76, 60), (30, 68), (20, 40)];
-    let mut path = vec![terrain::Cell::new(waypoints[0].0, waypoints[0].1)];
+    let mut path = vec![terrawatt_terrain::Cell::new(waypoints[0].0, waypoints[0].1)];
     for pair in waypoints.windows(2) {
-        let leg = planners::dijkstra(
+        let leg = terrawatt_planners::dijkstra(
             &graph,
-            terrain::Cell::new(pair[0].0, pair[0].1),
-            terrain::Cell::new(pair[1].0, pair[1].1),
+            terrawatt_terrain::Cell::new(pair[0].0, pair[0].1),
+            terrawatt_terrain::Cell::new(pair[1].0, pair[1].1),
         )?;
         path.extend_from_slice(&leg.cells[1..]);
     }
-    let robot = energy::RobotModel::new(25.0, 0.6, [(terrain::ClassId(0), 0.11), (terrain::ClassId(1), 0.15)])?;
-    let sim = energy::telemetry_sim::TelemetrySimulator {
+    let robot = terrawatt_energy::RobotModel::new(
+        25.0,
+        0.6,
+        [(terrawatt_terrain::ClassId(0), 0.11), (terrawatt_terrain::ClassId(1), 0.15)],
+    )?;
+    let sim = terrawatt_energy::telemetry_sim::TelemetrySimulator {
         model: robot,
         speed_m_per_s: 0.5,
         turn_energy_j_per_rad: 12.0,
@@ -292,7 +289,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     };
     let log = sim.simulate(&map, &path)?;
     let mut text = Vec::new();
-    energy::telemetry::write_telemetry_csv(&mut text, &log)?;
+    terrawatt_energy::telemetry::write_telemetry_csv(&mut text, &log)?;
     std::fs::write(out.join("robot-log.csv"), text)?;
     println!(
         "wrote {}, palette.csv, classes.csv, elevation.csv and robot-log.csv ({w}×{h} cells of {CELL_M} m; a {:.0} s drive)",
@@ -371,9 +368,9 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         bail!("no scenarios (*.ron) in {}", dir.display());
     }
     let t0 = std::time::Instant::now();
-    let scenarios = paths.iter().map(|p| experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
-    let episodes = experiments::run_all(&scenarios)?;
-    let table = experiments::Table::from_episodes(&scenarios, &episodes);
+    let scenarios = paths.iter().map(|p| terrawatt_experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
+    let episodes = terrawatt_experiments::run_all(&scenarios)?;
+    let table = terrawatt_experiments::Table::from_episodes(&scenarios, &episodes);
     let elapsed = t0.elapsed();
     if has("--json") {
         println!("{}", serde_json::to_string_pretty(&table.json())?);
@@ -390,8 +387,8 @@ fn reproduce_table(args: &[String]) -> Result<()> {
         bless(&expected_path, &table.expectation())?;
     }
     if has("--check") {
-        let expected: experiments::Expectation = read_expectation(&expected_path)?;
-        let check = experiments::check_table(&table, &expected);
+        let expected: terrawatt_experiments::Expectation = read_expectation(&expected_path)?;
+        let check = terrawatt_experiments::check_table(&table, &expected);
         if !check.failures.is_empty() {
             bail!("reproduce-table --check failed:\n  {}", check.failures.join("\n  "));
         }
@@ -407,14 +404,14 @@ fn reproduce_table(args: &[String]) -> Result<()> {
 /// written to `results/slope/`, checked against `fixtures/expected/slope.ron`
 /// (`--slope-expected`): the table's claims, and that ignoring the slope costs energy.
 fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
-    use experiments::figures::{METHOD_COLOURS, Trace, map_figure};
+    use terrawatt_experiments::figures::{METHOD_COLOURS, Trace, map_figure};
     let has = |f: &str| args.iter().any(|a| a == f);
     let dir = root.join("fixtures/slope");
     let paths = ron_files(&dir)?;
-    let scenarios = paths.iter().map(|p| experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
-    let episodes = experiments::run_all(&scenarios)?;
-    let flat = scenarios.iter().map(experiments::Scenario::run_flat_optimum).collect::<Result<Vec<_>>>()?;
-    let table = experiments::Table::from_episodes(&scenarios, &episodes);
+    let scenarios = paths.iter().map(|p| terrawatt_experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
+    let episodes = terrawatt_experiments::run_all(&scenarios)?;
+    let flat = scenarios.iter().map(terrawatt_experiments::Scenario::run_flat_optimum).collect::<Result<Vec<_>>>()?;
+    let table = terrawatt_experiments::Table::from_episodes(&scenarios, &episodes);
     let mut text = String::from(
         "Slope (fixtures/slope/): energies with the gravity term of method.md §2; under the table, what \
          the optimum of the flat-ground truth (a planner that ignores the DEM) costs on the slope.\n\n",
@@ -449,10 +446,10 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         traces.push(Trace {
             label: "optimum ignoring the slope",
             cells: &f.cells,
-            colour: experiments::figures::RGBColor(255, 0, 200),
+            colour: terrawatt_experiments::figures::RGBColor(255, 0, 200),
         });
         let elevation = s.world.map.elevation_m().context("a slope scenario needs an elevation grid")?;
-        experiments::figures::save(
+        terrawatt_experiments::figures::save(
             &out.join(format!("{}.png", s.file.name)),
             &map_figure(
                 &format!("{}: elevation and trajectories", s.file.name),
@@ -469,8 +466,8 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         bless(&expected_path, &table.expectation())?;
     }
     if has("--check") {
-        let expected: experiments::Expectation = read_expectation(&expected_path)?;
-        let mut failures = experiments::check_table(&table, &expected).failures;
+        let expected: terrawatt_experiments::Expectation = read_expectation(&expected_path)?;
+        let mut failures = terrawatt_experiments::check_table(&table, &expected).failures;
         for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
             if f.energy_j <= 1.01 * eps[3].energy_j {
                 failures.push(format!(
@@ -493,7 +490,7 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
 /// The second table: the simulated field test of `fixtures/field/field.ron`, written to
 /// `results/field/`, checked against `fixtures/expected/field.ron` (`--field-expected`).
 fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
-    use experiments::field::{
+    use terrawatt_experiments::field::{
         Field, FieldExpectation, FieldReport, REPORT_SEEDS, SAVED_TOLERANCE_PP, check_field, field_expectation,
         field_figures,
     };
@@ -518,7 +515,7 @@ fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         std::fs::write(dir.join(name), text)?;
     }
     for (name, png) in field_figures(&field, &report.runs)? {
-        experiments::figures::save(&dir.join(name), &png)?;
+        terrawatt_experiments::figures::save(&dir.join(name), &png)?;
     }
     let expected_path =
         flag(args, "--field-expected").map_or_else(|| root.join("fixtures/expected/field.ron"), PathBuf::from);
@@ -544,10 +541,10 @@ fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
 fn figures(
     root: &std::path::Path,
     results: &std::path::Path,
-    scenarios: &[experiments::Scenario],
-    episodes: &[[nav::Episode; 4]],
+    scenarios: &[terrawatt_experiments::Scenario],
+    episodes: &[[terrawatt_nav::Episode; 4]],
 ) -> Result<()> {
-    use experiments::figures::{METHOD_COLOURS, Trace, init_figure, scenario_figure};
+    use terrawatt_experiments::figures::{METHOD_COLOURS, Trace, init_figure, scenario_figure};
     let dir = results.join("figures");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let labels = ["ours", "shortest distance", "local planner", "optimal"];
@@ -559,18 +556,21 @@ fn figures(
             .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
             .collect();
         let title = format!("{}: ground truth and trajectories", s.file.name);
-        experiments::figures::save(
+        terrawatt_experiments::figures::save(
             &dir.join(format!("{}.png", s.file.name)),
             &scenario_figure(&title, s.world.truth.grid(), s.world.map.cell_size_m(), &traces)?,
         )?;
     }
     let init_path = root.join("fixtures/init/scenario.ron");
-    let admissible = experiments::Scenario::load(&init_path)?;
+    let admissible = terrawatt_experiments::Scenario::load(&init_path)?;
     let mut file = admissible.file.clone();
-    file.init = experiments::Init::High(150.0);
-    let high = experiments::Scenario::from_file(&init_path, file)?;
-    let (a, h) = (admissible.run(experiments::Method::Ours, true)?, high.run(experiments::Method::Ours, true)?);
-    let last = |e: &nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
+    file.init = terrawatt_experiments::Init::High(150.0);
+    let high = terrawatt_experiments::Scenario::from_file(&init_path, file)?;
+    let (a, h) = (
+        admissible.run(terrawatt_experiments::Method::Ours, true)?,
+        high.run(terrawatt_experiments::Method::Ours, true)?,
+    );
+    let last = |e: &terrawatt_nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
     let (ea, eh) = (last(&a)?, last(&h)?);
     let png = init_figure(
         &[
@@ -595,7 +595,7 @@ fn figures(
         ],
         admissible.world.map.cell_size_m(),
     )?;
-    experiments::figures::save(&dir.join("initialisation.png"), &png)?;
+    terrawatt_experiments::figures::save(&dir.join("initialisation.png"), &png)?;
     eprintln!("figures in {}", dir.display());
     Ok(())
 }

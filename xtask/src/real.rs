@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use experiments::calibration::{self, CalibrationExpectation, REPORT_SEEDS, REPORT_SIZE};
-use experiments::output::Outputs;
+use terrawatt_experiments::calibration::{self, CalibrationExpectation, REPORT_SEEDS, REPORT_SIZE};
+use terrawatt_experiments::output::Outputs;
 
 /// The presets whose committed summaries `--check` regenerates.
 const REAL_PRESETS: [&str; 2] = ["real-informative", "real-uninformative"];
@@ -42,7 +42,7 @@ fn data_dir(args: &[String], root: &Path) -> Result<Option<PathBuf>> {
 pub fn real_data(args: &[String], root: &Path, results: &Path) -> Result<()> {
     let Some(data) = data_dir(args, root)? else { return Ok(()) };
     let has = |f: &str| args.iter().any(|a| a == f);
-    experiments::borealtc::load_study_series(&data)?;
+    terrawatt_experiments::borealtc::load_study_series(&data)?;
     let t0 = std::time::Instant::now();
     let rows = calibration::run_all(REPORT_SIZE, &REPORT_SEEDS)?;
     let coverages = calibration::coverages(&rows);
@@ -107,11 +107,11 @@ fn check_study(root: &Path, name: &str) -> Result<()> {
     let text =
         std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?;
     let m: Manifest = serde_json::from_str(&text).with_context(|| format!("parsing {}", manifest_path.display()))?;
-    let preset = experiments::study::preset(name).with_context(|| format!("no study preset {name}"))?;
+    let preset = terrawatt_experiments::study::preset(name).with_context(|| format!("no study preset {name}"))?;
     let seeds: Vec<u64> = (m.seeds[0]..m.seeds[1]).collect();
     let t0 = std::time::Instant::now();
-    let rows = experiments::study::run_study(&preset, &seeds, m.size, &|| {})?;
-    let got = experiments::study::summary_markdown(&rows);
+    let rows = terrawatt_experiments::study::run_study(&preset, &seeds, m.size, &|| {})?;
+    let got = terrawatt_experiments::study::summary_markdown(&rows);
     let committed_path = dir.join("summary.md");
     let committed =
         std::fs::read_to_string(&committed_path).with_context(|| format!("reading {}", committed_path.display()))?;

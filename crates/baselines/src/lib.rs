@@ -1,4 +1,4 @@
-//! The baselines of the paper (section 5.2, method.md §7), as [`nav::CostEstimator`]s for the
+//! The baselines of the paper (section 5.2, method.md §7), as [`terrawatt_nav::CostEstimator`]s for the
 //! same online loop as "ours":
 //!
 //! - [`StaticCosts::shortest_distance`]: a uniform cost on every passable cell, planned once:
@@ -8,9 +8,9 @@
 //!   apart, so its prior mean is the smallest of the per-class priors.
 //! - [`StaticCosts::optimal`]: the ground truth, planned once: the 100% of the table.
 
-use energy::{EnergyGrid, Measurement};
-use nav::{CostEstimator, GpConfig, GpCostEstimator, KernelKind, NavError};
-use terrain::TerrainMap;
+use terrawatt_energy::{EnergyGrid, Measurement};
+use terrawatt_nav::{CostEstimator, GpConfig, GpCostEstimator, KernelKind, NavError};
+use terrawatt_terrain::TerrainMap;
 
 /// A cost map that never changes, so the loop plans once and follows the plan: shortest
 /// distance (a uniform map) and the optimum (the truth).

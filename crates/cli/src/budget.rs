@@ -1,12 +1,12 @@
 //! `terrawatt budget`: the cheapest path that fits an energy budget with a given confidence
-//! under the GP learned from the measurements (`nav::budget`, docs/real-data.md).
+//! under the GP learned from the measurements (`terrawatt_nav::budget`, docs/real-data.md).
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
 use serde_json::json;
-use terrain::{Cell, ClassId};
+use terrawatt_terrain::{Cell, ClassId};
 
 use crate::estimate::GpInputs;
 use crate::output::{self, Outputs};
@@ -57,7 +57,7 @@ pub fn run(args: &BudgetArgs) -> Result<()> {
         }
     }
     let impassable = args.impassable.iter().map(|&c| ClassId(c)).collect();
-    let plan = nav::budget::plan_within_budget(
+    let plan = terrawatt_nav::budget::plan_within_budget(
         &estimator,
         &map,
         &impassable,
@@ -67,7 +67,7 @@ pub fn run(args: &BudgetArgs) -> Result<()> {
         args.confidence,
         args.return_to_start,
     )?;
-    let candidate = |c: &nav::budget::Candidate| {
+    let candidate = |c: &terrawatt_nav::budget::Candidate| {
         json!({
             "lambda": c.lambda,
             "energy_mean_j": c.energy.mean_j,

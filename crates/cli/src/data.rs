@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use experiments::borealtc::{Derivation, all_metres, metres_csv, read_dataset, summary_markdown};
-use experiments::output::Outputs;
+use terrawatt_experiments::borealtc::{Derivation, all_metres, metres_csv, read_dataset, summary_markdown};
+use terrawatt_experiments::output::Outputs;
 
 /// Datasets `terrawatt data` reads.
 #[derive(Debug, Subcommand)]
@@ -69,7 +69,7 @@ pub fn run(command: &DataCommand) -> Result<()> {
     let (metres, _) = all_metres(&files, &d);
     outputs.write_bytes(&csv_path, metres_csv(&metres)?.as_bytes())?;
     outputs.write_bytes(&md_path, summary_markdown(&files, &d).as_bytes())?;
-    for (name, png) in experiments::borealtc::figures(&metres)? {
+    for (name, png) in terrawatt_experiments::borealtc::figures(&metres)? {
         outputs.write_bytes(&args.out.join(name), &png)?;
     }
     outputs.commit()?;

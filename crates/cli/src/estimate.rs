@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use nav::{GpConfig, MapEstimator};
 use serde::Serialize;
-use terrain::TerrainMap;
+use terrawatt_nav::{GpConfig, MapEstimator};
+use terrawatt_terrain::TerrainMap;
 
 use crate::output::{self, Outputs};
 
@@ -14,8 +14,9 @@ use crate::output::{self, Outputs};
 /// The inputs of a fitted GP over a class map, shared by `estimate` and `budget`.
 #[derive(Debug, Args)]
 pub struct GpInputs {
-    /// Class map: headerless CSV grid of class ids, a PNG mask, or a ROS map_server YAML.
-    #[arg(long, value_name = "C.(csv|png|yaml)")]
+    /// Class map: headerless CSV grid of class ids, a PNG mask, a ROS map_server YAML, or a
+    /// numpy `.npy` array of any integer dtype (rows × columns; `.npz`: member `classes`).
+    #[arg(long, value_name = "C.(csv|png|yaml|npy|npz)")]
     pub classes: PathBuf,
     /// Palette for an RGB class PNG (CSV with header class,r,g,b).
     #[arg(long, value_name = "P.csv")]
@@ -54,9 +55,9 @@ impl GpInputs {
         let config = GpConfig::from_ron_str(&text).with_context(|| format!("in --gp {}", self.gp.display()))?;
         let classes = crate::inputs::read_classes(&self.classes, self.palette.as_deref(), self.cell_size)?;
         let map = TerrainMap::new(classes, self.cell_size)?;
-        let measurements = energy::read_measurements_csv(&self.measurements, map.width(), map.height())
+        let measurements = terrawatt_energy::read_measurements_csv(&self.measurements, map.width(), map.height())
             .context("reading the measurements (--measurements)")?;
-        let per_class = config.kernel == nav::KernelKind::PerClass;
+        let per_class = config.kernel == terrawatt_nav::KernelKind::PerClass;
         let mut counts = std::collections::BTreeMap::new();
         for m in &measurements {
             let key = if per_class { map.classes()[m.cell].0 } else { 0 };
@@ -83,10 +84,16 @@ pub struct EstimateArgs {
     /// Also render the posterior standard deviation map as PNG.
     #[arg(long, value_name = "STD.png")]
     std_png: Option<PathBuf>,
-    /// Also write the posterior mean as a CSV grid (J/m, `inf` on `--impassable` classes): the
-    /// energy grid `terrawatt plan --energy` reads.
-    #[arg(long, value_name = "MEAN.csv")]
+    /// Also write the posterior mean as a grid (J/m, `inf` on `--impassable` classes): the
+    /// energy grid `terrawatt plan --energy` reads; a CSV grid, or `.npy` / `.npz` (member
+    /// `energy_j_per_m`) by extension.
+    #[arg(long, value_name = "MEAN.(csv|npy|npz)")]
     mean_grid: Option<PathBuf>,
+    /// Also write the estimate as one numpy `.npz`: `classes` (uint16), `energy_j_per_m` (the
+    /// --mean-grid values) and `std_j_per_m` (the posterior standard deviation, every cell),
+    /// each of shape (height, width). `numpy.load` reads it; `terrawatt plan --energy` too.
+    #[arg(long, value_name = "EST.npz")]
+    npz: Option<PathBuf>,
     /// Classes that cannot be driven on, comma-separated (e.g. `2` for corn; with a ROS map,
     /// `1` occupied and `2` unknown): `inf` in `--mean-grid`, masked in the PNGs.
     #[arg(long, value_name = "C,C,...", value_delimiter = ',')]
@@ -118,36 +125,36 @@ pub struct EstimateArgs {
 }
 
 /// `LO,HI` in J/m.
-fn parse_range(text: &str) -> Result<energy::occupancy::OccupancyScale> {
+fn parse_range(text: &str) -> Result<terrawatt_energy::occupancy::OccupancyScale> {
     let (lo, hi) = text.split_once(',').with_context(|| format!("{text:?} is not LO,HI"))?;
     let num = |s: &str| s.trim().parse::<f64>().with_context(|| format!("{s:?} is not a number of J/m"));
-    Ok(energy::occupancy::OccupancyScale::new(num(lo)?, num(hi)?)?)
+    Ok(terrawatt_energy::occupancy::OccupancyScale::new(num(lo)?, num(hi)?)?)
 }
 
 /// Where the class map lies in the ROS world frame: a map_server class map's origin, else the
 /// lower-left corner at the world origin (docs/ros2.md).
-pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<experiments::ros2::MapFrame> {
+pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_experiments::ros2::MapFrame> {
     let is_ros =
         inputs.classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
     let origin = if is_ros {
-        terrain::read_ros_map(&inputs.classes)
+        terrawatt_terrain::read_ros_map(&inputs.classes)
             .with_context(|| format!("--classes {}", inputs.classes.display()))?
             .origin
     } else {
         (0.0, 0.0, 0.0)
     };
-    Ok(experiments::ros2::MapFrame { resolution_m: inputs.cell_size, origin, height })
+    Ok(terrawatt_experiments::ros2::MapFrame { resolution_m: inputs.cell_size, origin, height })
 }
 
 /// The given scale, else the one spanning `grid`'s finite values.
 fn scale_or_spanning(
-    scale: Option<energy::occupancy::OccupancyScale>,
-    grid: &terrain::Grid<f64>,
+    scale: Option<terrawatt_energy::occupancy::OccupancyScale>,
+    grid: &terrawatt_terrain::Grid<f64>,
     option: &str,
-) -> Result<energy::occupancy::OccupancyScale> {
+) -> Result<terrawatt_energy::occupancy::OccupancyScale> {
     match scale {
         Some(s) => Ok(s),
-        None => energy::occupancy::OccupancyScale::spanning(grid).with_context(|| {
+        None => terrawatt_energy::occupancy::OccupancyScale::spanning(grid).with_context(|| {
             format!("{option}: every cell is impassable; there is no energy to scale (give --nav2-range)")
         }),
     }
@@ -163,14 +170,15 @@ const NAV2_FILES: [&str; 3] = ["energy.yaml", "energy.pgm", "energy_scale.yaml"]
 fn write_nav2(
     outputs: &mut Outputs,
     dir: &std::path::Path,
-    mean: &terrain::Grid<f64>,
-    scale: Option<energy::occupancy::OccupancyScale>,
+    mean: &terrawatt_terrain::Grid<f64>,
+    scale: Option<terrawatt_energy::occupancy::OccupancyScale>,
     inputs: &GpInputs,
 ) -> Result<()> {
     let scale = scale_or_spanning(scale, mean, "--nav2")?;
     let values = scale.values(mean).context("--nav2")?;
     let origin = map_frame(inputs, mean.height())?.origin;
-    let (yaml, pgm) = terrain::raw_map_files(&values, NAV2_FILES[1], inputs.cell_size, origin).context("--nav2")?;
+    let (yaml, pgm) =
+        terrawatt_terrain::raw_map_files(&values, NAV2_FILES[1], inputs.cell_size, origin).context("--nav2")?;
     outputs.write_bytes(&dir.join(NAV2_FILES[0]), yaml.as_bytes())?;
     outputs.write_bytes(&dir.join(NAV2_FILES[1]), &pgm)?;
     let step = (scale.hi_j_per_m - scale.lo_j_per_m) / 99.0;
@@ -187,7 +195,7 @@ fn write_nav2(
 
 /// Reads a path CSV (header naming `x` and `y`), checking that the cells are on the map,
 /// passable and consecutive cells 8-adjacent.
-pub fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -> Result<Vec<terrain::Cell>> {
+pub fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -> Result<Vec<terrawatt_terrain::Cell>> {
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)
@@ -200,7 +208,7 @@ pub fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -
             .with_context(|| format!("--path-energy {}: the header must name `x` and `y`", path.display()))
     };
     let (cx, cy) = (col("x")?, col("y")?);
-    let mut cells: Vec<terrain::Cell> = Vec::new();
+    let mut cells: Vec<terrawatt_terrain::Cell> = Vec::new();
     for (i, r) in rdr.records().enumerate() {
         let line = i + 2;
         let r = r.with_context(|| format!("--path-energy {} line {line}: malformed CSV", path.display()))?;
@@ -210,11 +218,11 @@ pub fn read_path(path: &std::path::Path, map: &TerrainMap, impassable: &[u16]) -
                 format!(
                     "--path-energy {} line {line}: {:?} is not a cell index",
                     path.display(),
-                    terrain::cut_for_message(t)
+                    terrawatt_terrain::cut_for_message(t)
                 )
             })
         };
-        let cell = terrain::Cell::new(num(cx)?, num(cy)?);
+        let cell = terrawatt_terrain::Cell::new(num(cx)?, num(cy)?);
         let Some(class) = map.class_at(cell) else {
             anyhow::bail!(
                 "--path-energy {} line {line}: cell {cell} is outside the {}×{} map",
@@ -257,7 +265,9 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
     files.extend(args.path_energy.as_deref());
     let mut outputs = Outputs::new(files);
     outputs.plan(&args.out, "--out")?;
-    for (path, what) in [(&args.png, "--png"), (&args.std_png, "--std-png"), (&args.mean_grid, "--mean-grid")] {
+    for (path, what) in
+        [(&args.png, "--png"), (&args.std_png, "--std-png"), (&args.mean_grid, "--mean-grid"), (&args.npz, "--npz")]
+    {
         if let Some(p) = path {
             outputs.plan(p, what)?;
         }
@@ -300,7 +310,7 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         variance: posterior.variance[cell],
     });
     output::write_csv_with_header(&mut outputs, &args.out, &["x", "y", "class", "mean", "variance"], rows)?;
-    let masked = |g: &terrain::Grid<f64>| {
+    let masked = |g: &terrawatt_terrain::Grid<f64>| {
         let mut g = g.clone();
         for (class, v) in map.classes().as_slice().iter().zip(g.as_mut_slice()) {
             if args.impassable.contains(&class.0) {
@@ -310,7 +320,19 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         g
     };
     if let Some(path) = &args.mean_grid {
-        output::write_grid(&mut outputs, path, &masked(&posterior.mean))?;
+        let mean = masked(&posterior.mean);
+        let layer = terrawatt_terrain::GridLayer::Number(&mean);
+        output::write_grid(&mut outputs, path, layer, terrawatt_energy::ENERGY_RULE.member)?;
+    }
+    if let Some(path) = &args.npz {
+        let mean = masked(&posterior.mean);
+        let std = posterior.variance.map(|v| v.max(0.0).sqrt());
+        let layers = [
+            (terrawatt_terrain::CLASS_RULE.member, terrawatt_terrain::GridLayer::Class(map.classes())),
+            (terrawatt_energy::ENERGY_RULE.member, terrawatt_terrain::GridLayer::Number(&mean)),
+            ("std_j_per_m", terrawatt_terrain::GridLayer::Number(&std)),
+        ];
+        outputs.write(path, |w| Ok(terrawatt_terrain::write_npz(w, &layers)?))?;
     }
     if let Some(dir) = &args.nav2 {
         write_nav2(&mut outputs, dir, &masked(&posterior.mean), nav2_scale, &args.inputs)?;
@@ -321,27 +343,28 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         let mean_scale = scale_or_spanning(nav2_scale, &mean, "--mcap")?;
         let std_scale = scale_or_spanning(None, &std, "--mcap")?;
         let frame = map_frame(&args.inputs, mean.height())?;
-        let mut file = experiments::ros2::McapFile::new()?;
+        let mut file = terrawatt_experiments::ros2::McapFile::new()?;
         for (topic, grid, scale) in
             [("/terrawatt/energy_mean", &mean, mean_scale), ("/terrawatt/energy_std", &std, std_scale)]
         {
             let values = scale.values(grid).context("--mcap")?;
-            let msg = experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?;
+            let msg = terrawatt_experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?;
             file.write(topic, "nav_msgs/msg/OccupancyGrid", 0, &msg)?;
         }
-        let nan_where_impassable = |g: &terrain::Grid<f64>| g.map(|&v| if v.is_finite() { v } else { f64::NAN });
+        let nan_where_impassable =
+            |g: &terrawatt_terrain::Grid<f64>| g.map(|&v| if v.is_finite() { v } else { f64::NAN });
         let class = map.classes().map(|c| f64::from(c.0));
         let layers = [
             ("energy_mean_j_per_m", &nan_where_impassable(&mean)),
             ("energy_std_j_per_m", &nan_where_impassable(&std)),
             ("class", &class),
         ];
-        let msg = experiments::ros2::grid_map(&layers, &frame, "map", 0)?;
+        let msg = terrawatt_experiments::ros2::grid_map(&layers, &frame, "map", 0)?;
         file.write("/terrawatt/grid_map", "grid_map_msgs/msg/GridMap", 0, &msg)?;
         outputs.write_bytes(path, &file.finish()?)?;
     }
     if let Some(png) = &args.png {
-        let bytes = experiments::figures::scenario_figure(
+        let bytes = terrawatt_experiments::figures::scenario_figure(
             "posterior mean energy per metre",
             &masked(&posterior.mean),
             args.inputs.cell_size,
@@ -351,8 +374,12 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
     }
     if let Some(png) = &args.std_png {
         let std = masked(&posterior.variance.map(|v| v.sqrt()));
-        let bytes =
-            experiments::figures::scenario_figure("posterior standard deviation", &std, args.inputs.cell_size, &[])?;
+        let bytes = terrawatt_experiments::figures::scenario_figure(
+            "posterior standard deviation",
+            &std,
+            args.inputs.cell_size,
+            &[],
+        )?;
         outputs.write_bytes(png, &bytes)?;
     }
     let report = match &path_cells {

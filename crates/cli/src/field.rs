@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use experiments::field::{Field, FieldReport, field_figures};
+use terrawatt_experiments::field::{Field, FieldReport, field_figures};
 
-use experiments::output::Outputs;
+use terrawatt_experiments::output::Outputs;
 
 /// Arguments of `terrawatt field`.
 #[derive(Debug, Args)]
@@ -33,7 +33,7 @@ pub struct FieldArgs {
 
 /// Runs `terrawatt field`: the simulated field test of a field file.
 pub fn run(args: &FieldArgs) -> Result<()> {
-    let seeds = args.seeds.as_deref().map(experiments::study::parse_seeds).transpose().context("--seeds")?;
+    let seeds = args.seeds.as_deref().map(terrawatt_experiments::study::parse_seeds).transpose().context("--seeds")?;
     if let Some(r) = &seeds {
         args.seed_limit.check(r, r.end - r.start, "--seeds")?;
     }
@@ -48,7 +48,7 @@ pub fn run(args: &FieldArgs) -> Result<()> {
     names.extend(field.file.runs.iter().map(|r| format!("field-{}.png", r.file_stem())));
     if args.logs {
         for r in &field.file.runs {
-            for m in experiments::field::FIELD_METHODS {
+            for m in terrawatt_experiments::field::FIELD_METHODS {
                 names.push(format!("logs/{}-{}.csv", r.file_stem(), m.name()));
             }
         }
@@ -71,7 +71,7 @@ pub fn run(args: &FieldArgs) -> Result<()> {
             for t in &run.trajectories {
                 let log = sensor.log(&field.world, 0, &t.episode.cells)?;
                 let path = args.out.join(format!("logs/{}-{}.csv", run.spec.file_stem(), t.method.name()));
-                outputs.write(&path, |w| Ok(energy::telemetry::write_telemetry_csv(w, &log)?))?;
+                outputs.write(&path, |w| Ok(terrawatt_energy::telemetry::write_telemetry_csv(w, &log)?))?;
             }
         }
     }

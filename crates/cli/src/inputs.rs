@@ -5,7 +5,9 @@ use anyhow::Context as _;
 
 /// Checks `--cell-size`.
 pub fn check_cell_size(cell_size_m: f64) -> anyhow::Result<()> {
-    if !(cell_size_m.is_finite() && (terrain::MIN_CELL_SIZE_M..=terrain::MAX_CELL_SIZE_M).contains(&cell_size_m)) {
+    if !(cell_size_m.is_finite()
+        && (terrawatt_terrain::MIN_CELL_SIZE_M..=terrawatt_terrain::MAX_CELL_SIZE_M).contains(&cell_size_m))
+    {
         anyhow::bail!("--cell-size must be a number of metres in [1e-6, 1e6], got {cell_size_m}");
     }
     Ok(())
@@ -17,12 +19,13 @@ pub fn read_classes(
     classes: &std::path::Path,
     palette: Option<&std::path::Path>,
     cell_size_m: f64,
-) -> anyhow::Result<terrain::Grid<terrain::ClassId>> {
+) -> anyhow::Result<terrawatt_terrain::Grid<terrawatt_terrain::ClassId>> {
     if classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml")) {
         return Ok(ros_map(classes, "--classes", cell_size_m, None)?.classes);
     }
-    let palette = palette.map(terrain::Palette::read).transpose().context("reading the palette (--palette)")?;
-    terrain::read_class_map(classes, palette.as_ref()).context("reading the class map (--classes)")
+    let palette =
+        palette.map(terrawatt_terrain::Palette::read).transpose().context("reading the palette (--palette)")?;
+    terrawatt_terrain::read_class_map(classes, palette.as_ref()).context("reading the class map (--classes)")
 }
 
 /// Reads a ROS map given with `option`; its resolution must equal `--cell-size` and, if given,
@@ -32,8 +35,8 @@ pub fn ros_map(
     option: &str,
     cell_size_m: f64,
     shape: Option<(usize, usize)>,
-) -> anyhow::Result<terrain::RosMap> {
-    let ros = terrain::read_ros_map(path).with_context(|| format!("reading the ROS map ({option})"))?;
+) -> anyhow::Result<terrawatt_terrain::RosMap> {
+    let ros = terrawatt_terrain::read_ros_map(path).with_context(|| format!("reading the ROS map ({option})"))?;
     if (ros.resolution_m - cell_size_m).abs() > 1e-9 * cell_size_m {
         anyhow::bail!(
             "{option} {}: the ROS map's resolution is {} m/pixel but --cell-size is {cell_size_m} m; pass --cell-size {}",
@@ -52,9 +55,9 @@ pub fn ros_map(
 }
 
 /// Reads `--elevation` (CSV grid or GeoTIFF); a GeoTIFF's pixel size must equal the cell size.
-/// Nodata pixels are NaN in the result's grid (see `terrain::Elevation`); the caller decides.
-pub fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrain::Elevation> {
-    let e = terrain::read_elevation(path).context("reading the elevation grid (--elevation)")?;
+/// Nodata pixels are NaN in the result's grid (see `terrawatt_terrain::Elevation`); the caller decides.
+pub fn elevation(path: &std::path::Path, cell_size_m: f64) -> anyhow::Result<terrawatt_terrain::Elevation> {
+    let e = terrawatt_terrain::read_elevation(path).context("reading the elevation grid (--elevation)")?;
     if let Some(size) = e.pixel_size_m {
         check_pixel_size(path, "--elevation", size, cell_size_m)?;
     }
@@ -85,9 +88,9 @@ pub fn geo_frame(
     cell_size_m: f64,
     shape: (usize, usize),
     of: &str,
-) -> anyhow::Result<terrain::GeoReference> {
+) -> anyhow::Result<terrawatt_terrain::GeoReference> {
     use anyhow::Context as _;
-    let e = terrain::read_elevation_geotiff(path).context("reading --geo-frame")?;
+    let e = terrawatt_terrain::read_elevation_geotiff(path).context("reading --geo-frame")?;
     if e.grid.shape() != shape {
         let (w, h) = e.grid.shape();
         anyhow::bail!(

@@ -10,14 +10,14 @@ use clap::Args;
 pub struct CellLimit {
     /// Largest map accepted, in cells (default 4096² = 16 777 216; each cell needs about 100
     /// bytes while planning and estimating).
-    #[arg(long, value_name = "N", default_value_t = terrain::limits::DEFAULT_MAX_CELLS)]
+    #[arg(long, value_name = "N", default_value_t = terrawatt_terrain::limits::DEFAULT_MAX_CELLS)]
     pub max_cells: u64,
 }
 
 impl CellLimit {
     /// Makes the limit the readers' for this process.
     pub fn apply(&self) {
-        terrain::limits::set_max_cells(self.max_cells);
+        terrawatt_terrain::limits::set_max_cells(self.max_cells);
     }
 
     /// Checks a generated map of `side × side` cells.

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use energy::telemetry::{Gravity, TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
 use serde::Serialize;
+use terrawatt_energy::telemetry::{Gravity, TelemetryOptions, measurements_from_telemetry, read_telemetry_csv};
 
 use crate::output::{self, Outputs};
 
@@ -45,13 +45,15 @@ pub struct MeasureArgs {
     /// convention, default) or `positive`.
     #[arg(long, value_name = "SIGN", default_value = "negative", requires = "bag")]
     discharge_current: String,
-    /// Class map (CSV grid, PNG mask or ROS map YAML): gives the map's cells.
-    #[arg(long, value_name = "C.(csv|png|yaml)")]
+    /// Class map (CSV grid, PNG mask, ROS map YAML, or numpy `.npy`/`.npz`): gives the map's
+    /// cells.
+    #[arg(long, value_name = "C.(csv|png|yaml|npy|npz)")]
     classes: PathBuf,
     /// Palette for an RGB class PNG.
     #[arg(long, value_name = "P.csv")]
     palette: Option<PathBuf>,
-    /// Elevation grid (CSV grid or GeoTIFF, metres): the gravity work is removed from the measurements.
+    /// Elevation grid (CSV grid, GeoTIFF, or numpy `.npy`/`.npz`; metres): the gravity work is
+    /// removed from the measurements.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
     /// Robot mass, kg (with --elevation).
@@ -96,8 +98,8 @@ struct Row {
 }
 
 /// Reads `--bag` with the topic options.
-fn read_bag(args: &MeasureArgs, bag: &std::path::Path) -> Result<Vec<energy::telemetry::Sample>> {
-    use experiments::rosbag::{BagOptions, Clock, PoseSource, PowerSource};
+fn read_bag(args: &MeasureArgs, bag: &std::path::Path) -> Result<Vec<terrawatt_energy::telemetry::Sample>> {
+    use terrawatt_experiments::rosbag::{BagOptions, Clock, PoseSource, PowerSource};
     let power = match (&args.power_topic, &args.voltage_topic, &args.current_topic) {
         (Some(t), _, _) => PowerSource::Battery(t.clone()),
         (None, Some(v), Some(c)) => PowerSource::Separate { voltage: v.clone(), current: c.clone() },
@@ -123,7 +125,7 @@ fn read_bag(args: &MeasureArgs, bag: &std::path::Path) -> Result<Vec<energy::tel
         other => bail!("--discharge-current {other:?} is not negative or positive"),
     };
     let options = BagOptions { power, pose, clock, discharge_negative, max_gap_s: args.max_gap_s };
-    let (samples, report) = experiments::rosbag::read_bag(bag, &options).context("reading --bag")?;
+    let (samples, report) = terrawatt_experiments::rosbag::read_bag(bag, &options).context("reading --bag")?;
     eprintln!(
         "--bag {}: {} power samples, {} poses; {} samples without a pose (outside the poses or in a gap of them) and {} with a repeated time dropped",
         bag.display(),

@@ -1,11 +1,11 @@
 //! Output files: every command collects its outputs in one [`Outputs`] set (checked before the
 //! work, written to temporaries, renamed into place together at the end; see
-//! `experiments::output`). These helpers write CSV rows into such a set.
+//! `terrawatt_experiments::output`). These helpers write CSV rows into such a set.
 
 use std::path::Path;
 
 use anyhow::Result;
-pub use experiments::output::Outputs;
+pub use terrawatt_experiments::output::Outputs;
 
 /// Writes rows as CSV under the header `columns` (the rows' fields, in order), which is written
 /// even when there are no rows.
@@ -26,22 +26,13 @@ pub fn write_csv_with_header<R: serde::Serialize>(
     })
 }
 
-/// Writes a grid of numbers as a headerless CSV grid (row `y` on line `y`), the format every
-/// grid reader takes; values in Rust's shortest round-trip form (`inf` as `inf`).
-pub fn write_grid(outputs: &mut Outputs, path: &Path, grid: &terrain::Grid<f64>) -> Result<()> {
-    outputs.write(path, |w| {
-        let mut line = String::new();
-        for row in grid.as_slice().chunks(grid.width()) {
-            line.clear();
-            for (i, v) in row.iter().enumerate() {
-                if i > 0 {
-                    line.push(',');
-                }
-                line.push_str(&format!("{v:?}"));
-            }
-            line.push('\n');
-            w.write_all(line.as_bytes())?;
-        }
-        Ok(())
-    })
+/// Writes a grid layer in the format `path` names (`.npy`, `.npz` with the one member `member`,
+/// or a headerless CSV grid: `terrawatt_terrain::write_grid`, bit-exact round trips).
+pub fn write_grid(
+    outputs: &mut Outputs,
+    path: &Path,
+    layer: terrawatt_terrain::GridLayer<'_>,
+    member: &str,
+) -> Result<()> {
+    outputs.write(path, |w| Ok(terrawatt_terrain::write_grid(w, path, layer, member)?))
 }

@@ -4,18 +4,20 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use energy::EnergyGrid;
-use planners::GridGraph;
 use serde::Serialize;
-use terrain::Cell;
+use terrawatt_energy::EnergyGrid;
+use terrawatt_planners::GridGraph;
+use terrawatt_terrain::Cell;
 
 use crate::output::{self, Outputs};
 
 /// Arguments of `terrawatt plan`.
 #[derive(Debug, Args)]
 pub struct PlanArgs {
-    /// Energy grid: headerless CSV of J/m per cell, `inf` = impassable.
-    #[arg(long, value_name = "E.csv")]
+    /// Energy grid, J/m per cell, `inf` = impassable: a headerless CSV grid, a numpy `.npy`
+    /// array (rows × columns, any float or integer dtype) or a `.npz` (member `energy_j_per_m`,
+    /// as `estimate --npz` writes).
+    #[arg(long, value_name = "E.(csv|npy|npz)")]
     energy: PathBuf,
     /// Start cell as X,Y (column, row; row 0 at the top).
     #[arg(long, value_name = "X,Y", value_parser = parse_cell)]
@@ -49,7 +51,8 @@ pub struct PlanArgs {
     /// --cell-size as pixel size); the EPSG code, if the file has one, goes into `crs`.
     #[arg(long, value_name = "DEM.tif", requires = "geojson")]
     geo_frame: Option<PathBuf>,
-    /// Elevation grid (CSV grid or GeoTIFF, metres) for the gravity term; moves become directed.
+    /// Elevation grid (CSV grid, GeoTIFF, or numpy `.npy`/`.npz` member `elevation_m`; metres)
+    /// for the gravity term; moves become directed.
     #[arg(long, value_name = "H.csv", requires = "mass_kg")]
     elevation: Option<PathBuf>,
     /// Robot mass in kg for the gravity term (with --elevation).
@@ -102,7 +105,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if let Some(out) = &args.geojson {
         outputs.plan(out, "--geojson")?;
     }
-    let mut energy = EnergyGrid::read_csv(&args.energy).context("reading the energy grid (--energy)")?;
+    let mut energy = EnergyGrid::read(&args.energy).context("reading the energy grid (--energy)")?;
     let mut elevation = None;
     if let (Some(path), Some(mass_kg)) = (&args.elevation, args.mass_kg) {
         let e = crate::inputs::elevation(path, args.cell_size)?;
@@ -138,8 +141,8 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         .map(|p| crate::inputs::geo_frame(p, args.cell_size, energy.grid().shape(), "the energy grid"))
         .transpose()?;
     let path = match args.algorithm {
-        Algorithm::Dijkstra => planners::dijkstra(&graph, args.from, args.to),
-        Algorithm::Astar => planners::astar(&graph, args.from, args.to),
+        Algorithm::Dijkstra => terrawatt_planners::dijkstra(&graph, args.from, args.to),
+        Algorithm::Astar => terrawatt_planners::astar(&graph, args.from, args.to),
     }
     .with_context(|| format!("planning on {}", args.energy.display()))?;
     if !(path.cost_j.is_finite() && path.length_m.is_finite()) {
@@ -163,7 +166,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             .cells
             .iter()
             .map(|&c| {
-                let (x, y) = terrain::cell_centre_m(c, args.cell_size);
+                let (x, y) = terrawatt_terrain::cell_centre_m(c, args.cell_size);
                 let (wx, wy) = match (&ros, &geo) {
                     (Some(r), _) => r.map_to_world_m(x, y),
                     (_, Some(g)) => g.map_to_crs(x, y, args.cell_size),
@@ -204,26 +207,26 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         outputs.write(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))?;
     }
     if let Some(out) = &args.mcap {
-        let frame = experiments::ros2::MapFrame {
+        let frame = terrawatt_experiments::ros2::MapFrame {
             resolution_m: args.cell_size,
             origin: ros.as_ref().map_or((0.0, 0.0, 0.0), |r| r.origin),
             height: energy.grid().height(),
         };
-        let scale =
-            energy::occupancy::OccupancyScale::spanning(energy.grid()).context("--mcap: every cell is impassable")?;
+        let scale = terrawatt_energy::occupancy::OccupancyScale::spanning(energy.grid())
+            .context("--mcap: every cell is impassable")?;
         let values = scale.values(energy.grid()).context("--mcap")?;
-        let mut file = experiments::ros2::McapFile::new()?;
+        let mut file = terrawatt_experiments::ros2::McapFile::new()?;
         file.write(
             "/terrawatt/energy",
             "nav_msgs/msg/OccupancyGrid",
             0,
-            &experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?,
+            &terrawatt_experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?,
         )?;
         file.write(
             "/terrawatt/plan",
             "nav_msgs/msg/Path",
             0,
-            &experiments::ros2::path(&path.cells, &frame, "map", 0)?,
+            &terrawatt_experiments::ros2::path(&path.cells, &frame, "map", 0)?,
         )?;
         outputs.write_bytes(out, &file.finish()?)?;
     }

@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use experiments::{Method, Scenario};
 use serde::Serialize;
-use terrain::Cell;
+use terrawatt_experiments::{Method, Scenario};
+use terrawatt_terrain::Cell;
 
 /// Arguments of `terrawatt simulate`.
 #[derive(Debug, Args)]
@@ -51,8 +51,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(p) = &args.mcap {
         outputs.plan(p, "--mcap")?;
     }
-    let mut file = args.mcap.as_ref().map(|_| experiments::ros2::McapFile::new()).transpose()?;
-    let frame = experiments::ros2::MapFrame {
+    let mut file = args.mcap.as_ref().map(|_| terrawatt_experiments::ros2::McapFile::new()).transpose()?;
+    let frame = terrawatt_experiments::ros2::MapFrame {
         resolution_m: scenario.world.map.cell_size_m(),
         origin: (0.0, 0.0, 0.0),
         height: scenario.world.map.height(),
@@ -61,7 +61,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     for m in methods {
         let e = scenario.run(m, file.is_some())?;
         if let Some(f) = file.as_mut() {
-            experiments::ros2::write_episode(f, &format!("/terrawatt/{}", m.name()), &e, &frame)?;
+            terrawatt_experiments::ros2::write_episode(f, &format!("/terrawatt/{}", m.name()), &e, &frame)?;
         }
         if !e.energy_j.is_finite() {
             bail!("method {} produced a non-finite energy", m.name());

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use experiments::study::{
+use terrawatt_experiments::study::{
     EpisodeRow, PRESETS, merge_rows, parse_seeds, parse_shard, preset, read_episodes, run_study, shard_seeds,
     summary_markdown,
 };
@@ -112,7 +112,8 @@ fn write_outputs(mut outputs: Outputs, out: &Path, rows: &[EpisodeRow], manifest
             first.size,
             rows.iter().filter(|r| r.method == "ours").count()
         );
-        let png = experiments::figures::study_plot(&title, &experiments::study::method_stats(rows))?;
+        let png =
+            terrawatt_experiments::figures::study_plot(&title, &terrawatt_experiments::study::method_stats(rows))?;
         outputs.write_bytes(&out.join("plot.png"), &png)?;
     }
     outputs.write_bytes(&out.join(MANIFEST), (serde_json::to_string_pretty(manifest)? + "\n").as_bytes())?;
@@ -132,7 +133,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     }
     let (shard, out) = match args.shard.as_deref().map(parse_shard).transpose()? {
         Some(s) => (Some(s), args.out.clone()),
-        None => match experiments::study::slurm_shard(|k| std::env::var(k).ok())? {
+        None => match terrawatt_experiments::study::slurm_shard(|k| std::env::var(k).ok())? {
             Some((k, n)) => {
                 let out = args.out.join(format!("shard-{k}-of-{n}"));
                 eprintln!("Slurm array task: shard {k}/{n}, writing {}", out.display());
@@ -161,8 +162,8 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     }
     let mut outputs = Outputs::default();
     plan_outputs(&mut outputs, &out)?;
-    if p.family == experiments::families::Family::Borealtc {
-        experiments::borealtc::load_study_series(&args.data_dir).context("--data-dir")?;
+    if p.family == terrawatt_experiments::families::Family::Borealtc {
+        terrawatt_experiments::borealtc::load_study_series(&args.data_dir).context("--data-dir")?;
     }
     let seeds = shard_seeds(range.clone(), shard);
     let bar = indicatif::ProgressBar::new(seeds.len() as u64);

@@ -389,11 +389,11 @@ fn nav2_map_is_the_quantised_mean_and_reads_back_in_raw_mode() {
     let run = |a: Vec<String>| Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(a).output().unwrap();
     let o = run(args(&[]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let mean = energy::EnergyGrid::read_csv(&grid).unwrap();
-    let map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
-    assert_eq!(map.mode, terrain::RosMapMode::Raw);
+    let mean = terrawatt_energy::EnergyGrid::read_csv(&grid).unwrap();
+    let map = terrawatt_terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
+    assert_eq!(map.mode, terrawatt_terrain::RosMapMode::Raw);
     assert_eq!((map.resolution_m.to_bits(), map.origin), (0.5f64.to_bits(), (0.0, 0.0, 0.0)));
-    let scale = energy::occupancy::OccupancyScale::spanning(mean.grid()).unwrap();
+    let scale = terrawatt_energy::occupancy::OccupancyScale::spanning(mean.grid()).unwrap();
     let text = std::fs::read_to_string(nav2.join("energy_scale.yaml")).unwrap();
     assert!(text.contains(&format!("lo_j_per_m: {:?}", scale.lo_j_per_m)), "{text}");
     assert!(text.contains(&format!("hi_j_per_m: {:?}", scale.hi_j_per_m)), "{text}");
@@ -416,11 +416,13 @@ fn nav2_map_is_the_quantised_mean_and_reads_back_in_raw_mode() {
     // A given range; values clamp to it.
     let o = run(args(&["--nav2-range", "0,1000"]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
-    let c = terrain::Cell::new(0, 0);
+    let map = terrawatt_terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
+    let c = terrawatt_terrain::Cell::new(0, 0);
     assert_eq!(
         map.classes[c].0,
-        u16::from(energy::occupancy::OccupancyScale::new(0.0, 1000.0).unwrap().value(mean.grid()[c]).unwrap())
+        u16::from(
+            terrawatt_energy::occupancy::OccupancyScale::new(0.0, 1000.0).unwrap().value(mean.grid()[c]).unwrap()
+        )
     );
     // A ROS class map's origin carries over to the energy map.
     let pgm = d.join("classes.pgm");
@@ -450,9 +452,9 @@ fn nav2_map_is_the_quantised_mean_and_reads_back_in_raw_mode() {
         ros_nav2.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let m = terrain::read_ros_map(&ros_nav2.join("energy.yaml")).unwrap();
+    let m = terrawatt_terrain::read_ros_map(&ros_nav2.join("energy.yaml")).unwrap();
     assert_eq!(m.origin, (12.5, -3.0, 0.0));
-    assert_eq!(m.classes[terrain::Cell::new(2, 0)].0, 100, "unknown (255) was --impassable: lethal");
+    assert_eq!(m.classes[terrawatt_terrain::Cell::new(2, 0)].0, 100, "unknown (255) was --impassable: lethal");
     // Bad ranges are refused and nothing is written.
     let fresh = d.join("never");
     for range in ["5,4", "nan,4"] {

@@ -88,7 +88,7 @@ fn agrees_with_a_reference_on_random_grids() {
     let dir = tempfile::tempdir().unwrap();
     for seed in 0..12u64 {
         let (w, h) = (3 + (seed % 7) as usize, 2 + (seed % 5) as usize);
-        let grid = energy::EnergyGrid::random_uniform(w, h, 0.0, 1.0, seed).unwrap();
+        let grid = terrawatt_energy::EnergyGrid::random_uniform(w, h, 0.0, 1.0, seed).unwrap();
         // Turn the low draws into walls, scale the rest to 20–120 J/m.
         let costs: Vec<Vec<f64>> = (0..h)
             .map(|y| {
@@ -184,7 +184,7 @@ fn slope_term_from_an_elevation_grid() {
     let h = write(dir.path(), "h.csv", "0,3,0\n");
     let out = slope_plan(&e, "0,0", "2,0", "4", &h);
     let v = json(&out);
-    let want = 50.0 + 2.0 * energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
+    let want = 50.0 + 2.0 * terrawatt_energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
     assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
     let back = json(&slope_plan(&e, "1,0", "0,0", "4", &h));
     assert!(close(back["cost_j"].as_f64().unwrap(), 0.0), "{back}");
@@ -319,7 +319,7 @@ fn elevation_from_a_geotiff_with_its_pixel_size() {
     }
     let d = dem.to_str().unwrap();
     let v = json(&slope_plan(&e, "0,0", "2,0", "4", d));
-    let want = 50.0 + 2.0 * energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
+    let want = 50.0 + 2.0 * terrawatt_energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
     assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
     let out = slope_plan(&e, "0,0", "2,0", "1", d);
     assert_eq!(out.status.code(), Some(1));

@@ -16,22 +16,7 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-/// The Python that imports `modules` (`TERRAWATT_PYTHON`, else `python3`); `None` (the test
-/// skips, saying so) when it lacks them, a failure under `TERRAWATT_REQUIRE_PYTHON`.
-fn python_with(modules: &str) -> Option<String> {
-    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok =
-        Command::new(&candidate).args(["-c", &format!("import {modules}")]).output().is_ok_and(|o| o.status.success());
-    if ok {
-        return Some(candidate);
-    }
-    assert!(
-        std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
-        "TERRAWATT_REQUIRE_PYTHON is set but {candidate} cannot import {modules}"
-    );
-    eprintln!("skipped: no Python that imports {modules} (set TERRAWATT_PYTHON)");
-    None
-}
+use common::python_with;
 
 fn close(a: f64, b: f64) -> bool {
     // expected.json's floats go through serde_json's parser, which may be 1 ulp off.
@@ -58,7 +43,7 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
 
     // Pillow's modes: 1-bit masks are 0/1, LA is the gray value, P is the index, I;16 the value.
     for (name, want) in expected["masks"].as_object().unwrap() {
-        let g = terrain::read_class_png(&d.join(name), None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let g = terrawatt_terrain::read_class_png(&d.join(name), None).unwrap_or_else(|e| panic!("{name}: {e}"));
         let want = rows(want);
         assert_eq!(g.shape(), (want[0].len(), want.len()), "{name}");
         for (cell, c) in g.iter_cells() {
@@ -68,7 +53,8 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
 
     // numpy's grids, whatever the delimiter.
     for (name, want) in expected["grids"].as_object().unwrap() {
-        let g = terrain::read_csv_grid(&d.join(name), terrain::parse_number).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let g = terrawatt_terrain::read_csv_grid(&d.join(name), terrawatt_terrain::parse_number)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         let want = rows(want);
         for (cell, v) in g.iter_cells() {
             assert!(close(*v, want[cell.y][cell.x]), "{name} at {cell}: {v} vs {}", want[cell.y][cell.x]);
@@ -78,7 +64,7 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     // GDAL's DEMs: values, nodata cells, pixel size, corner, EPSG.
     let size = expected["pixel_size_m"].as_f64().unwrap();
     for (name, want) in expected["dems"].as_object().unwrap() {
-        let e = terrain::read_elevation(&d.join(name)).unwrap_or_else(|err| panic!("{name}: {err}"));
+        let e = terrawatt_terrain::read_elevation(&d.join(name)).unwrap_or_else(|err| panic!("{name}: {err}"));
         assert_eq!(e.pixel_size_m, Some((size, size)), "{name}");
         let g = e.georef.unwrap_or_else(|| panic!("{name}: no georeference"));
         assert_eq!((g.top_left_x, g.top_left_y, g.epsg), (480_000.0, 4_980_000.0, Some(32615)), "{name}");
@@ -103,9 +89,12 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     for (name, needle) in expected["refused"].as_object().unwrap() {
         let path = d.join(name);
         let err = if name.ends_with(".tif") {
-            terrain::read_elevation(&path).map(|_| ()).unwrap_err().to_string()
+            terrawatt_terrain::read_elevation(&path).map(|_| ()).unwrap_err().to_string()
         } else {
-            terrain::read_csv_grid(&path, terrain::parse_number).map(|_| ()).unwrap_err().to_string()
+            terrawatt_terrain::read_csv_grid(&path, terrawatt_terrain::parse_number)
+                .map(|_| ())
+                .unwrap_err()
+                .to_string()
         };
         assert!(err.contains(needle.as_str().unwrap()), "{name}: {err}");
     }
@@ -186,12 +175,12 @@ fn nav2_map_reads_with_pyyaml_and_pillow_as_map_server_does() {
     let read = Command::new(&candidate).arg(&script).arg(nav2.join("energy.yaml")).output().unwrap();
     assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
     let v: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
-    let mean = energy::EnergyGrid::read_csv(&mean).unwrap();
+    let mean = terrawatt_energy::EnergyGrid::read_csv(&mean).unwrap();
     let (w, h) = mean.grid().shape();
     assert_eq!((v["width"].as_u64(), v["height"].as_u64()), (Some(w as u64), Some(h as u64)));
     assert_eq!(v["resolution"].as_f64(), Some(0.25));
     assert_eq!(v["origin"], serde_json::json!([0.0, 0.0, 0.0]));
-    let scale = energy::occupancy::OccupancyScale::spanning(mean.grid()).unwrap();
+    let scale = terrawatt_energy::occupancy::OccupancyScale::spanning(mean.grid()).unwrap();
     let data: Vec<i64> = v["data"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
     let costs: Vec<i64> = v["costs"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
     let mut by_energy: Vec<(f64, i64)> = Vec::new();
@@ -268,7 +257,7 @@ fn mcap_decodes_with_the_official_ros2_packages() {
     assert_eq!(v["profile"], "ros2");
     let msgs = v["messages"].as_array().unwrap();
     assert_eq!(msgs.len(), 3);
-    let nav2_map = terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
+    let nav2_map = terrawatt_terrain::read_ros_map(&nav2.join("energy.yaml")).unwrap();
     let (w, h) = nav2_map.classes.shape();
     for (m, topic) in msgs.iter().zip(["/terrawatt/energy_mean", "/terrawatt/energy_std"]) {
         assert_eq!(m["topic"], topic);
@@ -316,7 +305,7 @@ fn mcap_decodes_with_the_official_ros2_packages() {
         serde_json::json!([{"label": "column_index", "size": h, "stride": w * h}, {"label": "row_index", "size": w, "stride": w}])
     );
     let values = layer["data"].as_array().unwrap();
-    let mean_grid = energy::EnergyGrid::read_csv(&mean).unwrap();
+    let mean_grid = terrawatt_energy::EnergyGrid::read_csv(&mean).unwrap();
     for (cell, &e) in mean_grid.grid().iter_cells() {
         let got = &values[(w - 1 - cell.x) + cell.y * w];
         if e.is_finite() {
@@ -328,7 +317,7 @@ fn mcap_decodes_with_the_official_ros2_packages() {
         }
     }
     let classes = g["data"][2]["data"].as_array().unwrap();
-    for (cell, cl) in terrain::read_ros_map(Path::new(&yaml)).unwrap().classes.iter_cells() {
+    for (cell, cl) in terrawatt_terrain::read_ros_map(Path::new(&yaml)).unwrap().classes.iter_cells() {
         assert_eq!(classes[(w - 1 - cell.x) + cell.y * w].as_f64(), Some(f64::from(cl.0)), "{cell}");
     }
     // plan --mcap: the path in the world frame of the ROS map.

@@ -285,9 +285,14 @@ fn grids_as_numpy_writes_them() {
     );
     let out = terrawatt(&["plan", "--energy", &e, "--from", "0,0", "--to", "1,1"]);
     assert!(out.status.success(), "{}", common::stderr(&out));
-    let npy = write(d, "e.npy", b"\x93NUMPY\x01\x00v\x00{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }");
+    // A truncated .npy, as a .npy and under another extension.
+    let truncated = b"\x93NUMPY\x01\x00v\x00{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }";
+    let npy = write(d, "e.npy", truncated);
     let args = ["plan", "--energy", &npy, "--from", "0,0", "--to", "1,1"];
-    assert_clean_failure(&terrawatt(&args), "NumPy .npy file", &args);
+    assert_clean_failure(&terrawatt(&args), "e.npy is not a readable .npy array", &args);
+    let misnamed = write(d, "e.txt", truncated);
+    let args = ["plan", "--energy", &misnamed, "--from", "0,0", "--to", "1,1"];
+    assert_clean_failure(&terrawatt(&args), "NumPy .npy file (give it the extension .npy", &args);
     // Costs that would overflow a path's sum.
     let big = write(d, "big.csv", "9e307,1\n1,1\n");
     let args = ["plan", "--energy", &big, "--from", "0,0", "--to", "1,1"];

@@ -9,10 +9,10 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use energy::RobotModel;
-use energy::telemetry::{TelemetryOptions, measurements_from_telemetry};
-use energy::telemetry_sim::TelemetrySimulator;
-use terrain::{Cell, ClassId, Grid, TerrainMap};
+use terrawatt_energy::RobotModel;
+use terrawatt_energy::telemetry::{TelemetryOptions, measurements_from_telemetry};
+use terrawatt_energy::telemetry_sim::TelemetrySimulator;
+use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
 fn setup() -> (TerrainMap, Vec<Cell>, TelemetrySimulator) {
     let n = 200;

@@ -1,13 +1,13 @@
 //! The one error type of the crate.
 
-use terrain::{Cell, ClassId};
+use terrawatt_terrain::{Cell, ClassId};
 
 /// Everything that can go wrong building an energy grid or evaluating the energy model.
 #[derive(Debug, thiserror::Error)]
 pub enum EnergyError {
     /// Reading the grid file failed (the terrain error names file, line and column).
     #[error(transparent)]
-    Terrain(#[from] terrain::TerrainError),
+    Terrain(#[from] terrawatt_terrain::TerrainError),
     /// A cost is NaN.
     #[error("energy cost at cell {cell} is NaN; use inf to mark an impassable cell")]
     NaNCost {

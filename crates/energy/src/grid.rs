@@ -1,10 +1,13 @@
 //! The unit-distance energy cost of every cell.
 
+#[cfg(feature = "io")]
 use std::path::Path;
 
+#[cfg(feature = "random")]
 use rand::{RngExt, SeedableRng};
+#[cfg(feature = "random")]
 use rand_chacha::ChaCha8Rng;
-use terrain::{Cell, Grid, TerrainMap, ValueProblem};
+use terrawatt_terrain::{Cell, Grid, TerrainMap, ValueProblem, ndarray};
 
 use crate::EnergyError;
 
@@ -24,7 +27,7 @@ pub const MAX_ENERGY_J_PER_M: f64 = 1e12;
 /// NaN, negative values (including `-inf`) and finite values above [`MAX_ENERGY_J_PER_M`] are
 /// rejected.
 pub fn parse_energy(text: &str) -> Result<f64, ValueProblem> {
-    let v = terrain::parse_number(text)?;
+    let v = terrawatt_terrain::parse_number(text)?;
     if v.is_nan() {
         Err(ValueProblem::NaN)
     } else if v < 0.0 {
@@ -35,6 +38,24 @@ pub fn parse_energy(text: &str) -> Result<f64, ValueProblem> {
         Ok(v)
     }
 }
+
+/// An energy per metre from an array element: the rules of [`parse_energy`].
+pub fn energy_from_array(n: terrawatt_terrain::Number) -> Result<f64, ValueProblem> {
+    let v = n.to_f64()?;
+    if v.is_nan() {
+        Err(ValueProblem::NaN)
+    } else if v < 0.0 {
+        Err(ValueProblem::Negative)
+    } else if v.is_finite() && v > MAX_ENERGY_J_PER_M {
+        Err(ValueProblem::AboveMax(MAX_ENERGY_J_PER_M))
+    } else {
+        Ok(v)
+    }
+}
+
+/// Energy per metre, J/m (member `energy_j_per_m` of a `.npz`): `[0, 1e12]` or `inf`.
+pub const ENERGY_RULE: terrawatt_terrain::ValueRule<f64> =
+    terrawatt_terrain::ValueRule { text: parse_energy, array: energy_from_array, member: "energy_j_per_m" };
 
 impl EnergyGrid {
     /// An energy grid from costs in J/m; fails on NaN or negative values, naming the cell.
@@ -70,10 +91,31 @@ impl EnergyGrid {
         self
     }
 
+    #[cfg(feature = "io")]
     /// Reads an energy grid from a headerless CSV file (J/m, `inf` = impassable).
     pub fn read_csv(path: &Path) -> Result<Self, EnergyError> {
-        let costs = terrain::read_csv_grid(path, parse_energy)?;
+        let costs = terrawatt_terrain::read_csv_grid(path, parse_energy)?;
         Ok(Self { costs })
+    }
+
+    /// Reads an energy grid (J/m, `inf` = impassable) from a file chosen by its extension:
+    /// `.npy`, `.npz` (member `energy_j_per_m`) or a headerless CSV grid.
+    #[cfg(feature = "io")]
+    pub fn read(path: &Path) -> Result<Self, EnergyError> {
+        let costs = terrawatt_terrain::read_grid(path, ENERGY_RULE)?;
+        Ok(Self { costs })
+    }
+
+    /// An energy grid from a 2-D array of costs in J/m indexed `[y, x]` (rows × columns, row 0
+    /// at the top; `inf` = impassable): without a copy when the array is in standard layout.
+    /// Fails on an empty array, NaN or a negative cost, naming the cell.
+    pub fn from_array(costs: ndarray::Array2<f64>) -> Result<Self, EnergyError> {
+        Self::new(Grid::from_array(costs)?)
+    }
+
+    /// The costs as a 2-D array view indexed `[y, x]`, without a copy.
+    pub fn view(&self) -> ndarray::ArrayView2<'_, f64> {
+        self.costs.view()
     }
 
     /// Every cell costs `cost_j_per_m`.
@@ -81,6 +123,7 @@ impl EnergyGrid {
         Self::new(Grid::filled(width, height, cost_j_per_m)?)
     }
 
+    #[cfg(feature = "random")]
     /// A synthetic grid with independent costs drawn uniformly from `[low, high)` J/m by a
     /// ChaCha8 generator seeded with `seed`: the input of the search benchmarks and of
     /// `cargo xtask gen-grid`, so that peers can be measured on the same graph.
@@ -151,7 +194,7 @@ impl From<EnergyGrid> for Grid<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use terrain::{ClassId, TerrainError};
+    use terrawatt_terrain::{ClassId, TerrainError};
 
     fn check(text: &str, expected: Result<f64, ValueProblem>) {
         assert_eq!(parse_energy(text), expected, "{text:?}");

@@ -26,10 +26,13 @@ mod model;
 pub mod move_energy;
 pub mod occupancy;
 pub mod telemetry;
+#[cfg(feature = "random")]
 pub mod telemetry_sim;
 
 pub use error::EnergyError;
-pub use grid::{EnergyGrid, MAX_ENERGY_J_PER_M, parse_energy};
-pub use measurements::{Measurement, read_measurements_csv};
+pub use grid::{ENERGY_RULE, EnergyGrid, MAX_ENERGY_J_PER_M, energy_from_array, parse_energy};
+pub use measurements::Measurement;
+#[cfg(feature = "io")]
+pub use measurements::read_measurements_csv;
 pub use model::RobotModel;
 pub use move_energy::{STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j};

@@ -1,10 +1,12 @@
 //! Energy measurements: one unit-distance energy per measured cell (interfaces.md, the
 //! measurements CSV: header `x,y,energy`, one row per measurement, a cell may repeat).
 
+#[cfg(feature = "io")]
 use std::path::Path;
 
-use terrain::Cell;
+use terrawatt_terrain::Cell;
 
+#[cfg(feature = "io")]
 use crate::EnergyError;
 
 /// One measurement: the unit-distance energy in J/m measured while driving across `cell`.
@@ -16,6 +18,7 @@ pub struct Measurement {
     pub energy_j_per_m: f64,
 }
 
+#[cfg(feature = "io")]
 /// Parses a cell coordinate: a whole number `>= 0` (`3` or `3.0`).
 fn parse_coordinate(text: &str) -> Option<usize> {
     if let Ok(v) = text.parse::<usize>() {
@@ -26,6 +29,7 @@ fn parse_coordinate(text: &str) -> Option<usize> {
     (v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v < 9.0e15).then_some(v as usize)
 }
 
+#[cfg(feature = "io")]
 /// Opens a CSV file with a header and finds the `required` columns (any order, other columns
 /// ignored). `bad(line, message)` builds the caller's error; a missing column names all of them.
 pub(crate) fn open_headed_csv<const N: usize>(
@@ -37,7 +41,7 @@ pub(crate) fn open_headed_csv<const N: usize>(
         let message = e.to_string();
         match e.into_kind() {
             csv::ErrorKind::Io(source) => {
-                EnergyError::Terrain(terrain::TerrainError::Io { path: path.to_owned(), source })
+                EnergyError::Terrain(terrawatt_terrain::TerrainError::Io { path: path.to_owned(), source })
             }
             _ => bad(0, message),
         }
@@ -59,6 +63,7 @@ pub(crate) fn open_headed_csv<const N: usize>(
     Ok((rdr, cols))
 }
 
+#[cfg(feature = "io")]
 /// Reads a measurements CSV (header naming `x`, `y`, `energy`; other columns ignored) for a
 /// `width × height` map. Rejects a missing column, coordinates that are not whole numbers or lie
 /// outside the map, and non-finite energies, naming the line.
@@ -89,15 +94,15 @@ pub fn read_measurements_csv(path: &Path, width: usize, height: usize) -> Result
         let x = coordinate(cx, "x", width)?;
         let y = coordinate(cy, "y", height)?;
         let text = field(ce);
-        let energy: f64 = text
-            .parse()
-            .map_err(|_| bad(line, format!("energy = {:?} is not a number (J/m)", terrain::cut_for_message(text))))?;
+        let energy: f64 = text.parse().map_err(|_| {
+            bad(line, format!("energy = {:?} is not a number (J/m)", terrawatt_terrain::cut_for_message(text)))
+        })?;
         if !(energy.is_finite() && energy.abs() <= crate::MAX_ENERGY_J_PER_M) {
             return Err(bad(
                 line,
                 format!(
                     "energy = {} is out of range: a measurement is a finite J/m of magnitude at most 1e12",
-                    terrain::cut_for_message(text)
+                    terrawatt_terrain::cut_for_message(text)
                 ),
             ));
         }
@@ -107,6 +112,7 @@ pub fn read_measurements_csv(path: &Path, width: usize, height: usize) -> Result
 }
 
 #[cfg(test)]
+#[cfg(feature = "io")]
 mod tests {
     use super::*;
 

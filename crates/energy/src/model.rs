@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use terrain::{ClassId, Grid, TerrainMap};
+use terrawatt_terrain::{ClassId, Grid, TerrainMap};
 
 use crate::{EnergyError, EnergyGrid, STANDARD_GRAVITY_M_PER_S2};
 

@@ -9,7 +9,7 @@
 //! `v = round((e − lo)/(hi − lo) · 99)`, clamped to `0..=99` (`0` everywhere when `hi = lo`);
 //! `e ≈ lo + v/99 · (hi − lo)`, within half a step, `(hi − lo)/198`.
 
-use terrain::Grid;
+use terrawatt_terrain::Grid;
 
 use crate::EnergyError;
 

@@ -17,9 +17,10 @@
 //!   sub-segment is subtracted before dividing ([`Gravity`]; `η = 1`, method.md §2's term, by
 //!   default), so the measurement is the flat-ground cost.
 
+#[cfg(feature = "io")]
 use std::path::Path;
 
-use terrain::{Cell, Grid};
+use terrawatt_terrain::{Cell, Grid};
 
 use crate::{EnergyError, Measurement, STANDARD_GRAVITY_M_PER_S2};
 
@@ -86,8 +87,10 @@ pub struct TelemetryMeasurements {
 /// `current_a`): 1e15 s, 1e9 m, 1e9 m, 1e4 V, 1e5 A — far beyond any robot, and small enough
 /// that every product and sum the integration makes stays finite.
 pub const SAMPLE_LIMITS: [f64; 5] = [1e15, 1e9, 1e9, 1e4, 1e5];
+#[cfg(feature = "io")]
 const SAMPLE_UNITS: [&str; 5] = ["seconds", "metres", "metres", "volts", "amperes"];
 
+#[cfg(feature = "io")]
 /// Reads a robot log CSV: a header with at least `t_s,x_m,y_m,voltage_v,current_a` (other
 /// columns ignored), one row per sample, finite values within [`SAMPLE_LIMITS`], time strictly
 /// increasing.
@@ -102,15 +105,15 @@ pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
         let mut v = [0.0f64; 5];
         for (k, name) in COLUMNS.iter().enumerate() {
             let text = record.get(cols[k]).unwrap_or("");
-            v[k] = text
-                .parse()
-                .map_err(|_| bad(line, format!("{name} = {:?} is not a number", terrain::cut_for_message(text))))?;
+            v[k] = text.parse().map_err(|_| {
+                bad(line, format!("{name} = {:?} is not a number", terrawatt_terrain::cut_for_message(text)))
+            })?;
             if !(v[k].is_finite() && v[k].abs() <= SAMPLE_LIMITS[k]) {
                 return Err(bad(
                     line,
                     format!(
                         "{name} = {} is out of range: |{name}| must be at most {:e} ({})",
-                        terrain::cut_for_message(text),
+                        terrawatt_terrain::cut_for_message(text),
                         SAMPLE_LIMITS[k],
                         SAMPLE_UNITS[k]
                     ),

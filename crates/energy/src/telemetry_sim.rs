@@ -12,7 +12,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use terrain::{Cell, Grid, TerrainMap, cell_centre_m};
+use terrawatt_terrain::{Cell, Grid, TerrainMap, cell_centre_m};
 
 use crate::telemetry::Sample;
 use crate::{EnergyError, RobotModel, STANDARD_GRAVITY_M_PER_S2};
@@ -169,7 +169,7 @@ impl TelemetrySimulator {
             let climb = if t < duration_s { climb } else { 0.0 };
             let drive = match ground {
                 Ground::Classes => {
-                    let class = map.class_at(cell).unwrap_or(terrain::ClassId(0));
+                    let class = map.class_at(cell).unwrap_or(terrawatt_terrain::ClassId(0));
                     let mu = self.model.rolling_resistance(class).ok_or(EnergyError::UnknownClass(class))?;
                     (m * STANDARD_GRAVITY_M_PER_S2 * (mu * moving + climb) / eta).max(0.0)
                 }
@@ -226,7 +226,7 @@ impl TelemetrySimulator {
 mod tests {
     use super::*;
     use crate::telemetry::{TelemetryOptions, measurements_from_telemetry};
-    use terrain::{ClassId, Grid};
+    use terrawatt_terrain::{ClassId, Grid};
 
     fn rover() -> RobotModel {
         RobotModel::new(20.0, 0.7, [(ClassId(0), 0.1428), (ClassId(1), 0.2142), (ClassId(2), 0.30)]).unwrap()

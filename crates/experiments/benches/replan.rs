@@ -10,18 +10,18 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use energy::Measurement;
-use experiments::families::{EnvironmentSpec, Family, Prior, generate};
-use nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, GpCostEstimator};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use terrawatt_energy::Measurement;
+use terrawatt_experiments::families::{EnvironmentSpec, Family, Prior, generate};
+use terrawatt_nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, GpCostEstimator};
 
 fn replan(c: &mut Criterion) {
     let spec =
         EnvironmentSpec { family: Family::Voronoi, prior: Prior::Informative, size: 1000, seed: 0, replan_every: 10 };
     let s = generate(&spec).expect("valid environment");
     let graph = s.world.truth_graph().expect("valid graph");
-    let path = planners::dijkstra(&graph, s.start(), s.goal()).expect("reachable");
+    let path = terrawatt_planners::dijkstra(&graph, s.start(), s.goal()).expect("reachable");
     let noise = Normal::new(0.0, 1.0).expect("valid");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let batch: Vec<Measurement> = path
@@ -38,7 +38,7 @@ fn replan(c: &mut Criterion) {
     let costs = est.plan_costs().expect("valid");
     let g = s.world.graph(&costs, true).expect("valid graph");
     group.bench_function("dijkstra", |b| {
-        b.iter(|| black_box(planners::dijkstra(&g, s.start(), s.goal()).expect("reachable")))
+        b.iter(|| black_box(terrawatt_planners::dijkstra(&g, s.start(), s.goal()).expect("reachable")))
     });
     group.finish();
 }

@@ -564,7 +564,7 @@ pub fn fit_gp(metres: &[Metre], window_m: f64) -> Result<Vec<GpFit>> {
         let all: Vec<f64> = stretches.values().flatten().map(|m| m.energy_j_per_m).collect();
         #[allow(clippy::cast_precision_loss, reason = "counts")]
         let mean = all.iter().sum::<f64>() / all.len() as f64;
-        let series: Vec<(Vec<gp::Point>, Vec<f64>)> = stretches
+        let series: Vec<(Vec<terrawatt_gp::Point>, Vec<f64>)> = stretches
             .values()
             .map(|ms| {
                 let first = ms[0].metre;
@@ -574,10 +574,10 @@ pub fn fit_gp(metres: &[Metre], window_m: f64) -> Result<Vec<GpFit>> {
             })
             .collect();
         let lml = |signal_std: f64, length_scale_m: f64, noise: f64| -> Result<f64> {
-            let h = gp::Hyperparameters { mean, signal_std, length_scale_m, offset_std: 0.0 };
+            let h = terrawatt_gp::Hyperparameters { mean, signal_std, length_scale_m, offset_std: 0.0 };
             let mut total = 0.0;
             for (p, v) in &series {
-                let mut g = gp::Gp::new(h, noise)?;
+                let mut g = terrawatt_gp::Gp::new(h, noise)?;
                 g.add(p, v)?;
                 total += g.log_marginal_likelihood();
             }
@@ -627,7 +627,8 @@ pub fn figures(metres: &[Metre]) -> Result<Vec<(&'static str, Vec<u8>)>> {
         #[allow(clippy::cast_precision_loss, reason = "counts")]
         let n = v.len() as f64;
         #[allow(clippy::cast_precision_loss, reason = "ranks")]
-        let points = v.iter().enumerate().map(|(i, &z)| (nav::normal_quantile((i as f64 + 0.5) / n), z)).collect();
+        let points =
+            v.iter().enumerate().map(|(i, &z)| (terrawatt_nav::normal_quantile((i as f64 + 0.5) / n), z)).collect();
         qq.push((format!("{} (excess kurtosis {:.1})", c.class, c.excess_kurtosis), points));
     }
     let diagonal = [(-3.5, -3.5), (3.5, 3.5)];
@@ -987,7 +988,7 @@ mod tests {
         use rand::SeedableRng;
         use rand_distr::Distribution;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let h = gp::Hyperparameters { mean: 0.0, signal_std: 80.0, length_scale_m: 8.0, offset_std: 0.0 };
+        let h = terrawatt_gp::Hyperparameters { mean: 0.0, signal_std: 80.0, length_scale_m: 8.0, offset_std: 0.0 };
         let mut ms = Vec::new();
         for stretch in 0..2 {
             let n = 60;

@@ -1,6 +1,6 @@
 //! Calibration of path-energy predictions per study family (docs/real-data.md, "Calibration
 //! per family"): does the realised energy of a path fall inside the predicted 50% and 90%
-//! intervals ([`nav::PathEnergy::interval`]) as often as they say, on the worlds the studies
+//! intervals ([`terrawatt_nav::PathEnergy::interval`]) as often as they say, on the worlds the studies
 //! run on — synthetic (Voronoi, blobs, farm) and made of real BorealTC metres?
 //!
 //! On each environment (informative prior, [`crate::families::generate`]) the robot first
@@ -17,10 +17,10 @@
 //!   which is meant to make the robot explore, not to predict.
 //!
 //! Three return paths: the one **planned** on the posterior mean, **planned-λ1** on the mean
-//! plus one posterior std (the budget planner's λ = 1 candidate, [`nav::budget`]) — both chosen
+//! plus one posterior std (the budget planner's λ = 1 candidate, [`terrawatt_nav::budget`]) — both chosen
 //! by the estimate — and the **shortest** one (fixed by geometry, independent of the estimate).
 //! Their realised energy is the path's energy on the truth
-//! ([`planners::GridGraph::path_energy_j`]).
+//! ([`terrawatt_planners::GridGraph::path_energy_j`]).
 //!
 //! On a real world a cell's truth is the metre that was measured there, so beside the latent
 //! interval a second one is reported there, **as driven**: the measured cells at their measured
@@ -32,14 +32,14 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use anyhow::{Context, Result, bail};
-use energy::{EnergyGrid, Measurement};
-use nav::{GpConfig, MapEstimator, PathEnergy};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use terrain::Cell;
+use terrawatt_energy::{EnergyGrid, Measurement};
+use terrawatt_nav::{GpConfig, MapEstimator, PathEnergy};
+use terrawatt_terrain::Cell;
 
 use crate::Method;
 use crate::families::{EnvironmentSpec, Family, Prior, generate, honest_config};
@@ -141,9 +141,9 @@ fn environment_rows(family: Family, size: usize, seed: u64) -> Result<Vec<Calibr
     }
     let truth = world.truth_graph()?;
     let (back_from, back_to) = (scenario.goal(), scenario.start());
-    let uniform =
-        EnergyGrid::new(terrain::Grid::filled(map.width(), map.height(), 1.0)?)?.with_impassable_classes(map)?;
-    let shortest = planners::dijkstra(&world.graph(&uniform, false)?, back_from, back_to)?.cells;
+    let uniform = EnergyGrid::new(terrawatt_terrain::Grid::filled(map.width(), map.height(), 1.0)?)?
+        .with_impassable_classes(map)?;
+    let shortest = terrawatt_planners::dijkstra(&world.graph(&uniform, false)?, back_from, back_to)?.cells;
     let classes: Vec<u16> = map.classes_present().iter().map(|c| c.0).collect();
     let mut priors: Vec<(&'static str, GpConfig)> = vec![
         ("honest", honest_config(family, Prior::Informative, &classes, scenario.file.gp.noise_std)),
@@ -167,14 +167,15 @@ fn environment_rows(family: Family, size: usize, seed: u64) -> Result<Vec<Calibr
         let mut est = MapEstimator::new(map, &config)?;
         est.add(&measurements)?;
         let mean = EnergyGrid::new(est.mean()?.map(|v| v.max(1e-3)))?.with_impassable_classes(map)?;
-        let planned = planners::dijkstra(&world.graph(&mean, false)?, back_from, back_to)?.cells;
-        // The budget planner's λ = 1 candidate (`nav::budget`): planned on μ + σ.
+        let planned = terrawatt_planners::dijkstra(&world.graph(&mean, false)?, back_from, back_to)?.cells;
+        // The budget planner's λ = 1 candidate (`terrawatt_nav::budget`): planned on μ + σ.
         let post = est.posterior()?;
         let cautious =
             post.mean.as_slice().iter().zip(post.variance.as_slice()).map(|(m, v)| (m + v.max(0.0).sqrt()).max(1e-3));
-        let cautious = EnergyGrid::new(terrain::Grid::from_vec(map.width(), map.height(), cautious.collect())?)?
-            .with_impassable_classes(map)?;
-        let cautious = planners::dijkstra(&world.graph(&cautious, false)?, back_from, back_to)?.cells;
+        let cautious =
+            EnergyGrid::new(terrawatt_terrain::Grid::from_vec(map.width(), map.height(), cautious.collect())?)?
+                .with_impassable_classes(map)?;
+        let cautious = terrawatt_planners::dijkstra(&world.graph(&cautious, false)?, back_from, back_to)?.cells;
         for (path, cells) in [("planned", &planned), ("planned-λ1", &cautious), ("shortest", &shortest)] {
             let (latent, driven) = predict(&est, cells, &measured)?;
             let (realised_j, _) = truth.path_energy_j(cells)?;
@@ -420,8 +421,8 @@ mod tests {
             assert!(r.latent.std_j > 0.0 && r.driven.std_j > 0.0 && r.realised_j > 0.0, "{r:?}");
             let half = r.z(false).abs();
             // The central interval of level p holds |z| ≤ Φ⁻¹((1 + p)/2).
-            assert_eq!(r.inside(0.5, false), half <= nav::normal_quantile(0.75), "{r:?}");
-            assert_eq!(r.inside(0.9, false), half <= nav::normal_quantile(0.95), "{r:?}");
+            assert_eq!(r.inside(0.5, false), half <= terrawatt_nav::normal_quantile(0.75), "{r:?}");
+            assert_eq!(r.inside(0.9, false), half <= terrawatt_nav::normal_quantile(0.95), "{r:?}");
         }
         let c = coverages(&a);
         assert_eq!(c.len(), 6, "honest/admissible × planned/planned-λ1/shortest, latent only on a synthetic family");

@@ -15,11 +15,11 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
-use nav::{ClassPrior, GpConfig, KernelKind, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use terrain::{Cell, ClassId, Grid, TerrainMap};
+use terrawatt_nav::{ClassPrior, GpConfig, KernelKind, World};
+use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
 use crate::{GeneratedTruth, Init, Scenario, ScenarioFile, TruthSource};
 
@@ -182,7 +182,7 @@ pub fn fleet_endpoints(scenario: &Scenario, k: usize, seed: u64) -> Vec<(Cell, C
     while out.len() < k && tries < 1000 {
         tries += 1;
         if let (Some(s), Some(g)) = (corner_cell(map, true, false, &mut rng), corner_cell(map, false, true, &mut rng))
-            && planners::dijkstra(&graph, s, g).is_ok()
+            && terrawatt_planners::dijkstra(&graph, s, g).is_ok()
         {
             out.push((s, g));
         }
@@ -319,7 +319,7 @@ fn real_truth(
     map: &TerrainMap,
     series: &[crate::borealtc::ClassSeries],
     rng: &mut ChaCha8Rng,
-) -> Result<energy::EnergyGrid> {
+) -> Result<terrawatt_energy::EnergyGrid> {
     let (w, h) = (map.width(), map.height());
     let mut cursor: Vec<usize> = series.iter().map(|s| rng.random_range(0..s.values.len().max(1))).collect();
     let mut out = vec![0.0; w * h];
@@ -332,7 +332,7 @@ fn real_truth(
             cursor[c] += 1;
         }
     }
-    Ok(energy::EnergyGrid::new(Grid::from_vec(w, h, out)?)?)
+    Ok(terrawatt_energy::EnergyGrid::new(Grid::from_vec(w, h, out)?)?)
 }
 
 /// The scenario description of a generated environment.

@@ -8,14 +8,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use energy::RobotModel;
-use energy::telemetry::{log_energy_j, measurements_from_telemetry};
-use energy::telemetry_sim::TelemetrySimulator;
-use nav::{
+use serde::{Deserialize, Serialize};
+use terrawatt_energy::RobotModel;
+use terrawatt_energy::telemetry::{log_energy_j, measurements_from_telemetry};
+use terrawatt_energy::telemetry_sim::TelemetrySimulator;
+use terrawatt_nav::{
     CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, TelemetrySensor, World,
 };
-use serde::{Deserialize, Serialize};
-use terrain::{Cell, ClassId, Palette};
+use terrawatt_terrain::{Cell, ClassId, Palette};
 
 use crate::Method;
 
@@ -305,13 +305,14 @@ impl Field {
                     Method::Ours => {
                         Box::new(GpCostEstimator::new(&self.world.map, &self.file.gp, DEFAULT_COST_FLOOR_J_PER_M)?)
                     }
-                    Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(&self.world.map)?),
-                    Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),
+                    Method::Shortest => Box::new(terrawatt_baselines::StaticCosts::shortest_distance(&self.world.map)?),
+                    Method::Optimal => Box::new(terrawatt_baselines::StaticCosts::optimal(&self.world.truth)),
                     Method::Local => bail!("the field test has no local planner (the paper's had none)"),
                 };
-                let episode = nav::run_fleet_with(&self.world, &robots, estimator.as_mut(), &mut sensor, &params)
-                    .with_context(ctx)?
-                    .remove(0);
+                let episode =
+                    terrawatt_nav::run_fleet_with(&self.world, &robots, estimator.as_mut(), &mut sensor, &params)
+                        .with_context(ctx)?
+                        .remove(0);
                 let log = sensor.log(&self.world, 0, &episode.cells).with_context(ctx)?;
                 let visits = measurements_from_telemetry(&log, &sensor.options(&self.world)).with_context(ctx)?;
                 let mut along = 0.0;

@@ -15,7 +15,7 @@ use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
 /// The colour type of [`Trace`].
 pub use plotters::style::RGBColor;
-use terrain::{Cell, Grid};
+use terrawatt_terrain::{Cell, Grid};
 
 /// The bundled DejaVu Sans, for every text of every figure (no system font is needed).
 const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -701,9 +701,9 @@ fn encode_png(width: u32, height: u32, buf: Vec<u8>) -> Result<Vec<u8>> {
 #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, reason = "pixel positions of a bounded figure")]
 pub fn field_figure(
     title: &str,
-    classes: &Grid<terrain::ClassId>,
+    classes: &Grid<terrawatt_terrain::ClassId>,
     cell_size_m: f64,
-    class_colour: &dyn Fn(terrain::ClassId) -> RGBColor,
+    class_colour: &dyn Fn(terrawatt_terrain::ClassId) -> RGBColor,
     class_legend: &[(String, RGBColor)],
     traces: &[(Trace<'_>, &[(f64, f64)])],
 ) -> Result<Vec<u8>> {

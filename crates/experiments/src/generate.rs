@@ -6,12 +6,12 @@
 use std::collections::BTreeMap;
 
 use anyhow::{Result, bail};
-use energy::EnergyGrid;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Deserialize;
-use terrain::{Grid, TerrainMap};
+use terrawatt_energy::EnergyGrid;
+use terrawatt_terrain::{Grid, TerrainMap};
 
 /// The description of a generated ground truth.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -111,7 +111,7 @@ fn smooth_field(width: usize, height: usize, sigma_cells: f64, seed: u64) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use terrain::ClassId;
+    use terrawatt_terrain::ClassId;
 
     fn map() -> TerrainMap {
         let classes = Grid::from_vec(30, 20, (0..600).map(|i| ClassId(u16::from(i % 30 >= 15))).collect()).unwrap();

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 
 use anyhow::{Context, Result, bail};
-use terrain::{Cell, Grid};
+use terrawatt_terrain::{Cell, Grid};
 
 /// A CDR (little-endian, XCDR1 "plain") encoder: the 4-byte encapsulation header, then fields
 /// aligned to their size from the start of the payload.
@@ -340,10 +340,16 @@ pub fn pose_stamped(cell: Cell, yaw: f64, frame: &MapFrame, frame_id: &str, nano
 /// episode), the plan and the trajectory so far (`Path`); at every move the robot's pose
 /// (`PoseStamped`). Topics `{prefix}/planning_map`, `{prefix}/plan`, `{prefix}/trajectory`,
 /// `{prefix}/pose`. `episode` must have been run with snapshots recorded.
-pub fn write_episode(file: &mut McapFile, prefix: &str, episode: &nav::Episode, frame: &MapFrame) -> Result<()> {
+pub fn write_episode(
+    file: &mut McapFile,
+    prefix: &str,
+    episode: &terrawatt_nav::Episode,
+    frame: &MapFrame,
+) -> Result<()> {
     const SECOND: u64 = 1_000_000_000;
-    let spans = episode.snapshots.iter().filter_map(|s| energy::occupancy::OccupancyScale::spanning(&s.costs));
-    let Some(scale) = spans.reduce(|a, b| energy::occupancy::OccupancyScale {
+    let spans =
+        episode.snapshots.iter().filter_map(|s| terrawatt_energy::occupancy::OccupancyScale::spanning(&s.costs));
+    let Some(scale) = spans.reduce(|a, b| terrawatt_energy::occupancy::OccupancyScale {
         lo_j_per_m: a.lo_j_per_m.min(b.lo_j_per_m),
         hi_j_per_m: a.hi_j_per_m.max(b.hi_j_per_m),
     }) else {

@@ -4,7 +4,7 @@
 //! from `nav_msgs/msg/Odometry`, `geometry_msgs/msg/PoseStamped` or `/tf`
 //! (`tf2_msgs/msg/TFMessage`, one parent → child transform), interpolated at the power samples.
 //! The result is the telemetry of docs/formats.md (positions in the ROS world frame), which
-//! `energy::telemetry` turns into measurements exactly as a CSV log.
+//! `terrawatt_energy::telemetry` turns into measurements exactly as a CSV log.
 //!
 //! The file is read record by record (`mcap`'s linear reader, zstd-compressed chunks as rosbag2
 //! writes them), every record's declared length bounded; the CDR payloads are decoded here
@@ -15,7 +15,7 @@ use std::io::Read;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use energy::telemetry::Sample;
+use terrawatt_energy::telemetry::Sample;
 
 /// The largest record accepted, bytes (a message of 256 MiB is far beyond any telemetry).
 pub const MAX_RECORD_BYTES: usize = 256 << 20;

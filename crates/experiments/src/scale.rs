@@ -9,8 +9,8 @@ use std::cell::Cell as StdCell;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
-use energy::{EnergyGrid, Measurement};
-use nav::{CostEstimator, GpCostEstimator, NavError};
+use terrawatt_energy::{EnergyGrid, Measurement};
+use terrawatt_nav::{CostEstimator, GpCostEstimator, NavError};
 
 use crate::families::{EnvironmentSpec, Family, Prior, generate};
 
@@ -75,11 +75,17 @@ impl Breakdown {
 pub fn ours_episode(size: usize, seed: u64) -> Result<Breakdown> {
     let spec = EnvironmentSpec { family: Family::Voronoi, prior: Prior::Informative, size, seed, replan_every: 10 };
     let scenario = generate(&spec)?;
-    let inner = GpCostEstimator::new(&scenario.world.map, &scenario.ours_config(), nav::DEFAULT_COST_FLOOR_J_PER_M)?;
+    let inner =
+        GpCostEstimator::new(&scenario.world.map, &scenario.ours_config(), terrawatt_nav::DEFAULT_COST_FLOOR_J_PER_M)?;
     let mut timed = Timed { inner, plan_costs: StdCell::new(Duration::ZERO), observe: Duration::ZERO };
     let t = Instant::now();
-    let ep =
-        nav::run_episode(&scenario.world, scenario.start(), scenario.goal(), &mut timed, &scenario.loop_params(false))?;
+    let ep = terrawatt_nav::run_episode(
+        &scenario.world,
+        scenario.start(),
+        scenario.goal(),
+        &mut timed,
+        &scenario.loop_params(false),
+    )?;
     let episode_s = t.elapsed().as_secs_f64();
     Ok(Breakdown {
         size,

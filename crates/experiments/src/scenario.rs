@@ -3,10 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use energy::EnergyGrid;
-use nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, World};
 use serde::Deserialize;
-use terrain::{Cell, ClassId, Palette, TerrainMap};
+use terrawatt_energy::EnergyGrid;
+use terrawatt_nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, World};
+use terrawatt_terrain::{Cell, ClassId, Palette, TerrainMap};
 
 use crate::generate::GeneratedTruth;
 
@@ -177,7 +177,7 @@ impl Scenario {
         }
         .load(dir, &ctx)?;
         let truth = match &file.truth_energy {
-            TruthSource::File(p) => EnergyGrid::read_csv(&dir.join(p)).with_context(|| ctx("truth_energy"))?,
+            TruthSource::File(p) => EnergyGrid::read(&dir.join(p)).with_context(|| ctx("truth_energy"))?,
             TruthSource::Generated(g) => g.generate(&map).with_context(|| ctx("truth_energy"))?,
         };
         if truth.grid().shape() != map.classes().shape() {
@@ -205,8 +205,12 @@ impl Scenario {
     pub fn in_memory(file: ScenarioFile, world: World) -> Result<Self> {
         file.gp.validate().context("field `gp`")?;
         let graph = world.truth_graph()?;
-        planners::dijkstra(&graph, Cell::new(file.start.0, file.start.1), Cell::new(file.goal.0, file.goal.1))
-            .with_context(|| format!("environment {}: start and goal", file.name))?;
+        terrawatt_planners::dijkstra(
+            &graph,
+            Cell::new(file.start.0, file.start.1),
+            Cell::new(file.goal.0, file.goal.1),
+        )
+        .with_context(|| format!("environment {}: start and goal", file.name))?;
         Ok(Self { path: PathBuf::from(&file.name), file, world, robot_map: None })
     }
 
@@ -231,7 +235,7 @@ impl Scenario {
             .file
             .local_gp
             .clone()
-            .unwrap_or_else(|| baselines::local_planner_config(&self.file.gp, &self.world.map));
+            .unwrap_or_else(|| terrawatt_baselines::local_planner_config(&self.file.gp, &self.world.map));
         apply_init(&base, self.file.init)
     }
 
@@ -247,7 +251,7 @@ impl Scenario {
     }
 
     /// Runs "ours" for several robots with their own (start, goal), either sharing one GP
-    /// ([`nav::run_fleet`]) or each with its own (independent runs). Returns one episode per robot.
+    /// ([`terrawatt_nav::run_fleet`]) or each with its own (independent runs). Returns one episode per robot.
     pub fn run_robots(&self, robots: &[(Cell, Cell)], shared: bool) -> Result<Vec<Episode>> {
         let map = self.robot_map.as_ref().unwrap_or(&self.world.map);
         let ours = || -> Result<GpCostEstimator> {
@@ -256,14 +260,14 @@ impl Scenario {
         };
         let params = self.loop_params(false);
         if shared {
-            Ok(nav::run_fleet(&self.world, robots, &mut ours()?, &params)?)
+            Ok(terrawatt_nav::run_fleet(&self.world, robots, &mut ours()?, &params)?)
         } else {
             robots
                 .iter()
                 .enumerate()
                 .map(|(i, &(s, g))| {
                     let p = LoopParams { seed: params.seed.wrapping_add(i as u64), ..params };
-                    Ok(nav::run_episode(&self.world, s, g, &mut ours()?, &p)?)
+                    Ok(terrawatt_nav::run_episode(&self.world, s, g, &mut ours()?, &p)?)
                 })
                 .collect()
         }
@@ -283,13 +287,15 @@ impl Scenario {
                 if self.file.fit_hyperparameters {
                     #[allow(clippy::cast_precision_loss, reason = "map sizes are small")]
                     let span_m = map.width().max(map.height()) as f64 * map.cell_size_m();
-                    e = e.with_hyperparameter_fitting(gp::FitGrid::default_for(span_m));
+                    e = e.with_hyperparameter_fitting(terrawatt_gp::FitGrid::default_for(span_m));
                 }
                 Box::new(e)
             }
-            Method::Local => Box::new(baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?),
-            Method::Shortest => Box::new(baselines::StaticCosts::shortest_distance(map)?),
-            Method::Optimal => Box::new(baselines::StaticCosts::optimal(&self.world.truth)),
+            Method::Local => {
+                Box::new(terrawatt_baselines::local_planner(map, &self.local_config(), DEFAULT_COST_FLOOR_J_PER_M)?)
+            }
+            Method::Shortest => Box::new(terrawatt_baselines::StaticCosts::shortest_distance(map)?),
+            Method::Optimal => Box::new(terrawatt_baselines::StaticCosts::optimal(&self.world.truth)),
         })
     }
 
@@ -297,20 +303,23 @@ impl Scenario {
     pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
         let mut estimator = self.estimator(method)?;
         let params = self.loop_params(record_snapshots);
-        nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
+        terrawatt_nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
             .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
     }
 
     /// Runs one method through the online loop with another sensor than the scenario's noisy
-    /// truth (e.g. [`nav::TelemetrySensor`]).
-    pub fn run_with_sensor(&self, method: Method, sensor: &mut dyn nav::Sensor) -> Result<Episode> {
+    /// truth (e.g. [`terrawatt_nav::TelemetrySensor`]).
+    pub fn run_with_sensor(&self, method: Method, sensor: &mut dyn terrawatt_nav::Sensor) -> Result<Episode> {
         let mut estimator = self.estimator(method)?;
         let params = self.loop_params(false);
-        let mut eps =
-            nav::run_fleet_with(&self.world, &[(self.start(), self.goal())], estimator.as_mut(), sensor, &params)
-                .with_context(|| {
-                    format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name())
-                })?;
+        let mut eps = terrawatt_nav::run_fleet_with(
+            &self.world,
+            &[(self.start(), self.goal())],
+            estimator.as_mut(),
+            sensor,
+            &params,
+        )
+        .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))?;
         eps.pop().context("no episode")
     }
 }
@@ -320,8 +329,8 @@ impl Scenario {
     /// planner that ignores the DEM), driven on the world with slope, so its energy includes the
     /// gravity term. Equal to the optimal method on flat scenarios.
     pub fn run_flat_optimum(&self) -> Result<Episode> {
-        let mut estimator = baselines::StaticCosts::optimal_ignoring_slope(&self.world.truth);
-        nav::run_episode(&self.world, self.start(), self.goal(), &mut estimator, &self.loop_params(false))
+        let mut estimator = terrawatt_baselines::StaticCosts::optimal_ignoring_slope(&self.world.truth);
+        terrawatt_nav::run_episode(&self.world, self.start(), self.goal(), &mut estimator, &self.loop_params(false))
             .with_context(|| format!("scenario {} ({}), flat optimum", self.file.name, self.path.display()))
     }
 }
@@ -341,8 +350,8 @@ impl MapFiles<'_> {
     /// the elevation; errors name the field through `ctx`.
     pub(crate) fn load(&self, dir: &Path, ctx: &dyn Fn(&str) -> String) -> Result<(TerrainMap, Option<Palette>)> {
         let palette = self.palette.map(|p| Palette::read(&dir.join(p))).transpose().with_context(|| ctx("palette"))?;
-        let classes =
-            terrain::read_class_map(&dir.join(self.classes), palette.as_ref()).with_context(|| ctx("classes"))?;
+        let classes = terrawatt_terrain::read_class_map(&dir.join(self.classes), palette.as_ref())
+            .with_context(|| ctx("classes"))?;
         let mut map = TerrainMap::new(classes, self.cell_size_m)
             .with_context(|| ctx("cell_size_m"))?
             .with_impassable(self.impassable.iter().map(|&c| ClassId(c)));
@@ -356,8 +365,8 @@ impl MapFiles<'_> {
 
 /// Reads an elevation grid (CSV grid or GeoTIFF); a GeoTIFF's pixel size must be the cell size
 /// and every pixel must have a height (no nodata: the simulation drives on every cell).
-fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrain::Grid<f64>> {
-    let e = terrain::read_elevation(path)?;
+fn read_elevation(path: &Path, cell_size_m: f64) -> Result<terrawatt_terrain::Grid<f64>> {
+    let e = terrawatt_terrain::read_elevation(path)?;
     if let Some((sx, sy)) = e.pixel_size_m
         && ((sx - cell_size_m).abs() > 1e-6 * cell_size_m || (sy - cell_size_m).abs() > 1e-6 * cell_size_m)
     {
@@ -383,7 +392,7 @@ pub(crate) fn check_endpoints(
             bail!("{}: cell {cell} is impassable", label(which));
         }
     }
-    planners::dijkstra(&world.truth_graph()?, Cell::new(start.0, start.1), Cell::new(goal.0, goal.1))?;
+    terrawatt_planners::dijkstra(&world.truth_graph()?, Cell::new(start.0, start.1), Cell::new(goal.0, goal.1))?;
     Ok(())
 }
 

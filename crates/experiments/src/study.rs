@@ -44,9 +44,9 @@ pub struct Variant {
 /// follows the environment's truth cell by cell, 0.5 m/s, 10 Hz, 24 V with σ_V = 0.05 V and
 /// σ_I = 0.08 A (about 0.9 J/m of noise per 1 m cell; the plain `ours` has 1 J/m), turns spread over
 /// 0.6 s; `measure` with 1 s gaps and 0.1 m minimum visits.
-pub fn telemetry_sensor(turn_j_per_rad: f64, seed: u64) -> Result<nav::TelemetrySensor> {
-    let sim = energy::telemetry_sim::TelemetrySimulator {
-        model: energy::RobotModel::new(25.0, 0.6, [])?,
+pub fn telemetry_sensor(turn_j_per_rad: f64, seed: u64) -> Result<terrawatt_nav::TelemetrySensor> {
+    let sim = terrawatt_energy::telemetry_sim::TelemetrySimulator {
+        model: terrawatt_energy::RobotModel::new(25.0, 0.6, [])?,
         speed_m_per_s: 0.5,
         turn_energy_j_per_rad: turn_j_per_rad,
         turn_duration_s: 0.6,
@@ -56,7 +56,7 @@ pub fn telemetry_sensor(turn_j_per_rad: f64, seed: u64) -> Result<nav::Telemetry
         current_noise_std: 0.08,
         seed,
     };
-    Ok(nav::TelemetrySensor::new(sim, 1.0, 0.1)?.with_truth_costs())
+    Ok(terrawatt_nav::TelemetrySensor::new(sim, 1.0, 0.1)?.with_truth_costs())
 }
 
 impl Variant {
@@ -475,7 +475,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 replan_every: preset.replan_every,
             };
             let scenario = generate(&spec)?;
-            let mut runs: Vec<(String, nav::Episode)> = Vec::new();
+            let mut runs: Vec<(String, terrawatt_nav::Episode)> = Vec::new();
             let mut fleet_rows: Vec<(String, f64, f64, f64, usize, usize)> = Vec::new();
             for m in Method::ALL {
                 runs.push((m.name().to_owned(), scenario.run(m, false)?));
@@ -501,7 +501,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 let mut variant = crate::Scenario::in_memory(file, scenario.world.clone())?;
                 if let Some(f) = v.mislabel_fraction {
                     let (wrong, _) = crate::families::mislabel(scenario.world.map.classes(), f, seed ^ 0x5E6);
-                    let robot = terrain::TerrainMap::new(wrong, scenario.world.map.cell_size_m())?
+                    let robot = terrawatt_terrain::TerrainMap::new(wrong, scenario.world.map.cell_size_m())?
                         .with_impassable(scenario.world.map.impassable_classes().iter().copied());
                     variant.robot_map = Some(robot);
                 }
@@ -511,9 +511,9 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                     let graph = scenario.world.truth_graph()?;
                     let mut optimal = 0.0;
                     for &(s, g) in &robots {
-                        optimal += planners::dijkstra(&graph, s, g)?.cost_j;
+                        optimal += terrawatt_planners::dijkstra(&graph, s, g)?.cost_j;
                     }
-                    let sum = |f: fn(&nav::Episode) -> f64| eps.iter().map(f).sum::<f64>();
+                    let sum = |f: fn(&terrawatt_nav::Episode) -> f64| eps.iter().map(f).sum::<f64>();
                     fleet_rows.push((
                         v.name.to_owned(),
                         sum(|e| e.energy_j),

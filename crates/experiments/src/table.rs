@@ -6,7 +6,7 @@ use anyhow::Result;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use nav::Episode;
+use terrawatt_nav::Episode;
 
 use crate::{Method, Scenario};
 

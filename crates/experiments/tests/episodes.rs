@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use experiments::{Init, Method, Scenario, Table};
 use proptest::prelude::*;
-use terrain::Cell;
+use terrawatt_experiments::{Init, Method, Scenario, Table};
+use terrawatt_terrain::Cell;
 
 /// Writes a scenario (classes and truth as CSV grids) into `dir` and loads it.
 #[allow(clippy::too_many_arguments)]
@@ -105,7 +105,7 @@ fn ours_plans_optimally_once_every_class_is_measured() {
     let s = Scenario::from_file(&s.path, file).unwrap();
     let e = s.run(Method::Ours, true).unwrap();
     let truth_graph = s.world.truth_graph().unwrap();
-    let field = planners::cost_to_go(&truth_graph, s.goal()).unwrap();
+    let field = terrawatt_planners::cost_to_go(&truth_graph, s.goal()).unwrap();
     let mut checked = 0;
     for snap in &e.snapshots {
         let seen: std::collections::BTreeSet<usize> = e.cells[1..=snap.at_step].iter().map(|c| c.x / 5).collect();
@@ -213,7 +213,7 @@ fn a_generated_truth_loads_and_runs() {
 
 #[test]
 fn a_fleet_of_one_is_the_single_robot_loop_and_fleets_never_beat_the_optimum() {
-    use experiments::families::{EnvironmentSpec, Family, Prior, fleet_endpoints, generate};
+    use terrawatt_experiments::families::{EnvironmentSpec, Family, Prior, fleet_endpoints, generate};
     let spec =
         EnvironmentSpec { family: Family::Voronoi, prior: Prior::Uninformative, size: 24, seed: 3, replan_every: 5 };
     let s = generate(&spec).unwrap();
@@ -227,7 +227,7 @@ fn a_fleet_of_one_is_the_single_robot_loop_and_fleets_never_beat_the_optimum() {
         let eps = s.run_robots(&robots, shared).unwrap();
         for (e, &(a, b)) in eps.iter().zip(&robots) {
             assert_eq!((e.cells.first(), e.cells.last()), (Some(&a), Some(&b)));
-            let best = planners::dijkstra(&graph, a, b).unwrap().cost_j;
+            let best = terrawatt_planners::dijkstra(&graph, a, b).unwrap().cost_j;
             assert!(e.energy_j >= best * (1.0 - 1e-12), "{} < {best}", e.energy_j);
             let (walked, _) = graph.path_energy_j(&e.cells).unwrap();
             assert!((walked - e.energy_j).abs() <= 1e-9 * walked);

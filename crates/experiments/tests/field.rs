@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use experiments::Method;
-use experiments::field::{Field, check_field, field_expectation, field_json};
+use terrawatt_experiments::Method;
+use terrawatt_experiments::field::{Field, check_field, field_expectation, field_json};
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/field/field.ron")
@@ -88,8 +88,8 @@ fn the_check_guards_the_papers_finding() {
             r.trajectories.iter().position(|t| t.method == Method::Shortest).unwrap(),
         );
         let (ea, eb) = (r.trajectories[a].clone(), r.trajectories[b].clone());
-        r.trajectories[a] = experiments::field::FieldTrajectory { method: Method::Ours, ..eb };
-        r.trajectories[b] = experiments::field::FieldTrajectory { method: Method::Shortest, ..ea };
+        r.trajectories[a] = terrawatt_experiments::field::FieldTrajectory { method: Method::Ours, ..eb };
+        r.trajectories[b] = terrawatt_experiments::field::FieldTrajectory { method: Method::Shortest, ..ea };
     }
     let failures = check_field(&swapped, None, &field_expectation(&swapped, None)).join("\n");
     assert!(failures.contains("longer path") && failures.contains("must be cheaper"), "{failures}");
@@ -134,9 +134,9 @@ fn bad_field_files_name_the_field() {
 #[test]
 fn the_segmentation_png_and_the_class_csv_are_the_same_map() {
     let dir = fixture().parent().unwrap().to_owned();
-    let palette = terrain::Palette::read(&dir.join("palette.csv")).unwrap();
-    let png = terrain::read_class_map(&dir.join("segmentation.png"), Some(&palette)).unwrap();
-    let csv = terrain::read_class_map(&dir.join("classes.csv"), None).unwrap();
+    let palette = terrawatt_terrain::Palette::read(&dir.join("palette.csv")).unwrap();
+    let png = terrawatt_terrain::read_class_map(&dir.join("segmentation.png"), Some(&palette)).unwrap();
+    let csv = terrawatt_terrain::read_class_map(&dir.join("classes.csv"), None).unwrap();
     assert_eq!(png, csv);
     assert_eq!(png.shape(), (120, 80));
 }

@@ -30,7 +30,7 @@ fn fuzz(name: &str, cases: u32, base: &[u8], check: impl Fn(&[u8]) -> Result<(),
 /// name or a quoted value may hold are escaped, as the command-line program prints it), no
 /// Debug formatting, not huge.
 fn one_paragraph(message: &str) -> Result<(), String> {
-    let message = &experiments::output::one_line(message);
+    let message = &terrawatt_experiments::output::one_line(message);
     if message.trim().is_empty() {
         return Err("an empty error message".into());
     }
@@ -75,15 +75,15 @@ fn csv_grids() {
     let base = b"1.000000000000000000e+00,2.5,inf\n# comment\n3,4,5\n6 , 7 , 8\n";
     fuzz("csv grid", 1200, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome(terrain::read_csv_grid(&p, terrain::parse_number))?;
-        outcome(terrain::read_class_csv(&p))?;
-        outcome(terrain::read_elevation_csv(&p))?;
-        outcome(energy::EnergyGrid::read_csv(&p))
+        outcome(terrawatt_terrain::read_csv_grid(&p, terrawatt_terrain::parse_number))?;
+        outcome(terrawatt_terrain::read_class_csv(&p))?;
+        outcome(terrawatt_terrain::read_elevation_csv(&p))?;
+        outcome(terrawatt_energy::EnergyGrid::read_csv(&p))
     });
     let base = b"1 2 3\n4 5 6\n";
     fuzz("whitespace grid", 600, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome(terrain::read_class_csv(&p))
+        outcome(terrawatt_terrain::read_class_csv(&p))
     });
 }
 
@@ -94,16 +94,16 @@ fn png_masks_and_palettes() {
     let base = b"class,name,r,g,b\n0,grass,0,128,0\n1,dirt,150,100,50\n";
     fuzz("palette", 900, base, |bytes| {
         std::fs::write(&palette_path, bytes).unwrap();
-        outcome(terrain::Palette::read(&palette_path))
+        outcome(terrawatt_terrain::Palette::read(&palette_path))
     });
     std::fs::write(&palette_path, base).unwrap();
-    let palette = terrain::Palette::read(&palette_path).unwrap();
+    let palette = terrawatt_terrain::Palette::read(&palette_path).unwrap();
     let gray = png_bytes(image::GrayImage::from_raw(4, 3, (0..12).collect()).unwrap().into());
     let rgb = png_bytes(image::RgbImage::from_raw(2, 1, vec![0, 128, 0, 150, 100, 50]).unwrap().into());
     for (name, base) in [("gray png", gray), ("rgb png", rgb)] {
         fuzz(name, 900, &base, |bytes| {
-            outcome(terrain::decode_class_png(bytes, Path::new("m.png"), None))?;
-            outcome(terrain::decode_class_png(bytes, Path::new("m.png"), Some(&palette)))
+            outcome(terrawatt_terrain::decode_class_png(bytes, Path::new("m.png"), None))?;
+            outcome(terrawatt_terrain::decode_class_png(bytes, Path::new("m.png"), Some(&palette)))
         });
     }
 }
@@ -122,12 +122,12 @@ fn ros_maps() {
     std::fs::write(&pgm, &pgm_base).unwrap();
     fuzz("ros yaml", 1200, yaml_base, |bytes| {
         std::fs::write(&yaml, bytes).unwrap();
-        outcome(terrain::read_ros_map(&yaml))
+        outcome(terrawatt_terrain::read_ros_map(&yaml))
     });
     std::fs::write(&yaml, yaml_base).unwrap();
     fuzz("ros pgm", 900, &pgm_base, |bytes| {
         std::fs::write(&pgm, bytes).unwrap();
-        outcome(terrain::read_ros_map(&yaml))
+        outcome(terrawatt_terrain::read_ros_map(&yaml))
     });
 }
 
@@ -149,7 +149,7 @@ fn geotiffs() {
     let base = std::fs::read(&p).unwrap();
     fuzz("geotiff", 1200, &base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome(terrain::read_elevation(&p))
+        outcome(terrawatt_terrain::read_elevation(&p))
     });
 }
 
@@ -159,10 +159,10 @@ fn measurements_and_robot_logs() {
     let p = dir.path().join("m.csv");
     fuzz("measurements", 900, b"x,y,energy\n0,0,40.5\n2,1,-3\n1,1,1e3\n", |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome(energy::read_measurements_csv(&p, 3, 2))
+        outcome(terrawatt_energy::read_measurements_csv(&p, 3, 2))
     });
     let base = b"t_s,x_m,y_m,voltage_v,current_a,extra\n0,0.5,0.5,24,2,x\n0.5,1.0,0.6,24.1,2.1,y\n1.0,1.7,0.9,23.9,1.9,z\n3.5,2.6,1.4,24,2,w\n";
-    let opts = energy::telemetry::TelemetryOptions {
+    let opts = terrawatt_energy::telemetry::TelemetryOptions {
         cell_size_m: 1.0,
         width: 3,
         height: 2,
@@ -172,8 +172,8 @@ fn measurements_and_robot_logs() {
     };
     fuzz("robot log", 1200, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        match energy::telemetry::read_telemetry_csv(&p) {
-            Ok(samples) => outcome(energy::telemetry::measurements_from_telemetry(&samples, &opts)),
+        match terrawatt_energy::telemetry::read_telemetry_csv(&p) {
+            Ok(samples) => outcome(terrawatt_energy::telemetry::measurements_from_telemetry(&samples, &opts)),
             Err(e) => one_paragraph(&e.to_string()),
         }
     });
@@ -184,11 +184,11 @@ fn gp_configs() {
     let base = b"(\n    kernel: PerClass,\n    noise_std: 1.0,\n    default: (mean: 40.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0),\n    classes: { 2: (mean: 45.0, signal_std: 3.0, length_scale_m: 8.0) },\n)\n";
     fuzz("gp ron", 1500, base, |bytes| {
         let Ok(text) = std::str::from_utf8(bytes) else { return Ok(()) };
-        outcome(nav::GpConfig::from_ron_str(text))
+        outcome(terrawatt_nav::GpConfig::from_ron_str(text))
     });
     // Deep nesting does not overflow the stack.
     let deep = format!("{}{}", "(".repeat(100_000), ")".repeat(100_000));
-    assert!(nav::GpConfig::from_ron_str(&deep).is_err());
+    assert!(terrawatt_nav::GpConfig::from_ron_str(&deep).is_err());
 }
 
 #[test]
@@ -212,7 +212,7 @@ fn scenarios() {
     let p = d.join("s.ron");
     fuzz("scenario ron", 900, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome_anyhow(experiments::Scenario::load(&p))
+        outcome_anyhow(terrawatt_experiments::Scenario::load(&p))
     });
     let generated = String::from_utf8(base.to_vec()).unwrap().replace(
         r#"truth_energy: "energy.csv","#,
@@ -220,13 +220,13 @@ fn scenarios() {
     );
     fuzz("scenario with a generated truth", 600, generated.as_bytes(), |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome_anyhow(experiments::Scenario::load(&p))
+        outcome_anyhow(terrawatt_experiments::Scenario::load(&p))
     });
     std::fs::write(&p, base).unwrap();
     let classes = std::fs::read(d.join("classes.csv")).unwrap();
     fuzz("a scenario's class grid", 600, &classes, |bytes| {
         std::fs::write(d.join("classes.csv"), bytes).unwrap();
-        outcome_anyhow(experiments::Scenario::load(&p))
+        outcome_anyhow(terrawatt_experiments::Scenario::load(&p))
     });
 }
 
@@ -241,7 +241,7 @@ fn field_files() {
     let p = dir.path().join("field.ron");
     fuzz("field ron", 180, &base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        outcome_anyhow(experiments::field::Field::load(&p))
+        outcome_anyhow(terrawatt_experiments::field::Field::load(&p))
     });
 }
 
@@ -252,10 +252,11 @@ fn study_episodes() {
     let base = b"preset,family,seed,size,method,energy_j,optimal_j,ratio,length_m,replans,measured_cells\ninformative,voronoi,0,32,ours,100.5,100,1.005,40.2,5,44\ninformative,voronoi,0,32,optimal,100,100,1,39.9,1,0\n";
     fuzz("episodes.csv", 900, base, |bytes| {
         std::fs::write(&p, bytes).unwrap();
-        match experiments::study::read_episodes(&p) {
-            Ok(rows) => {
-                outcome_anyhow(experiments::study::merge_rows(rows).map(|r| experiments::study::summary_markdown(&r)))
-            }
+        match terrawatt_experiments::study::read_episodes(&p) {
+            Ok(rows) => outcome_anyhow(
+                terrawatt_experiments::study::merge_rows(rows)
+                    .map(|r| terrawatt_experiments::study::summary_markdown(&r)),
+            ),
             Err(e) => one_paragraph(&format!("{e:#}")),
         }
     });

@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
-use experiments::families::{EnvironmentSpec, Family, Prior, generate};
+use terrawatt_experiments::families::{EnvironmentSpec, Family, Prior, generate};
 
 #[test]
 fn real_measurement_worlds() {
@@ -15,8 +15,8 @@ fn real_measurement_worlds() {
         eprintln!("skipped: no {}", data.display());
         return;
     }
-    experiments::borealtc::load_study_series(&data).unwrap();
-    let series = experiments::borealtc::loaded_study_series().unwrap();
+    terrawatt_experiments::borealtc::load_study_series(&data).unwrap();
+    let series = terrawatt_experiments::borealtc::loaded_study_series().unwrap();
     assert_eq!(series.len(), 5);
     assert_eq!(series[0].name, "ASPHALT");
     let spec =
@@ -32,7 +32,7 @@ fn real_measurement_worlds() {
     let (mut consecutive, mut pairs) = (0, 0);
     for y in 0..32 {
         for x in 0..31 {
-            let (a, b) = (terrain::Cell::new(x, y), terrain::Cell::new(x + 1, y));
+            let (a, b) = (terrawatt_terrain::Cell::new(x, y), terrawatt_terrain::Cell::new(x + 1, y));
             let (ca, cb) = (s.world.map.classes()[a], s.world.map.classes()[b]);
             if ca != cb {
                 continue;
@@ -49,8 +49,8 @@ fn real_measurement_worlds() {
     assert!(consecutive * 10 >= pairs * 9, "{consecutive} of {pairs} horizontal pairs consecutive");
     // Seeded; a preset runs.
     assert_eq!(generate(&spec).unwrap().world.truth, s.world.truth);
-    let p = experiments::study::preset("real-informative").unwrap();
-    let rows = experiments::study::run_study(&p, &[0, 1, 2], 24, &|| {}).unwrap();
+    let p = terrawatt_experiments::study::preset("real-informative").unwrap();
+    let rows = terrawatt_experiments::study::run_study(&p, &[0, 1, 2], 24, &|| {}).unwrap();
     assert_eq!(rows.len(), 3 * (4 + p.variants.len()));
     assert!(rows.iter().all(|r| r.ratio >= 1.0 - 1e-12 && r.ratio.is_finite()));
 }

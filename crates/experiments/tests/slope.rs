@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use experiments::{Method, Scenario};
-use terrain::Cell;
+use terrawatt_experiments::{Method, Scenario};
+use terrawatt_terrain::Cell;
 
 fn hill() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/slope/hill.ron")

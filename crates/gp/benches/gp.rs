@@ -10,9 +10,9 @@
 use std::hint::black_box;
 
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use gp::{Gp, Hyperparameters, Point};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use terrawatt_gp::{Gp, Hyperparameters, Point};
 
 const HYPER: Hyperparameters = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0 };
 

@@ -1,5 +1,6 @@
 //! The per-class block-diagonal GP: one independent [`Gp`] per class label.
 
+use ndarray::Array2;
 use std::collections::BTreeMap;
 
 use rayon::prelude::*;
@@ -170,9 +171,10 @@ impl ClassBlockGp {
     }
 
     /// Posterior mean at every point `(xs[j], ys[i])` of a lattice, each of class
-    /// `labels[i·xs.len() + j]`, row-major: [`Gp::predict_mean_lattice`] per class with data
-    /// (classes in parallel), the prior mean elsewhere.
-    pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64], labels: &[u32]) -> Result<Vec<f64>, GpError> {
+    /// `labels[i·xs.len() + j]` (row-major), as an array of shape `(ys.len(), xs.len())`:
+    /// [`Gp::predict_mean_lattice`] per class with data (classes in parallel), the prior mean
+    /// elsewhere.
+    pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64], labels: &[u32]) -> Result<Array2<f64>, GpError> {
         if labels.len() != xs.len() * ys.len() {
             return Err(GpError::LengthMismatch {
                 what: "lattice and labels",
@@ -183,7 +185,7 @@ impl ClassBlockGp {
         let w = xs.len();
         let block_rows = crate::single::LATTICE_BLOCK;
         if w == 0 || ys.is_empty() {
-            return Ok(Vec::new());
+            return Ok(Array2::zeros((ys.len(), w)));
         }
         // Each class's mean is needed only on its own cells: per block of rows, the column
         // ranges its cells cover there (the runs along each row, merged where they overlap or
@@ -233,7 +235,7 @@ impl ClassBlockGp {
                 gp.lattice_rows(cols, block, &spans[b], rows, |i, j| labels[first + i * w + j] == *l);
             }
         });
-        Ok(out)
+        Ok(crate::single::lattice_array(ys.len(), w, out))
     }
 
     /// Replaces a class's hyperparameters and refactorises its measurements with them (the

@@ -3,6 +3,7 @@
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::{Accum, Mat, MatRef, Par};
+use ndarray::Array2;
 use rayon::prelude::*;
 
 use crate::kernel::exp_neg;
@@ -339,23 +340,23 @@ impl Gp {
             .collect()
     }
 
-    /// Posterior mean at every point `(xs[j], ys[i])` of a rectilinear lattice, row-major
-    /// (`ys.len()` rows of `xs.len()`), exactly (same formula as [`Gp::predict`], reordered):
+    /// Posterior mean at every point `(xs[j], ys[i])` of a rectilinear lattice, as an array of
+    /// shape `(ys.len(), xs.len())` indexed `[i, j]` (row-major, like a map), exactly (same formula as [`Gp::predict`], reordered):
     /// the kernel is separable, `exp(−(dx² + dy²)/2σ²) = exp(−dx²/2σ²)·exp(−dy²/2σ²)`, so
     /// `mean = μ + σ_b²·Σα + A·B` with `A[i, k] = σ_f²·α_k·exp(−(ys_i − y_k)²/2σ²)` and
     /// `B[k, j] = exp(−(xs_j − x_k)²/2σ²)`: one matrix product instead of `n` kernel
     /// evaluations per query.
-    pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+    pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64]) -> Array2<f64> {
         let w = xs.len();
         if self.is_empty() || w == 0 || ys.is_empty() {
-            return vec![self.hyper.mean; w * ys.len()];
+            return Array2::from_elem((ys.len(), w), self.hyper.mean);
         }
         let columns = self.lattice_columns(xs);
         let mut out = vec![0.0; w * ys.len()];
         out.par_chunks_mut(LATTICE_BLOCK * w)
             .zip(ys.par_chunks(LATTICE_BLOCK))
             .for_each(|(rows, block)| self.lattice_rows(&columns, block, &[(0, w)], rows, |_, _| true));
-        out
+        lattice_array(ys.len(), w, out)
     }
 
     /// The part of the lattice mean shared by every block of rows: `B[k, j] = exp(−(xs_j −
@@ -507,4 +508,10 @@ fn cholesky_seq(a: &Mat<f64>) -> Option<Mat<f64>> {
         }
     }
     Some(l)
+}
+
+/// A row-major lattice result as an array of shape `(rows, columns)`, without a copy.
+pub(crate) fn lattice_array(rows: usize, columns: usize, values: Vec<f64>) -> Array2<f64> {
+    Array2::from_shape_vec((rows, columns), values)
+        .unwrap_or_else(|_| unreachable!("a lattice result holds rows × columns values"))
 }

@@ -5,8 +5,8 @@
 
 use std::collections::BTreeMap;
 
-use gp::{ClassBlockGp, Gp, Hyperparameters, Point};
 use proptest::prelude::*;
+use terrawatt_gp::{ClassBlockGp, Gp, Hyperparameters, Point};
 
 /// Naive Cholesky, row by row (the textbook algorithm), of a dense symmetric matrix.
 fn naive_cholesky(a: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -154,6 +154,7 @@ proptest! {
         let (xs, ys_l): (Vec<f64>, Vec<f64>) = ((0..12).map(|x| f64::from(x) + 0.5).collect(), (0..9).map(|y| f64::from(y) * 1.3).collect());
         let lattice_labels: Vec<u32> = (0..xs.len() * ys_l.len()).map(|i| u32::try_from(i % 4).unwrap()).collect();
         let lat = model.predict_mean_lattice(&xs, &ys_l, &lattice_labels).unwrap();
+        prop_assert_eq!(lat.dim(), (ys_l.len(), xs.len()));
         let lq: Vec<Point> = (0..lat.len()).map(|i| [xs[i % xs.len()], ys_l[i / xs.len()]]).collect();
         let dense = model.predict(&lq, &lattice_labels).unwrap();
         for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
@@ -277,7 +278,7 @@ fn bit_identical_at_any_thread_count() {
             let xs: Vec<f64> = (0..40).map(|x| f64::from(x) + 0.5).collect();
             let lat = model.predict_mean_lattice(&xs, &xs, &ql).unwrap();
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            (bits(&p.mean), bits(&p.variance), bits(&lat))
+            (bits(&p.mean), bits(&p.variance), bits(lat.as_slice().unwrap()))
         })
     };
     let one = run(1);

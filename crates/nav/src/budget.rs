@@ -20,9 +20,9 @@
 
 use std::collections::BTreeSet;
 
-use energy::EnergyGrid;
-use planners::GridGraph;
-use terrain::{Cell, ClassId, TerrainMap};
+use terrawatt_energy::EnergyGrid;
+use terrawatt_planners::GridGraph;
+use terrawatt_terrain::{Cell, ClassId, TerrainMap};
 
 use crate::{MapEstimator, NavError, PathEnergy};
 
@@ -82,15 +82,15 @@ pub fn plan_within_budget(
                 (m + lambda * v.max(0.0).sqrt()).max(1e-3)
             }
         });
-        let grid = terrain::Grid::from_vec(map.width(), map.height(), costs.collect())
+        let grid = terrawatt_terrain::Grid::from_vec(map.width(), map.height(), costs.collect())
             .map_err(|e| NavError::Config(e.to_string()))?;
         let graph =
             GridGraph::new(&EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))?, map.cell_size_m())?;
-        let out = planners::dijkstra(&graph, start, goal)?;
+        let out = terrawatt_planners::dijkstra(&graph, start, goal)?;
         let mut cells = out.cells.clone();
         let mut length_m = out.length_m;
         if return_to_start {
-            let back = planners::dijkstra(&graph, goal, start)?;
+            let back = terrawatt_planners::dijkstra(&graph, goal, start)?;
             cells.extend(back.cells.iter().skip(1));
             length_m += back.length_m;
         }
@@ -114,8 +114,8 @@ pub fn plan_within_budget(
 mod tests {
     use super::*;
     use crate::{ClassPrior, GpConfig, KernelKind};
-    use energy::Measurement;
-    use terrain::Grid;
+    use terrawatt_energy::Measurement;
+    use terrawatt_terrain::Grid;
 
     /// A 12 × 5 map: a known class-0 corridor along the top row (measured, cheap-ish, certain)
     /// and an unmeasured class 1 below whose prior mean is lower but very uncertain.

@@ -30,9 +30,9 @@ pub struct ClassPrior {
     pub offset_std: f64,
 }
 
-impl From<ClassPrior> for gp::Hyperparameters {
+impl From<ClassPrior> for terrawatt_gp::Hyperparameters {
     fn from(p: ClassPrior) -> Self {
-        gp::Hyperparameters {
+        terrawatt_gp::Hyperparameters {
             mean: p.mean,
             signal_std: p.signal_std,
             length_scale_m: p.length_scale_m,
@@ -77,9 +77,9 @@ impl GpConfig {
     /// and no per-class overrides with `DistanceOnly`.
     pub fn validate(&self) -> Result<(), NavError> {
         let check = |name: String, p: &ClassPrior| {
-            gp::Hyperparameters::from(*p).validate().map_err(|e| NavError::Config(format!("{name}: {e}")))
+            terrawatt_gp::Hyperparameters::from(*p).validate().map_err(|e| NavError::Config(format!("{name}: {e}")))
         };
-        if !(self.noise_std.is_finite() && self.noise_std > 0.0 && self.noise_std <= gp::MAX_STD) {
+        if !(self.noise_std.is_finite() && self.noise_std > 0.0 && self.noise_std <= terrawatt_gp::MAX_STD) {
             return Err(NavError::Config(format!(
                 "noise_std must be finite, > 0 and at most 1e12 J/m, got {}",
                 self.noise_std

@@ -1,11 +1,11 @@
 //! The online loop of method.md §6 over any [`CostEstimator`].
 
-use energy::{EnergyGrid, Measurement};
-use planners::{GridGraph, PlanError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use terrain::{Cell, Grid, TerrainMap};
+use terrawatt_energy::{EnergyGrid, Measurement};
+use terrawatt_planners::{GridGraph, PlanError};
+use terrawatt_terrain::{Cell, Grid, TerrainMap};
 
 use crate::{MapEstimator, NavError};
 
@@ -233,7 +233,7 @@ pub struct GpCostEstimator {
     impassable: Vec<bool>,
     floor_j_per_m: f64,
     optimism_kappa: f64,
-    fitting: Option<(gp::FitGrid, std::collections::BTreeMap<u32, usize>)>,
+    fitting: Option<(terrawatt_gp::FitGrid, std::collections::BTreeMap<u32, usize>)>,
     /// `k` of the robust update, and each class's measurements so far (as taken).
     clip: Option<(f64, std::collections::BTreeMap<u16, Vec<f64>>)>,
     classes: Vec<u16>,
@@ -290,7 +290,7 @@ impl GpCostEstimator {
     /// maximising the log marginal likelihood over `grid`, whenever the class has at least 8
     /// measurements and twice as many as at its last fit (so O(log n) fits per class).
     #[must_use]
-    pub fn with_hyperparameter_fitting(mut self, grid: gp::FitGrid) -> Self {
+    pub fn with_hyperparameter_fitting(mut self, grid: terrawatt_gp::FitGrid) -> Self {
         self.fitting = Some((grid, Default::default()));
         self
     }
@@ -392,7 +392,8 @@ pub fn run_fleet_with(
     }
     let truth = world.truth_graph()?;
     for &(start, goal) in robots {
-        for (cell, which) in [(start, planners::Endpoint::Start), (goal, planners::Endpoint::Goal)] {
+        for (cell, which) in [(start, terrawatt_planners::Endpoint::Start), (goal, terrawatt_planners::Endpoint::Goal)]
+        {
             if truth.index_of(cell).is_none() {
                 return Err(PlanError::OutOfBounds { which, cell, width: truth.width(), height: truth.height() }.into());
             }
@@ -440,12 +441,16 @@ pub fn run_fleet_with(
         for i in active {
             let ep = &mut episodes[i];
             let current = *ep.cells.last().unwrap_or(&robots[i].0);
-            let plan = match planners::dijkstra(&graph, current, robots[i].1) {
+            let plan = match terrawatt_planners::dijkstra(&graph, current, robots[i].1) {
                 // The robot's map shows no way, and maps can be wrong: try, at ten times the
                 // dearest cost, the cells it believes impassable but has not found so.
                 Err(PlanError::Unreachable { .. }) => {
                     let relaxed = relax_unconfirmed(&costs, &found_blocked)?;
-                    planners::dijkstra(&world.graph(&relaxed, estimator.plans_with_slope())?, current, robots[i].1)?
+                    terrawatt_planners::dijkstra(
+                        &world.graph(&relaxed, estimator.plans_with_slope())?,
+                        current,
+                        robots[i].1,
+                    )?
                 }
                 other => other?,
             };

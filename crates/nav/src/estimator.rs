@@ -1,8 +1,8 @@
 //! The GP energy-map estimator over a terrain map.
 
-use energy::Measurement;
-use gp::{ClassBlockGp, GpError, Point};
-use terrain::{Cell, Grid, TerrainMap, cell_centre_m};
+use terrawatt_energy::Measurement;
+use terrawatt_gp::{ClassBlockGp, GpError, Point};
+use terrawatt_terrain::{Cell, Grid, TerrainMap, cell_centre_m};
 
 use crate::{GpConfig, KernelKind};
 
@@ -17,7 +17,7 @@ pub enum NavError {
     Gp(#[from] GpError),
     /// Planning failed (unreachable goal, endpoints outside the map or impassable).
     #[error(transparent)]
-    Plan(#[from] planners::PlanError),
+    Plan(#[from] terrawatt_planners::PlanError),
     /// The loop exceeded its step bound.
     #[error("the robot did not reach the goal within {steps} moves")]
     StepBound {
@@ -176,11 +176,11 @@ impl MapEstimator {
 
     /// Refits the hyperparameters of every class whose measurement count reached `min_points`
     /// and at least doubled since its last fit (so a class is refitted O(log n) times), by
-    /// coordinate ascent of its log marginal likelihood over `grid` ([`gp::fit_hyperparameters`]).
+    /// coordinate ascent of its log marginal likelihood over `grid` ([`terrawatt_gp::fit_hyperparameters`]).
     /// `fitted_at` remembers the counts at the last fits.
     pub fn refit(
         &mut self,
-        grid: &gp::FitGrid,
+        grid: &terrawatt_gp::FitGrid,
         min_points: usize,
         fitted_at: &mut std::collections::BTreeMap<u32, usize>,
     ) -> Result<(), NavError> {
@@ -192,7 +192,7 @@ impl MapEstimator {
             if n < min_points || n < 2 * last {
                 continue;
             }
-            let (hyper, _) = gp::fit_hyperparameters(
+            let (hyper, _) = terrawatt_gp::fit_hyperparameters(
                 class.points(),
                 class.values(),
                 *class.hyperparameters(),
@@ -238,7 +238,7 @@ impl MapEstimator {
 
     /// `Σ wⱼ f(cellⱼ)` under the estimate, for any weights per cell (metres, J per J/m): its mean
     /// and the standard deviation through the posterior covariance of the cells
-    /// ([`gp::ClassBlockGp::linear_functional`]; classes independent, so their parts add).
+    /// ([`terrawatt_gp::ClassBlockGp::linear_functional`]; classes independent, so their parts add).
     pub fn weighted_energy(&self, weights: &std::collections::BTreeMap<Cell, f64>) -> Result<PathEnergy, NavError> {
         let mut points = Vec::with_capacity(weights.len());
         let mut labels = Vec::with_capacity(weights.len());
@@ -280,14 +280,14 @@ impl MapEstimator {
         let xs: Vec<f64> = (0..self.width).map(|x| self.centre(Cell::new(x, 0))[0]).collect();
         let ys: Vec<f64> = (0..self.height).map(|y| self.centre(Cell::new(0, y))[1]).collect();
         let mean = self.model.predict_mean_lattice(&xs, &ys, &self.labels)?;
-        Grid::from_vec(self.width, self.height, mean).map_err(|e| NavError::Config(e.to_string()))
+        Grid::from_array(mean).map_err(|e| NavError::Config(e.to_string()))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use terrain::ClassId;
+    use terrawatt_terrain::ClassId;
 
     fn map() -> TerrainMap {
         let classes: Vec<ClassId> = (0..30).map(|i| ClassId(if i % 6 < 3 { 0 } else { 1 })).collect();
@@ -313,7 +313,7 @@ mod tests {
             .windows(2)
             .map(|w| {
                 let (a, b) = (e.centre(w[0]), e.centre(w[1]));
-                energy::flat_move_energy_j(post.mean[w[0]], post.mean[w[1]], (a[0] - b[0]).hypot(a[1] - b[1]))
+                terrawatt_energy::flat_move_energy_j(post.mean[w[0]], post.mean[w[1]], (a[0] - b[0]).hypot(a[1] - b[1]))
             })
             .sum();
         assert!((pe.mean_j - mean).abs() < 1e-9 * mean, "{} vs {mean}", pe.mean_j);

@@ -1,7 +1,7 @@
 //! Navigation for terrawatt: the online loop of method.md §6 ([`run_episode`]: plan → drive `m`
 //! new cells → measure → update → replan) over a [`CostEstimator`], and the estimators built on
 //! the GP: [`MapEstimator`] turns per-cell measurements into a posterior over every cell of a
-//! [`terrain::TerrainMap`] (method.md §4), configured by the GP config of interfaces.md
+//! [`terrawatt_terrain::TerrainMap`] (method.md §4), configured by the GP config of interfaces.md
 //! ([`GpConfig`], RON), and [`GpCostEstimator`] is "ours" (and the local planner, with a
 //! distance-only config) for the loop. What a robot measures on a leg comes from a [`Sensor`]:
 //! [`NoisyTruth`] (truth + seeded noise per entered cell, the default) or [`TelemetrySensor`]
@@ -12,7 +12,7 @@
 //! plans the cheapest path that fits an energy budget with a given probability.
 //!
 //! Positions given to the GP are cell centres in metres, `((x + ½)·s, (y + ½)·s)`. With
-//! `kernel: PerClass` each terrain class is its own GP ([`gp::ClassBlockGp`]); with
+//! `kernel: PerClass` each terrain class is its own GP ([`terrawatt_gp::ClassBlockGp`]); with
 //! `kernel: DistanceOnly` every cell shares one GP with the `default` hyperparameters (the local
 //! planner's model).
 

@@ -1,11 +1,11 @@
 //! A sensor that measures like the field robot: it simulates the robot's telemetry along the
-//! driven trajectory (physics, turning cost, sensor noise: [`energy::telemetry_sim`]) and turns
-//! the log into measurements exactly as `terrawatt measure` does ([`energy::telemetry`]).
+//! driven trajectory (physics, turning cost, sensor noise: [`terrawatt_energy::telemetry_sim`]) and turns
+//! the log into measurements exactly as `terrawatt measure` does ([`terrawatt_energy::telemetry`]).
 
-use energy::Measurement;
-use energy::telemetry::{Gravity, Sample, TelemetryOptions, measurements_from_telemetry};
-use energy::telemetry_sim::TelemetrySimulator;
-use terrain::Cell;
+use terrawatt_energy::Measurement;
+use terrawatt_energy::telemetry::{Gravity, Sample, TelemetryOptions, measurements_from_telemetry};
+use terrawatt_energy::telemetry_sim::TelemetrySimulator;
+use terrawatt_terrain::Cell;
 
 use crate::{NavError, Sensor, World};
 
@@ -28,7 +28,7 @@ pub struct TelemetrySensor {
 impl TelemetrySensor {
     /// A sensor from a simulator (its settings validated); `measure` rules: visits shorter than
     /// `min_distance_m` give no measurement, sample gaps longer than `max_gap_s` are skipped
-    /// (see [`energy::telemetry`]).
+    /// (see [`terrawatt_energy::telemetry`]).
     pub fn new(sim: TelemetrySimulator, max_gap_s: f64, min_distance_m: f64) -> Result<Self, NavError> {
         sim.validate().map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))?;
         if !(max_gap_s.is_finite() && max_gap_s > 0.0) {

@@ -6,12 +6,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
-use energy::{EnergyGrid, Measurement, flat_move_energy_j};
-use nav::{ClassPrior, GpConfig, KernelKind, MapEstimator};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use terrain::{Cell, ClassId, Grid, TerrainMap};
+use terrawatt_energy::{EnergyGrid, Measurement, flat_move_energy_j};
+use terrawatt_nav::{ClassPrior, GpConfig, KernelKind, MapEstimator};
+use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
 const SIDE: usize = 24;
 const PRIORS: [ClassPrior; 2] = [
@@ -112,8 +112,8 @@ fn budgets_are_calibrated_on_worlds_from_the_prior() {
             .collect();
         est.add(&measured).unwrap();
         let mean = est.mean().unwrap().map(|v| v.max(1e-3));
-        let graph = planners::GridGraph::new(&EnergyGrid::new(mean).unwrap(), 1.0).unwrap();
-        let planned = planners::dijkstra(&graph, start, goal).unwrap().cells;
+        let graph = terrawatt_planners::GridGraph::new(&EnergyGrid::new(mean).unwrap(), 1.0).unwrap();
+        let planned = terrawatt_planners::dijkstra(&graph, start, goal).unwrap().cells;
         for (cells, in50, in90) in
             [(&fixed, &mut fixed_50, &mut fixed_90), (&planned, &mut planned_50, &mut planned_90)]
         {

@@ -4,14 +4,14 @@
 
 use std::collections::BTreeMap;
 
-use energy::telemetry::measurements_from_telemetry;
-use energy::telemetry_sim::TelemetrySimulator;
-use energy::{Measurement, RobotModel};
-use nav::{
+use terrawatt_energy::telemetry::measurements_from_telemetry;
+use terrawatt_energy::telemetry_sim::TelemetrySimulator;
+use terrawatt_energy::{Measurement, RobotModel};
+use terrawatt_nav::{
     ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, NoisyTruth, Sensor, TelemetrySensor, World,
     run_fleet_with,
 };
-use terrain::{Cell, ClassId, Grid, TerrainMap};
+use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
 /// Records what a sensor reports.
 struct Recording<S> {
@@ -27,7 +27,7 @@ impl<S: Sensor> Sensor for Recording<S> {
         trajectory: &[Cell],
         first_new: usize,
         finished: bool,
-    ) -> Result<Vec<Measurement>, nav::NavError> {
+    ) -> Result<Vec<Measurement>, terrawatt_nav::NavError> {
         let m = self.inner.measure(world, robot, trajectory, first_new, finished)?;
         self.got.extend_from_slice(&m);
         Ok(m)
@@ -142,15 +142,22 @@ fn telemetry_sensor_recovers_the_physics() {
 /// other classes keep their own history.
 #[test]
 fn outlier_clipping_winsorises_a_classes_outliers() {
-    use nav::{CostEstimator, GpConfig, GpCostEstimator};
-    let classes =
-        terrain::Grid::from_vec(20, 2, (0..40).map(|i| terrain::ClassId(u16::from(i >= 20))).collect()).unwrap();
-    let map = terrain::TerrainMap::new(classes, 1.0).unwrap();
+    use terrawatt_nav::{CostEstimator, GpConfig, GpCostEstimator};
+    let classes = terrawatt_terrain::Grid::from_vec(
+        20,
+        2,
+        (0..40).map(|i| terrawatt_terrain::ClassId(u16::from(i >= 20))).collect(),
+    )
+    .unwrap();
+    let map = terrawatt_terrain::TerrainMap::new(classes, 1.0).unwrap();
     let config = GpConfig::from_ron_str(
         "(kernel: PerClass, noise_std: 1.0, default: (mean: 50.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 5.0))",
     )
     .unwrap();
-    let m = |x: usize, y: usize, e: f64| energy::Measurement { cell: terrain::Cell::new(x, y), energy_j_per_m: e };
+    let m = |x: usize, y: usize, e: f64| terrawatt_energy::Measurement {
+        cell: terrawatt_terrain::Cell::new(x, y),
+        energy_j_per_m: e,
+    };
     let mut robust = GpCostEstimator::new(&map, &config, 1e-3).unwrap().with_outlier_clipping(3.0).unwrap();
     let mut plain = GpCostEstimator::new(&map, &config, 1e-3).unwrap();
     // Eight ordinary values of class 0 (50 ± 2), then an outlier of 5000 J/m at (10, 0).
@@ -160,7 +167,7 @@ fn outlier_clipping_winsorises_a_classes_outliers() {
         e.observe(&[m(10, 0, 5000.0), m(10, 1, 5000.0)]).unwrap();
     }
     let (r, p) = (robust.estimator().mean().unwrap(), plain.estimator().mean().unwrap());
-    let at = |g: &terrain::Grid<f64>, x, y| g[terrain::Cell::new(x, y)];
+    let at = |g: &terrawatt_terrain::Grid<f64>, x, y| g[terrawatt_terrain::Cell::new(x, y)];
     // Class 0's outlier is clipped (median 50, MAD 1 → at most 50 + 3·1.48), so the estimate
     // stays near 50; the plain update follows it to thousands.
     assert!(at(&r, 10, 0) < 60.0, "{}", at(&r, 10, 0));

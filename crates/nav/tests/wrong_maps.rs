@@ -6,9 +6,9 @@
 
 use std::collections::BTreeMap;
 
-use energy::EnergyGrid;
-use nav::{ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, World, run_episode};
-use terrain::{Cell, ClassId, Grid, TerrainMap};
+use terrawatt_energy::EnergyGrid;
+use terrawatt_nav::{ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, World, run_episode};
+use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
 const WALL: ClassId = ClassId(2);
 
@@ -19,7 +19,7 @@ fn map(rows: &[&str]) -> TerrainMap {
     TerrainMap::new(Grid::from_vec(w, h, classes).unwrap(), 1.0).unwrap().with_impassable([WALL])
 }
 
-fn run(truth_rows: &[&str], robot_rows: &[&str], start: Cell, goal: Cell) -> (nav::Episode, f64) {
+fn run(truth_rows: &[&str], robot_rows: &[&str], start: Cell, goal: Cell) -> (terrawatt_nav::Episode, f64) {
     let truth_map = map(truth_rows);
     let energy = EnergyGrid::new(truth_map.classes().map(|_| 50.0)).unwrap();
     let world = World::new(truth_map, energy).unwrap();
@@ -37,7 +37,7 @@ fn run(truth_rows: &[&str], robot_rows: &[&str], start: Cell, goal: Cell) -> (na
     // Legal on the truth, move by move (path_energy_j checks), and no better than the optimum.
     let (e, _) = graph.path_energy_j(&ep.cells).unwrap();
     assert!((e - ep.energy_j).abs() < 1e-9 * e);
-    let optimum = planners::dijkstra(&graph, start, goal).unwrap().cost_j;
+    let optimum = terrawatt_planners::dijkstra(&graph, start, goal).unwrap().cost_j;
     assert!(ep.energy_j >= optimum - 1e-9);
     (ep, optimum)
 }

@@ -7,10 +7,10 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use energy::EnergyGrid;
 use petgraph::visit::EdgeRef;
-use planners::{FrontierKind, GridGraph, astar, cost_to_go_with, dijkstra};
-use terrain::Cell;
+use terrawatt_energy::EnergyGrid;
+use terrawatt_planners::{FrontierKind, GridGraph, astar, cost_to_go_with, dijkstra};
+use terrawatt_terrain::Cell;
 
 fn graph(n: usize) -> GridGraph {
     let energy = EnergyGrid::random_uniform(n, n, 1.0, 100.0, 1).expect("valid range");
@@ -92,7 +92,7 @@ fn special_cases(c: &mut Criterion) {
         b.iter(|| dijkstra(black_box(&uniform), s, t).expect("reachable"))
     });
     group.bench_function("uniform_1000/astar", |b| b.iter(|| astar(black_box(&uniform), s, t).expect("reachable")));
-    let hills = terrain::Grid::from_vec(
+    let hills = terrawatt_terrain::Grid::from_vec(
         n,
         n,
         (0..n * n).map(|i| 5.0 * ((i % n) as f64 / 50.0).sin() * ((i / n) as f64 / 70.0).cos()).collect(),

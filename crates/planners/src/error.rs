@@ -1,6 +1,6 @@
 //! The one error type of the crate.
 
-use terrain::Cell;
+use terrawatt_terrain::Cell;
 
 use crate::Endpoint;
 
@@ -37,6 +37,24 @@ pub enum PlanError {
         cell: Cell,
         /// Its value.
         value: f64,
+    },
+    /// A cost given to [`crate::GridGraph::from_array`] is not an energy per metre.
+    #[error(
+        "cost at cell {cell} is {value}; costs are J/m in [0, 1e12], or inf for an impassable cell (never NaN or negative)"
+    )]
+    BadCost {
+        /// The first such cell (row-major).
+        cell: Cell,
+        /// Its value.
+        value: f64,
+    },
+    /// A cost array with no row or no column.
+    #[error("the cost array is empty ({height} rows × {width} columns)")]
+    EmptyGrid {
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
     },
     /// The start or goal lies outside the grid.
     #[error("{which} cell {cell} is outside the {width}×{height} grid (x must be < {width}, y < {height})")]

@@ -5,8 +5,11 @@
 //! index offsets with no bounds checks. "Padded" indices below refer to that storage; the
 //! public API speaks row-major indices of the unpadded grid and [`Cell`]s.
 
-use energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j};
-use terrain::{Cell, Grid};
+use terrawatt_energy::{
+    EnergyGrid, MAX_ENERGY_J_PER_M, STANDARD_GRAVITY_M_PER_S2, flat_move_energy_j, slope_move_energy_j,
+};
+use terrawatt_terrain::ndarray::ArrayView2;
+use terrawatt_terrain::{Cell, Grid};
 
 use crate::PlanError;
 
@@ -44,22 +47,61 @@ pub(crate) struct Move {
 impl GridGraph {
     /// A flat graph over `energy` with cells of side `cell_size_m` metres.
     pub fn new(energy: &EnergyGrid, cell_size_m: f64) -> Result<Self, PlanError> {
+        Self::from_view(energy.view(), cell_size_m)
+    }
+
+    /// A flat graph straight from a 2-D array of costs in J/m indexed `[y, x]` (rows × columns,
+    /// row 0 at the top, `inf` = impassable; any layout), with cells of side `cell_size_m`
+    /// metres. The costs are copied once, into the graph's padded storage; a NaN, negative or
+    /// too large cost (above [`terrawatt_energy::MAX_ENERGY_J_PER_M`]) is refused, naming the
+    /// cell.
+    ///
+    /// ```
+    /// use terrawatt_planners::{Cell, GridGraph, dijkstra, ndarray::Array2};
+    ///
+    /// let mut costs = Array2::from_elem((3, 4), 10.0); // 3 rows, 4 columns, J/m
+    /// costs[[1, 1]] = f64::INFINITY; // the cell (x = 1, y = 1) is impassable
+    /// let graph = GridGraph::from_array(costs.view(), 0.5)?;
+    /// let path = dijkstra(&graph, Cell::new(0, 0), Cell::new(3, 2))?;
+    /// assert_eq!(path.cells.first(), Some(&Cell::new(0, 0)));
+    /// assert!(path.cost_j > 0.0);
+    /// # Ok::<(), terrawatt_planners::PlanError>(())
+    /// ```
+    pub fn from_array(costs: ArrayView2<'_, f64>, cell_size_m: f64) -> Result<Self, PlanError> {
+        let (height, width) = costs.dim();
+        if width == 0 || height == 0 {
+            return Err(PlanError::EmptyGrid { width, height });
+        }
+        let ok = |v: f64| v >= 0.0 && (v <= MAX_ENERGY_J_PER_M || v == f64::INFINITY);
+        if !costs.iter().fold(true, |all, &v| all & ok(v)) {
+            let ((y, x), &value) = costs.indexed_iter().find(|(_, v)| !ok(**v)).unwrap_or(((0, 0), &f64::NAN));
+            return Err(PlanError::BadCost { cell: Cell::new(x, y), value });
+        }
+        Self::from_view(costs, cell_size_m)
+    }
+
+    /// The graph over costs already checked (an [`EnergyGrid`]'s, or by [`Self::from_array`]).
+    fn from_view(costs: ArrayView2<'_, f64>, cell_size_m: f64) -> Result<Self, PlanError> {
         if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
             return Err(PlanError::BadCellSize(cell_size_m));
         }
-        let (width, height) = energy.grid().shape();
+        let (height, width) = costs.dim();
         let padded_cells = (width + 2).checked_mul(height + 2);
         if padded_cells.is_none_or(|n| n >= u32::MAX as usize) {
             return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
-        let padded_costs = pad(energy.grid(), f64::INFINITY);
+        let padded_costs = pad(costs, f64::INFINITY);
         // One pass for both bounds (a graph is built at every replan of a million-cell map).
         let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
-        for &c in energy.as_slice() {
+        let mut bound = |c: f64| {
             if c.is_finite() {
                 min_cost_j_per_m = min_cost_j_per_m.min(c);
                 max_cost_j_per_m = max_cost_j_per_m.max(c);
             }
+        };
+        match costs.as_slice() {
+            Some(cells) => cells.iter().for_each(|&c| bound(c)),
+            None => costs.iter().for_each(|&c| bound(c)),
         }
         if !min_cost_j_per_m.is_finite() {
             max_cost_j_per_m = f64::INFINITY;
@@ -79,7 +121,7 @@ impl GridGraph {
         if !(mass_kg.is_finite() && mass_kg >= 0.0) {
             return Err(PlanError::BadMass(mass_kg));
         }
-        self.gravity = Some((pad(elevation_m, 0.0), mass_kg));
+        self.gravity = Some((pad(elevation_m.view(), 0.0), mass_kg));
         Ok(self)
     }
 
@@ -274,12 +316,16 @@ impl GridGraph {
 }
 
 /// `grid` with a one-cell border of `fill` around it, row-major.
-fn pad(grid: &Grid<f64>, fill: f64) -> Vec<f64> {
-    let (w, h) = grid.shape();
+fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Vec<f64> {
+    let (h, w) = grid.dim();
     let stride = w + 2;
     let mut out = vec![fill; stride * (h + 2)];
-    for y in 0..h {
-        out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w].copy_from_slice(grid.row(y));
+    for (y, row) in grid.rows().into_iter().enumerate() {
+        let dst = &mut out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
+        match row.as_slice() {
+            Some(src) => dst.copy_from_slice(src),
+            None => dst.iter_mut().zip(row.iter()).for_each(|(d, s)| *d = *s),
+        }
     }
     out
 }

@@ -23,3 +23,5 @@ mod search;
 pub use error::PlanError;
 pub use graph::GridGraph;
 pub use search::{CostToGo, Endpoint, FrontierKind, Path, astar, cost_to_go, cost_to_go_with, dijkstra, dijkstra_with};
+pub use terrawatt_energy::EnergyGrid;
+pub use terrawatt_terrain::{Cell, Grid, ndarray};

@@ -6,16 +6,16 @@
 //! fly by the same move rule as the purpose-built search, so both see exactly the same graph.
 //!
 //! ```
-//! use energy::EnergyGrid;
+//! use terrawatt_energy::EnergyGrid;
 //! use petgraph::visit::EdgeRef;
-//! use planners::GridGraph;
-//! use terrain::Cell;
+//! use terrawatt_planners::GridGraph;
+//! use terrawatt_terrain::Cell;
 //!
 //! let graph = GridGraph::new(&EnergyGrid::uniform(4, 3, 10.0).unwrap(), 1.0).unwrap();
 //! let start = graph.index_of(Cell::new(0, 0)).unwrap();
 //! let goal = graph.index_of(Cell::new(3, 2)).unwrap();
 //! let costs = petgraph::algo::dijkstra(&graph, start, Some(goal), |e| *e.weight());
-//! let fast = planners::dijkstra(&graph, Cell::new(0, 0), Cell::new(3, 2)).unwrap();
+//! let fast = terrawatt_planners::dijkstra(&graph, Cell::new(0, 0), Cell::new(3, 2)).unwrap();
 //! assert!((costs[&goal] - fast.cost_j).abs() < 1e-9);
 //! ```
 

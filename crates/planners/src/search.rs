@@ -2,8 +2,9 @@
 //! fixed offsets, a radix heap keyed by the bits of non-negative `f64` costs (whose integer
 //! order is the numeric order), no hashing. Every search is deterministic.
 
-use energy::{flat_move_energy_j, slope_move_energy_j};
-use terrain::Cell;
+use terrawatt_energy::{flat_move_energy_j, slope_move_energy_j};
+use terrawatt_terrain::Cell;
+use terrawatt_terrain::ndarray::ArrayView2;
 
 use crate::frontier::{Binary, Buckets, Frontier, Radix};
 use crate::{GridGraph, PlanError};
@@ -63,6 +64,13 @@ impl CostToGo {
     /// The costs, row-major.
     pub fn as_slice(&self) -> &[f64] {
         &self.cost_j
+    }
+
+    /// The costs as a 2-D array view indexed `[y, x]` like the cost array (`inf` where the goal
+    /// cannot be reached), without a copy.
+    pub fn view(&self) -> ArrayView2<'_, f64> {
+        ArrayView2::from_shape((self.cost_j.len() / self.width, self.width), &self.cost_j)
+            .unwrap_or_else(|_| unreachable!("a field holds one cost per cell of its graph"))
     }
 
     /// The optimal path from `start` to the goal, following the field. `graph` must be the
@@ -325,9 +333,9 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use energy::EnergyGrid;
     use proptest::prelude::*;
-    use terrain::Grid;
+    use terrawatt_energy::EnergyGrid;
+    use terrawatt_terrain::Grid;
 
     fn graph(w: usize, h: usize, costs: Vec<f64>, gravity: Option<Vec<f64>>) -> GridGraph {
         let g = GridGraph::new(&EnergyGrid::new(Grid::from_vec(w, h, costs).unwrap()).unwrap(), 0.7).unwrap();

@@ -4,11 +4,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
-use energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2};
 use petgraph::visit::EdgeRef;
-use planners::{Endpoint, GridGraph, PlanError, astar, cost_to_go, dijkstra};
 use proptest::prelude::*;
-use terrain::{Cell, Grid};
+use terrawatt_energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2};
+use terrawatt_planners::{Endpoint, GridGraph, PlanError, astar, cost_to_go, dijkstra};
+use terrawatt_terrain::{Cell, Grid};
 
 /// A small world: costs (J/m, inf = impassable), optional (elevation, mass), cell size.
 #[derive(Debug, Clone)]

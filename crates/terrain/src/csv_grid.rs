@@ -13,7 +13,7 @@
 use std::io::Read;
 use std::path::Path;
 
-use crate::{ClassId, Grid, TerrainError, ValueProblem};
+use crate::{ClassId, Grid, TerrainError, ValueProblem, parse_class, parse_finite};
 
 /// Reads a CSV grid from `path`, parsing every value with `parse`.
 pub fn read_csv_grid<T>(path: &Path, parse: impl Fn(&str) -> Result<T, ValueProblem>) -> Result<Grid<T>, TerrainError> {
@@ -124,55 +124,14 @@ impl<T, P: Fn(&str) -> Result<T, ValueProblem>> GridBuilder<'_, T, P> {
 /// What a binary file given as a grid is, by its first bytes.
 fn binary_kind(bytes: &[u8]) -> Option<&'static str> {
     const KINDS: [(&[u8], &str); 6] = [
-        (b"\x93NUMPY", "a NumPy .npy file (save it with numpy.savetxt(path, a, delimiter=\",\"))"),
-        (b"PK\x03\x04", "a zip archive (a NumPy .npz?)"),
+        (b"\x93NUMPY", "a NumPy .npy file (give it the extension .npy and it is read as one)"),
+        (b"PK\x03\x04", "a zip archive (a NumPy .npz? give it the extension .npz and it is read as one)"),
         (b"\x89PNG", "a PNG image (give it a .png extension)"),
         (b"II*\0", "a TIFF image (give it a .tif extension)"),
         (b"MM\0*", "a TIFF image (give it a .tif extension)"),
         (b"\x1f\x8b", "a gzip-compressed file (decompress it first)"),
     ];
     KINDS.iter().find(|(magic, _)| bytes.starts_with(magic)).map(|(_, kind)| *kind)
-}
-
-/// Parses any number, `inf`/`-inf`/`nan` included (the caller decides what it accepts).
-pub fn parse_number(text: &str) -> Result<f64, ValueProblem> {
-    text.parse::<f64>().map_err(|_| ValueProblem::NotNumeric)
-}
-
-/// Parses a finite number (elevations in metres).
-pub fn parse_finite(text: &str) -> Result<f64, ValueProblem> {
-    let v = parse_number(text)?;
-    if v.is_nan() {
-        Err(ValueProblem::NaN)
-    } else if v.is_infinite() {
-        Err(ValueProblem::Infinite)
-    } else {
-        Ok(v)
-    }
-}
-
-/// Parses a class id: a non-negative whole number. `3`, `3.0` and numpy's default
-/// `3.000000000000000000e+00` are all class 3.
-pub fn parse_class(text: &str) -> Result<ClassId, ValueProblem> {
-    if let Ok(id) = text.parse::<u16>() {
-        return Ok(ClassId(id));
-    }
-    let v = parse_number(text)?;
-    if v.is_nan() {
-        Err(ValueProblem::NaN)
-    } else if v.is_infinite() {
-        Err(ValueProblem::Infinite)
-    } else if v < 0.0 {
-        Err(ValueProblem::Negative)
-    } else if v.fract() != 0.0 {
-        Err(ValueProblem::NotInteger)
-    } else if v > f64::from(ClassId::MAX.0) {
-        Err(ValueProblem::TooLarge)
-    } else {
-        // In 0..=65535 and whole, so the conversion is exact.
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "range checked above")]
-        Ok(ClassId(v as u16))
-    }
 }
 
 /// Reads a class grid from CSV (non-negative whole numbers).
@@ -188,6 +147,7 @@ pub fn read_elevation_csv(path: &Path) -> Result<Grid<f64>, TerrainError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::parse_number;
 
     fn read<T>(text: &str, parse: impl Fn(&str) -> Result<T, ValueProblem>) -> Result<Grid<T>, TerrainError> {
         read_csv_grid_from(text.as_bytes(), Path::new("t.csv"), parse)

@@ -82,6 +82,26 @@ pub enum TerrainError {
         /// What is wrong with it.
         problem: ValueProblem,
     },
+    /// One element of an array file (`.npy`, `.npz`) is not acceptable.
+    #[error("{} element [{}, {}] (cell ({}, {})): value {value} {problem}", path.display(), cell.y, cell.x, cell.x, cell.y)]
+    BadArrayValue {
+        /// The file.
+        path: PathBuf,
+        /// The cell (`x` = column, `y` = row: the element `[y, x]`).
+        cell: crate::Cell,
+        /// The element as read.
+        value: String,
+        /// What is wrong with it.
+        problem: ValueProblem,
+    },
+    /// An array file (`.npy`, `.npz`) cannot be read as a grid.
+    #[error("{} {message}", path.display())]
+    Npy {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A CSV file is not valid CSV (e.g. invalid UTF-8).
     #[error("{} line {line}: malformed CSV: {message}", path.display())]
     Csv {
@@ -153,7 +173,7 @@ pub enum TerrainError {
     },
     /// A file declares or holds more cells than the readers accept ([`crate::limits`]).
     #[error(
-        "{} is {width}×{height} = {} cells, more than the limit of {limit} cells; raise it with --max-cells (library: terrain::limits::set_max_cells) if the machine has the memory",
+        "{} is {width}×{height} = {} cells, more than the limit of {limit} cells; raise it with --max-cells (library: terrawatt_terrain::limits::set_max_cells) if the machine has the memory",
         path.display(), width.saturating_mul(*height)
     )]
     TooManyCells {

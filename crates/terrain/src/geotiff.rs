@@ -309,21 +309,24 @@ pub fn read_elevation_geotiff(path: &Path) -> Result<Elevation, TerrainError> {
     })
 }
 
-/// Reads an elevation grid from a GeoTIFF (`.tif`, `.tiff`) or a CSV grid (anything else).
+/// Reads an elevation grid from a GeoTIFF (`.tif`, `.tiff`), a numpy array (`.npy`, or the
+/// member `elevation_m` of a `.npz`; NaN elements are nodata, as a GeoTIFF's nodata pixels) or
+/// a CSV grid (anything else).
 pub fn read_elevation(path: &Path) -> Result<Elevation, TerrainError> {
     let is_tiff = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("tif") || e.eq_ignore_ascii_case("tiff"));
     if is_tiff {
-        read_elevation_geotiff(path)
-    } else {
-        Ok(Elevation {
-            grid: crate::read_elevation_csv(path)?,
-            nodata: None,
-            nodata_cells: 0,
-            path: path.to_owned(),
-            pixel_size_m: None,
-            georef: None,
-        })
+        return read_elevation_geotiff(path);
     }
+    let grid = crate::read_grid(path, crate::ELEVATION_RULE)?;
+    let nodata_cells = grid.as_slice().iter().filter(|v| v.is_nan()).count();
+    Ok(Elevation {
+        grid,
+        nodata: (nodata_cells > 0).then(|| "NaN".to_owned()),
+        nodata_cells,
+        path: path.to_owned(),
+        pixel_size_m: None,
+        georef: None,
+    })
 }
 
 #[cfg(test)]

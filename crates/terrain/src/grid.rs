@@ -1,5 +1,6 @@
 //! The row-major grid every layer of a map is stored in.
 
+use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use serde::{Deserialize, Serialize};
 
 use crate::TerrainError;
@@ -158,6 +159,54 @@ impl<T> Grid<T> {
     /// A grid of the same shape with `f` applied to every value.
     pub fn map<U>(&self, f: impl FnMut(&T) -> U) -> Grid<U> {
         Grid { width: self.width, height: self.height, cells: self.cells.iter().map(f).collect() }
+    }
+
+    /// The grid as a 2-D array view indexed `[y, x]` (numpy's `[row, column]`), without a copy.
+    pub fn view(&self) -> ArrayView2<'_, T> {
+        ArrayView2::from_shape((self.height, self.width), &self.cells)
+            .unwrap_or_else(|_| unreachable!("a grid's cells are height × width by construction"))
+    }
+
+    /// The grid as a mutable 2-D array view indexed `[y, x]`, without a copy.
+    pub fn view_mut(&mut self) -> ArrayViewMut2<'_, T> {
+        ArrayViewMut2::from_shape((self.height, self.width), &mut self.cells)
+            .unwrap_or_else(|_| unreachable!("a grid's cells are height × width by construction"))
+    }
+
+    /// The grid as an owned 2-D array of shape `(height, width)`, without a copy (the cells
+    /// move).
+    pub fn into_array(self) -> Array2<T> {
+        Array2::from_shape_vec((self.height, self.width), self.cells)
+            .unwrap_or_else(|_| unreachable!("a grid's cells are height × width by construction"))
+    }
+
+    /// A grid from a 2-D array indexed `[y, x]` (rows × columns, row 0 at the top): without a
+    /// copy when the array is in standard (C) layout, copied into it otherwise (a transposed or
+    /// Fortran-order array, a strided slice). Fails on an empty array.
+    pub fn from_array(array: Array2<T>) -> Result<Self, TerrainError>
+    where
+        T: Clone,
+    {
+        let (height, width) = array.dim();
+        let array = if array.is_standard_layout() { array } else { array.as_standard_layout().into_owned() };
+        let (mut cells, offset) = array.into_raw_vec_and_offset();
+        // A standard-layout array holds its elements contiguously from `offset` (a slice of a
+        // bigger array keeps the whole buffer).
+        let start = offset.unwrap_or(0);
+        if start > 0 || cells.len() != width * height {
+            cells.drain(..start);
+            cells.truncate(width * height);
+        }
+        Self::from_vec(width, height, cells)
+    }
+
+    /// A grid copied from a 2-D array view indexed `[y, x]`, of any layout.
+    pub fn from_array_view(view: ArrayView2<'_, T>) -> Result<Self, TerrainError>
+    where
+        T: Clone,
+    {
+        let (height, width) = view.dim();
+        Self::from_vec(width, height, view.iter().cloned().collect())
     }
 
     /// Fails with [`TerrainError::SizeMismatch`] unless `other` has the same shape.

@@ -15,21 +15,40 @@
 //!
 //! This crate knows nothing of energy, planning or Gaussian processes.
 
+#[cfg(feature = "io")]
 mod csv_grid;
 mod error;
+#[cfg(feature = "io")]
 mod geotiff;
 mod grid;
+#[cfg(feature = "io")]
+mod grid_file;
 pub mod limits;
 mod map;
+#[cfg(feature = "io")]
 mod png;
+#[cfg(feature = "io")]
 pub mod ros_map;
+mod values;
 
-pub use csv_grid::{
-    parse_class, parse_finite, parse_number, read_class_csv, read_csv_grid, read_csv_grid_from, read_elevation_csv,
-};
+#[cfg(feature = "io")]
+pub use csv_grid::{read_class_csv, read_csv_grid, read_csv_grid_from, read_elevation_csv};
 pub use error::{TerrainError, ValueProblem, cut_for_message};
+#[cfg(feature = "io")]
 pub use geotiff::{Elevation, GeoReference, read_elevation, read_elevation_geotiff};
 pub use grid::{Cell, Grid};
+#[cfg(feature = "io")]
+pub use grid_file::{
+    GridLayer, array_extension, read_grid, read_npy_grid, read_npz_grid, write_csv_grid, write_grid, write_npy,
+    write_npz,
+};
 pub use map::{ClassId, MAX_CELL_SIZE_M, MIN_CELL_SIZE_M, TerrainMap, cell_centre_m};
+pub use ndarray;
+#[cfg(feature = "io")]
 pub use png::{Palette, PaletteEntry, decode_class_png, read_class_map, read_class_png};
+#[cfg(feature = "io")]
 pub use ros_map::{RosMap, RosMapMode, raw_map_files, read_ros_map};
+pub use values::{
+    CLASS_RULE, ELEVATION_RULE, Number, ValueRule, class_from_array, elevation_from_array, finite_from_array,
+    number_from_array, parse_class, parse_finite, parse_number,
+};

@@ -246,9 +246,10 @@ fn lookup_colours(
     }
 }
 
-/// Reads a class map from a CSV grid, a PNG mask or a ROS map, chosen by the file extension
-/// (case-insensitive: `.png` is a PNG, `.yaml`/`.yml` a ROS `map_server` map whose classes are
-/// [`crate::ros_map::FREE`], `OCCUPIED` and `UNKNOWN`; anything else is read as CSV).
+/// Reads a class map from a CSV grid, a PNG mask, a ROS map or a numpy array, chosen by the
+/// file extension (case-insensitive: `.png` is a PNG, `.yaml`/`.yml` a ROS `map_server` map
+/// whose classes are [`crate::ros_map::FREE`], `OCCUPIED` and `UNKNOWN`; `.npy` an array of any
+/// integer dtype, `.npz` its member `classes`; anything else is read as CSV).
 pub fn read_class_map(path: &Path, palette: Option<&Palette>) -> Result<Grid<ClassId>, TerrainError> {
     let ext = |e: &str| path.extension().is_some_and(|x| x.eq_ignore_ascii_case(e));
     if ext("png") {
@@ -256,7 +257,7 @@ pub fn read_class_map(path: &Path, palette: Option<&Palette>) -> Result<Grid<Cla
     } else if ext("yaml") || ext("yml") {
         Ok(crate::read_ros_map(path)?.classes)
     } else {
-        crate::read_class_csv(path)
+        crate::read_grid(path, crate::CLASS_RULE)
     }
 }
 

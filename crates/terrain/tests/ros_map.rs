@@ -8,8 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-use terrain::ros_map::{FREE, OCCUPIED, UNKNOWN};
-use terrain::{Cell, read_class_map, read_ros_map};
+use terrawatt_terrain::ros_map::{FREE, OCCUPIED, UNKNOWN};
+use terrawatt_terrain::{Cell, read_class_map, read_ros_map};
 
 /// A binary PGM (P5) written by hand: the format is three header fields and the bytes.
 fn pgm(dir: &Path, name: &str, w: usize, h: usize, pixels: &[u8]) -> PathBuf {
@@ -153,7 +153,7 @@ fn scale_and_raw_modes_give_the_occupancy_grid_values() {
     // 127/255 → rint(66.54) = 67.
     let v: Vec<u16> = m.classes.as_slice().iter().map(|c| c.0).collect();
     assert_eq!(v, [0, 0, 67, 100, 100]);
-    assert_eq!(m.mode, terrain::RosMapMode::Scale);
+    assert_eq!(m.mode, terrawatt_terrain::RosMapMode::Scale);
     // raw: the stored value, 0–100, else unknown (255).
     pgm(dir.path(), "raw.pgm", 4, 1, &[0, 37, 100, 101]);
     let m =
@@ -165,7 +165,7 @@ fn scale_and_raw_modes_give_the_occupancy_grid_values() {
     png(dir.path(), "a.png", rgba.into());
     let m =
         read_ros_map(&yaml(dir.path(), "image: a.png\nresolution: 0.05\norigin: [0, 0, 0]\nmode: scale\n")).unwrap();
-    assert_eq!(m.classes.as_slice(), &[terrain::ClassId(100), terrain::ros_map::SCALED_UNKNOWN]);
+    assert_eq!(m.classes.as_slice(), &[terrawatt_terrain::ClassId(100), terrawatt_terrain::ros_map::SCALED_UNKNOWN]);
 }
 
 #[test]

@@ -160,3 +160,21 @@ pub fn raw_ros_map(dir: &Path, name: &str, width: u32, pixels: Vec<u8>, resoluti
         ),
     )
 }
+
+/// A Python that imports `modules` (`TERRAWATT_PYTHON`, else `python3`), or `None` with a
+/// message: then the test is skipped, unless `TERRAWATT_REQUIRE_PYTHON` is set (as `.ci/run`
+/// sets it), which makes a missing package a failure.
+pub fn python_with(modules: &str) -> Option<String> {
+    let candidate = std::env::var("TERRAWATT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok =
+        Command::new(&candidate).args(["-c", &format!("import {modules}")]).output().is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(candidate);
+    }
+    assert!(
+        std::env::var_os("TERRAWATT_REQUIRE_PYTHON").is_none(),
+        "TERRAWATT_REQUIRE_PYTHON is set but {candidate} cannot import {modules}"
+    );
+    eprintln!("skipped: no Python that imports {modules} (set TERRAWATT_PYTHON)");
+    None
+}
