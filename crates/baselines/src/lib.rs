@@ -7,6 +7,23 @@
 //!   kernel over distance for every cell ([`local_planner_config`]): it cannot tell classes
 //!   apart, so its prior mean is the smallest of the per-class priors.
 //! - [`StaticCosts::optimal`]: the ground truth, planned once: the 100% of the table.
+//!
+//! ```
+//! use terrawatt_baselines::StaticCosts;
+//! use terrawatt_energy::EnergyGrid;
+//! use terrawatt_nav::{LoopParams, World, run_episode};
+//! use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
+//!
+//! let map = TerrainMap::new(Grid::filled(10, 6, ClassId(0))?, 1.0)?;
+//! let truth = EnergyGrid::new(Grid::from_vec(10, 6, (0..60).map(|i| if i % 10 == 5 && i < 50 { 200.0 } else { 20.0 }).collect())?)?;
+//! let world = World::new(map.clone(), truth.clone())?;
+//! let params = LoopParams { replan_every: 10, measurement_noise_std: 0.0, seed: 0, max_steps: None, record_snapshots: false };
+//! let (start, goal) = (Cell::new(0, 0), Cell::new(9, 0));
+//! let shortest = run_episode(&world, start, goal, &mut StaticCosts::shortest_distance(&map)?, &params)?;
+//! let optimum = run_episode(&world, start, goal, &mut StaticCosts::optimal(&truth), &params)?;
+//! assert!(optimum.energy_j < shortest.energy_j && optimum.length_m > shortest.length_m);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use terrawatt_energy::{EnergyGrid, Measurement};
 use terrawatt_nav::{CostEstimator, GpConfig, GpCostEstimator, KernelKind, NavError};

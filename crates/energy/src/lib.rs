@@ -18,6 +18,22 @@
 //!
 //! This crate does no search and no estimation; it reads energy grids through the terrain
 //! crate's CSV reader so errors name file, line and column.
+//!
+//! ```
+//! use terrawatt_energy::{EnergyGrid, flat_move_energy_j, slope_move_energy_j};
+//! use terrawatt_terrain::{Cell, ndarray::array};
+//!
+//! // A straight 1 m move between cells of 40 and 60 J/m costs their mean; 0.2 m up with 50 kg
+//! // adds the gravity work m·g·Δh over the slope length.
+//! assert_eq!(flat_move_energy_j(40.0, 60.0, 1.0), 50.0);
+//! let up = slope_move_energy_j(40.0, 60.0, 1.0, 0.2, 50.0);
+//! assert!((up - (50.0 * 1.04f64.sqrt() + 50.0 * 9.80665 * 0.2)).abs() < 1e-9);
+//! // Costs per cell, J/m, `inf` = impassable; NaN and negative costs are refused.
+//! let costs = EnergyGrid::from_array(array![[40.0, 60.0], [f64::INFINITY, 45.0]])?;
+//! assert!(!costs.is_passable(Cell::new(0, 1)));
+//! assert!(EnergyGrid::from_array(array![[40.0, -1.0]]).is_err());
+//! # Ok::<(), terrawatt_energy::EnergyError>(())
+//! ```
 
 mod error;
 mod grid;

@@ -9,6 +9,20 @@
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
+//!
+//! A committed scenario, run by every method:
+//!
+//! ```
+//! use terrawatt_experiments::{Method, Scenario};
+//!
+//! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/1-costly-middle.ron");
+//! let scenario = Scenario::load(&path)?;
+//! let ours = scenario.run(Method::Ours, false)?;
+//! let optimum = scenario.run(Method::Optimal, false)?;
+//! assert!(ours.energy_j >= optimum.energy_j);
+//! assert_eq!(ours.cells.last(), Some(&scenario.goal()));
+//! # Ok::<(), anyhow::Error>(())
+//! ```
 
 pub mod borealtc;
 pub mod calibration;

@@ -29,6 +29,27 @@
 //! faer's AVX-512 kernels leave the vector registers dirty, which made every later `exp` 36×
 //! slower); `exp` of arguments below −345 is flushed to 0, keeping subnormal numbers out of the
 //! lattice product (docs/benchmarks.md).
+//!
+//! A per-class GP updated with measurements, its posterior at points and its mean over a lattice:
+//!
+//! ```
+//! use std::collections::BTreeMap;
+//! use terrawatt_gp::{ClassBlockGp, Hyperparameters};
+//!
+//! let prior = Hyperparameters { mean: 40.0, signal_std: 8.0, length_scale_m: 3.0, offset_std: 0.0 };
+//! let corn = Hyperparameters { mean: 70.0, ..prior };
+//! let mut gp = ClassBlockGp::new(prior, BTreeMap::from([(2, corn)]), 1.5)?;
+//! // Positions in metres, class labels, J/m: two grass cells (class 0) and a corn cell.
+//! gp.add(&[[0.5, 0.5], [1.5, 0.5], [5.5, 4.5]], &[0, 0, 2], &[52.0, 50.0, 64.0])?;
+//! gp.add(&[[2.5, 0.5]], &[0], &[49.0])?; // a later batch extends the factor
+//! let at = gp.predict(&[[2.0, 0.5], [2.0, 0.5]], &[0, 1])?;
+//! assert!(at.mean[0] > 45.0 && at.variance[0] < 64.0); // grass learnt near the drive
+//! assert_eq!((at.mean[1], at.variance[1]), (40.0, 64.0)); // class 1: no data, its prior
+//! let labels = [0, 0, 2, 0, 2, 2];
+//! let map = gp.predict_mean_lattice(&[0.5, 1.5, 2.5], &[0.5, 1.5], &labels)?;
+//! assert_eq!(map.dim(), (2, 3)); // (rows, columns), like the map
+//! # Ok::<(), terrawatt_gp::GpError>(())
+//! ```
 
 mod block;
 mod error;

@@ -15,6 +15,28 @@
 //! `kernel: PerClass` each terrain class is its own GP ([`terrawatt_gp::ClassBlockGp`]); with
 //! `kernel: DistanceOnly` every cell shares one GP with the `default` hyperparameters (the local
 //! planner's model).
+//!
+//! One episode of "ours" on a 12 × 8 map of two classes, learning their costs while driving:
+//!
+//! ```
+//! use terrawatt_energy::EnergyGrid;
+//! use terrawatt_nav::{DEFAULT_COST_FLOOR_J_PER_M, GpConfig, GpCostEstimator, LoopParams, World, run_episode};
+//! use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
+//!
+//! let classes = Grid::from_vec(12, 8, (0..96).map(|i| ClassId(u16::from(i % 12 >= 6))).collect())?;
+//! let map = TerrainMap::new(classes, 1.0)?;
+//! let truth = EnergyGrid::new(map.classes().map(|c| if c.0 == 0 { 30.0 } else { 55.0 }))?;
+//! let world = World::new(map.clone(), truth)?;
+//! let config = GpConfig::from_ron_str(
+//!     "(kernel: PerClass, noise_std: 1.0, default: (mean: 20.0, signal_std: 5.0, length_scale_m: 4.0, offset_std: 0.0))",
+//! )?;
+//! let mut ours = GpCostEstimator::new(&map, &config, DEFAULT_COST_FLOOR_J_PER_M)?;
+//! let params = LoopParams { replan_every: 5, measurement_noise_std: 1.0, seed: 7, max_steps: None, record_snapshots: false };
+//! let episode = run_episode(&world, Cell::new(0, 0), Cell::new(11, 7), &mut ours, &params)?;
+//! assert_eq!(episode.cells.last(), Some(&Cell::new(11, 7)));
+//! assert!(episode.replans >= 1 && episode.energy_j > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod budget;
 mod config;

@@ -12,6 +12,23 @@
 //! that they agree and the benchmarks compare them (docs/benchmarks.md).
 //!
 //! This crate plans on costs it is given; it does not estimate them and reads no files.
+//!
+//! Plan on an array of costs (J/m, rows × columns, `inf` = impassable), and the whole cost-to-go
+//! field to the goal:
+//!
+//! ```
+//! use terrawatt_planners::ndarray::Array2;
+//! use terrawatt_planners::{Cell, GridGraph, cost_to_go, dijkstra};
+//!
+//! let mut costs = Array2::from_elem((20, 30), 10.0);
+//! costs.column_mut(15).iter_mut().take(18).for_each(|c| *c = f64::INFINITY); // a wall, open at the bottom
+//! let graph = GridGraph::from_array(costs.view(), 1.0)?;
+//! let path = dijkstra(&graph, Cell::new(0, 0), Cell::new(29, 0))?;
+//! let field = cost_to_go(&graph, Cell::new(29, 0))?;
+//! assert_eq!(field.cost_j(Cell::new(0, 0)), Some(path.cost_j));
+//! assert_eq!(field.view().dim(), (20, 30));
+//! # Ok::<(), terrawatt_planners::PlanError>(())
+//! ```
 
 mod error;
 mod frontier;

@@ -14,6 +14,33 @@
 //! names the file, line and column or the layer at fault; the rules are in docs/formats.md.
 //!
 //! This crate knows nothing of energy, planning or Gaussian processes.
+//!
+//! A class map from an array indexed `[y, x]` (numpy's order, row 0 at the top), and the map over it:
+//!
+//! ```
+//! use terrawatt_terrain::ndarray::array;
+//! use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
+//!
+//! let classes = Grid::from_array(array![[0u16, 0, 1], [2, 1, 1]].mapv(ClassId))?; // 2 rows × 3 columns
+//! let map = TerrainMap::new(classes, 0.5)?.with_impassable([ClassId(2)]); // 0.5 m cells
+//! assert_eq!(map.class_at(Cell::new(2, 0)), Some(ClassId(1))); // column 2, row 0
+//! assert!(!map.is_passable(Cell::new(0, 1)));
+//! assert_eq!(map.cell_centre_m(Cell::new(1, 1)), (0.75, 0.75));
+//! # Ok::<(), terrawatt_terrain::TerrainError>(())
+//! ```
+//!
+//! Reading a layer from a file, the format chosen by the extension (CSV here; `.npy`, `.npz`,
+//! `.png`, `.yaml` alike):
+//!
+//! ```
+//! # let dir = std::env::temp_dir().join(format!("terrawatt-doc-terrain-{}", std::process::id()));
+//! # std::fs::create_dir_all(&dir)?;
+//! let path = dir.join("classes.csv");
+//! std::fs::write(&path, "0,0,1\n2,1,1\n")?;
+//! let classes = terrawatt_terrain::read_class_map(&path, None)?;
+//! assert_eq!(classes.view().dim(), (2, 3)); // (rows, columns)
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 #[cfg(feature = "io")]
 mod csv_grid;
