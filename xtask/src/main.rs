@@ -373,13 +373,13 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     let table = terrawatt_experiments::Table::from_episodes(&scenarios, &episodes);
     let elapsed = t0.elapsed();
     if has("--json") {
-        println!("{}", serde_json::to_string_pretty(&table.json())?);
+        println!("{}", serde_json::to_string_pretty(&table.json()?)?);
     } else {
         print!("{}", table.markdown());
         eprintln!("{} scenarios × 4 methods in {:.2} s", scenarios.len(), elapsed.as_secs_f64());
     }
     let results = flag(args, "--results").map_or_else(|| root.join("results"), PathBuf::from);
-    write_tables(&results, &table.markdown(), &table.csv(), &table.json())?;
+    write_tables(&results, &table.markdown(), &table.csv(), &table.json()?)?;
     figures(&root, &results, &scenarios, &episodes)?;
     let expected_path =
         flag(args, "--expected").map_or_else(|| root.join("fixtures/expected/table.ron"), PathBuf::from);
@@ -434,7 +434,7 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
         print!("\n{text}");
     }
     let out = results.join("slope");
-    write_tables(&out, &text, &table.csv(), &table.json())?;
+    write_tables(&out, &text, &table.csv(), &table.json()?)?;
     let labels = ["ours", "shortest distance", "local planner", "optimal"];
     for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
         let mut traces: Vec<Trace<'_>> = eps

@@ -43,7 +43,7 @@ impl StaticCosts {
     /// nothing of energy).
     pub fn shortest_distance(map: &TerrainMap) -> Result<Self, NavError> {
         let grid = map.classes().map(|c| if map.impassable_classes().contains(c) { f64::INFINITY } else { 1.0 });
-        Ok(Self { costs: EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))?, slope: false })
+        Ok(Self { costs: EnergyGrid::new(grid)?, slope: false })
     }
 
     /// The optimum: the ground truth (J/m, `inf` = impassable), with the gravity term on a

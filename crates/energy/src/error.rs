@@ -4,6 +4,7 @@ use terrawatt_terrain::{Cell, ClassId};
 
 /// Everything that can go wrong building an energy grid or evaluating the energy model.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum EnergyError {
     /// Reading the grid file failed (the terrain error names file, line and column).
     #[error(transparent)]

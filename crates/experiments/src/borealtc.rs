@@ -714,7 +714,8 @@ static STUDY_SERIES: std::sync::OnceLock<Vec<ClassSeries>> = std::sync::OnceLock
 /// Makes the series available to the `borealtc` study family (once per process; later calls
 /// keep the first).
 pub fn set_study_series(series: Vec<ClassSeries>) {
-    let _ = STUDY_SERIES.set(series);
+    // A second call is ignored on purpose (the data of one process is one data set).
+    let _already_set = STUDY_SERIES.set(series);
 }
 
 /// The series the `borealtc` family lays onto its maps, if loaded.

@@ -14,7 +14,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -172,12 +172,13 @@ fn corner_cell(map: &TerrainMap, from_x: bool, from_y: bool, rng: &mut ChaCha8Rn
 
 /// `k` robots' (start, goal) pairs on a generated scenario: the scenario's own pair first, then
 /// starts near the bottom-left and goals near the top-right corner drawn from `seed`, each pair
-/// connected on the truth.
-pub fn fleet_endpoints(scenario: &Scenario, k: usize, seed: u64) -> Vec<(Cell, Cell)> {
+/// connected on the truth. Fails if the truth's graph cannot be built or 1000 draws do not give
+/// `k` connected pairs (never a silently smaller fleet).
+pub fn fleet_endpoints(scenario: &Scenario, k: usize, seed: u64) -> Result<Vec<(Cell, Cell)>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xF1EE7);
     let map = &scenario.world.map;
     let mut out = vec![(scenario.start(), scenario.goal())];
-    let Ok(graph) = scenario.world.truth_graph() else { return out };
+    let graph = scenario.world.truth_graph().context("the fleet's endpoints need the truth's graph")?;
     let mut tries = 0;
     while out.len() < k && tries < 1000 {
         tries += 1;
@@ -187,7 +188,10 @@ pub fn fleet_endpoints(scenario: &Scenario, k: usize, seed: u64) -> Vec<(Cell, C
             out.push((s, g));
         }
     }
-    out
+    if out.len() < k {
+        bail!("only {} of {k} robots could be given connected corners in 1000 draws (seed {seed})", out.len());
+    }
+    Ok(out)
 }
 
 /// A segmentation with errors: about `fraction` of the cells relabelled, in the two ways a

@@ -125,7 +125,7 @@ impl Outputs {
             write(&mut buf).with_context(|| format!("cannot write {}", path.display()))?;
             buf.flush().with_context(|| format!("cannot write {}", path.display()))?;
         }
-        tmp.as_file().sync_data().ok();
+        tmp.as_file().sync_data().with_context(|| format!("cannot write {} to disk", path.display()))?;
         self.staged.push((tmp, path.to_owned()));
         Ok(())
     }

@@ -506,7 +506,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                     variant.robot_map = Some(robot);
                 }
                 if let Some((k, shared)) = v.fleet {
-                    let robots = crate::families::fleet_endpoints(&variant, k, seed);
+                    let robots = crate::families::fleet_endpoints(&variant, k, seed)?;
                     let eps = variant.run_robots(&robots, shared)?;
                     let graph = scenario.world.truth_graph()?;
                     let mut optimal = 0.0;

@@ -134,8 +134,8 @@ impl Table {
     }
 
     /// The `--json` format of interfaces.md.
-    pub fn json(&self) -> serde_json::Value {
-        serde_json::to_value(&self.rows).unwrap_or(serde_json::Value::Null)
+    pub fn json(&self) -> serde_json::Result<serde_json::Value> {
+        serde_json::to_value(&self.rows)
     }
 
     /// The expectation that `--bless` writes.

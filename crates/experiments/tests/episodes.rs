@@ -220,7 +220,7 @@ fn a_fleet_of_one_is_the_single_robot_loop_and_fleets_never_beat_the_optimum() {
     let one = s.run_robots(&[(s.start(), s.goal())], true).unwrap();
     let single = s.run(Method::Ours, false).unwrap();
     assert_eq!(one[0], single, "one robot sharing with nobody is the plain loop");
-    let robots = fleet_endpoints(&s, 4, 11);
+    let robots = fleet_endpoints(&s, 4, 11).unwrap();
     assert_eq!(robots.len(), 4);
     let graph = s.world.truth_graph().unwrap();
     for shared in [true, false] {

@@ -2,6 +2,7 @@
 
 /// Everything that can go wrong building or updating a GP.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum GpError {
     /// A hyperparameter is out of range.
     #[error("GP hyperparameter {field} must be {what}, got {value}")]

@@ -2,7 +2,7 @@
 
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, Par};
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -97,9 +97,11 @@ impl Gp {
         &self.values
     }
 
-    /// The lower Cholesky factor `L` of `K + σ_ε² I` (`n × n`).
-    pub fn factor(&self) -> MatRef<'_, f64> {
-        self.factor.as_ref()
+    /// A copy of the lower Cholesky factor `L` of `K + σ_ε² I` (`n × n`; for tests and
+    /// diagnostics — the factor itself is kept in faer's storage, which stays private).
+    pub fn factor(&self) -> Array2<f64> {
+        let l = self.factor.as_ref();
+        Array2::from_shape_fn((self.len(), self.len()), |(i, j)| l[(i, j)])
     }
 
     /// `α = (K + σ_ε² I)⁻¹ (y − μ)`.
@@ -114,9 +116,9 @@ impl Gp {
 
     /// The noisy covariance `K(X, X) + σ_ε² I` of the current measurements (dense; for tests
     /// and diagnostics).
-    pub fn covariance(&self) -> Mat<f64> {
+    pub fn covariance(&self) -> Array2<f64> {
         let s2 = self.noise_std * self.noise_std;
-        Mat::from_fn(self.len(), self.len(), |i, j| {
+        Array2::from_shape_fn((self.len(), self.len()), |(i, j)| {
             self.hyper.kernel(self.points[i], self.points[j]) + if i == j { s2 } else { 0.0 }
         })
     }

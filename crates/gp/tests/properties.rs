@@ -215,13 +215,13 @@ proptest! {
         }
         prop_assume!(gp.jitter_added() == 0.0);
         let k = gp.covariance();
-        let dense: Vec<Vec<f64>> = (0..gp.len()).map(|i| (0..gp.len()).map(|j| k[(i, j)]).collect()).collect();
+        let dense: Vec<Vec<f64>> = (0..gp.len()).map(|i| (0..gp.len()).map(|j| k[[i, j]]).collect()).collect();
         let fresh = naive_cholesky(&dense);
         let l = gp.factor();
         for i in 0..gp.len() {
             for j in 0..gp.len() {
                 let want = if j <= i { fresh[i][j] } else { 0.0 };
-                prop_assert!((l[(i, j)] - want).abs() <= 1e-9 * (1.0 + fresh[i][i].abs()), "L[{i},{j}] {} vs {want}", l[(i, j)]);
+                prop_assert!((l[[i, j]] - want).abs() <= 1e-9 * (1.0 + fresh[i][i].abs()), "L[{i},{j}] {} vs {want}", l[[i, j]]);
             }
         }
         // α solves the system.

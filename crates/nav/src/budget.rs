@@ -67,10 +67,14 @@ pub fn plan_within_budget(
     return_to_start: bool,
 ) -> Result<BudgetPlan, NavError> {
     if !budget_j.is_finite() {
-        return Err(NavError::Config(format!("the budget must be a finite number of joules, got {budget_j}")));
+        return Err(NavError::BadParameter {
+            parameter: "the budget",
+            what: "a finite number of joules",
+            value: budget_j,
+        });
     }
     if !(level > 0.0 && level < 1.0) {
-        return Err(NavError::Config(format!("the confidence level must be in (0, 1), got {level}")));
+        return Err(NavError::BadParameter { parameter: "the confidence level", what: "in (0, 1)", value: level });
     }
     let post = estimator.posterior()?;
     let mut candidates: Vec<Candidate> = Vec::new();
@@ -82,10 +86,8 @@ pub fn plan_within_budget(
                 (m + lambda * v.max(0.0).sqrt()).max(1e-3)
             }
         });
-        let grid = terrawatt_terrain::Grid::from_vec(map.width(), map.height(), costs.collect())
-            .map_err(|e| NavError::Config(e.to_string()))?;
-        let graph =
-            GridGraph::new(&EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))?, map.cell_size_m())?;
+        let grid = terrawatt_terrain::Grid::from_vec(map.width(), map.height(), costs.collect())?;
+        let graph = GridGraph::new(&EnergyGrid::new(grid)?, map.cell_size_m())?;
         let out = terrawatt_planners::dijkstra(&graph, start, goal)?;
         let mut cells = out.cells.clone();
         let mut length_m = out.length_m;

@@ -68,7 +68,7 @@ pub struct GpConfig {
 impl GpConfig {
     /// Parses and validates a RON config; errors give the line and column.
     pub fn from_ron_str(text: &str) -> Result<Self, NavError> {
-        let config: GpConfig = ron::from_str(text).map_err(|e| NavError::Config(e.to_string()))?;
+        let config: GpConfig = ron::from_str(text)?;
         config.validate()?;
         Ok(config)
     }
@@ -76,25 +76,18 @@ impl GpConfig {
     /// Checks every value: `noise_std > 0`, each length scale `> 0`, stds `>= 0`, finite means,
     /// and no per-class overrides with `DistanceOnly`.
     pub fn validate(&self) -> Result<(), NavError> {
-        let check = |name: String, p: &ClassPrior| {
-            terrawatt_gp::Hyperparameters::from(*p).validate().map_err(|e| NavError::Config(format!("{name}: {e}")))
+        let check = |field: String, p: &ClassPrior| {
+            terrawatt_gp::Hyperparameters::from(*p).validate().map_err(|source| NavError::ConfigPrior { field, source })
         };
         if !(self.noise_std.is_finite() && self.noise_std > 0.0 && self.noise_std <= terrawatt_gp::MAX_STD) {
-            return Err(NavError::Config(format!(
-                "noise_std must be finite, > 0 and at most 1e12 J/m, got {}",
-                self.noise_std
-            )));
+            return Err(NavError::ConfigNoise(self.noise_std));
         }
         check("default".into(), &self.default)?;
         for (class, p) in &self.classes {
             check(format!("classes[{class}]"), p)?;
         }
         if self.kernel == KernelKind::DistanceOnly && !self.classes.is_empty() {
-            return Err(NavError::Config(
-                "per-class overrides (`classes`) are only meaningful with kernel: PerClass; \
-                 DistanceOnly uses `default` for every cell"
-                    .into(),
-            ));
+            return Err(NavError::ConfigOverridesWithoutClasses);
         }
         Ok(())
     }

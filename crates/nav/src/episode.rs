@@ -42,7 +42,7 @@ pub struct World {
 impl World {
     /// A world; the truth must have the map's shape, and impassable classes become `inf`.
     pub fn new(map: TerrainMap, truth: EnergyGrid) -> Result<Self, NavError> {
-        let truth = truth.with_impassable_classes(&map).map_err(|e| NavError::Config(e.to_string()))?;
+        let truth = truth.with_impassable_classes(&map)?;
         Ok(Self { map, truth, mass_kg: None })
     }
 
@@ -51,10 +51,14 @@ impl World {
     /// The robot's measurements stay the flat-ground cost (the sensor removed the term).
     pub fn with_slope(mut self, mass_kg: f64) -> Result<Self, NavError> {
         if self.map.elevation_m().is_none() {
-            return Err(NavError::Config("a world with slope needs a map with an elevation grid".into()));
+            return Err(NavError::NoElevation);
         }
         if !(mass_kg.is_finite() && mass_kg > 0.0) {
-            return Err(NavError::Config(format!("the robot's mass must be positive and finite, got {mass_kg}")));
+            return Err(NavError::BadParameter {
+                parameter: "the robot's mass",
+                what: "positive and finite",
+                value: mass_kg,
+            });
         }
         self.mass_kg = Some(mass_kg);
         Ok(self)
@@ -131,7 +135,7 @@ pub fn run_episode(
     params: &LoopParams,
 ) -> Result<Episode, NavError> {
     let mut episodes = run_fleet(world, &[(start, goal)], estimator, params)?;
-    episodes.pop().ok_or_else(|| NavError::Config("no robot".into()))
+    episodes.pop().ok_or(NavError::NoRobot)
 }
 
 /// Turns the cells a robot drove into measurements.
@@ -161,9 +165,17 @@ impl NoisyTruth {
     /// A sensor with noise std `noise_std` (finite, `>= 0`) J/m, seeded.
     pub fn new(noise_std: f64, seed: u64) -> Result<Self, NavError> {
         if !(noise_std.is_finite() && noise_std >= 0.0) {
-            return Err(NavError::Config(format!("measurement_noise_std must be finite and >= 0, got {noise_std}")));
+            return Err(NavError::BadParameter {
+                parameter: "measurement_noise_std",
+                what: "finite and >= 0",
+                value: noise_std,
+            });
         }
-        let noise = Normal::new(0.0, noise_std).map_err(|e| NavError::Config(e.to_string()))?;
+        let noise = Normal::new(0.0, noise_std).map_err(|_| NavError::BadParameter {
+            parameter: "measurement_noise_std",
+            what: "finite and >= 0",
+            value: noise_std,
+        })?;
         Ok(Self { noise, rng: ChaCha8Rng::seed_from_u64(seed) })
     }
 }
@@ -209,7 +221,7 @@ fn with_what_the_robot_found(
             *v = [last_measured[k], dearest, 1.0].into_iter().find(|x| x.is_finite() && *x >= 0.0).unwrap_or(1.0);
         }
     }
-    EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))
+    Ok(EnergyGrid::new(grid)?)
 }
 
 /// The planning map with every impassable cell not yet found so by the robot made passable at
@@ -222,7 +234,7 @@ fn relax_unconfirmed(costs: &EnergyGrid, found_blocked: &[bool]) -> Result<Energ
             *v = 10.0 * dearest;
         }
     }
-    EnergyGrid::new(grid).map_err(|e| NavError::Config(e.to_string()))
+    Ok(EnergyGrid::new(grid)?)
 }
 
 /// "Ours" (and, with a distance-only config, the local planner): the GP posterior mean,
@@ -248,7 +260,7 @@ impl GpCostEstimator {
     /// below at `floor_j_per_m`.
     pub fn new(map: &TerrainMap, config: &crate::GpConfig, floor_j_per_m: f64) -> Result<Self, NavError> {
         if !(floor_j_per_m.is_finite() && floor_j_per_m > 0.0) {
-            return Err(NavError::Config(format!("the cost floor must be > 0, got {floor_j_per_m}")));
+            return Err(NavError::BadParameter { parameter: "the cost floor", what: "> 0", value: floor_j_per_m });
         }
         let impassable = map.classes().as_slice().iter().map(|c| map.impassable_classes().contains(c)).collect();
         Ok(Self {
@@ -268,7 +280,7 @@ impl GpCostEstimator {
     /// must be finite and `> 0`. Off by default (the paper's Gaussian update).
     pub fn with_outlier_clipping(mut self, k: f64) -> Result<Self, NavError> {
         if !(k.is_finite() && k > 0.0) {
-            return Err(NavError::Config(format!("the clipping width k must be finite and > 0, got {k}")));
+            return Err(NavError::BadParameter { parameter: "the clipping width k", what: "finite and > 0", value: k });
         }
         self.clip = Some((k, Default::default()));
         Ok(self)
@@ -280,7 +292,7 @@ impl GpCostEstimator {
     /// variance (O(n²) per cell).
     pub fn with_optimism(mut self, kappa: f64) -> Result<Self, NavError> {
         if !(kappa.is_finite() && kappa >= 0.0) {
-            return Err(NavError::Config(format!("optimism κ must be finite and >= 0, got {kappa}")));
+            return Err(NavError::BadParameter { parameter: "optimism κ", what: "finite and >= 0", value: kappa });
         }
         self.optimism_kappa = kappa;
         Ok(self)
@@ -316,7 +328,7 @@ impl CostEstimator for GpCostEstimator {
         for (m, &blocked) in mean.as_mut_slice().iter_mut().zip(&self.impassable) {
             *m = if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
         }
-        EnergyGrid::new(mean).map_err(|e| NavError::Config(e.to_string()))
+        Ok(EnergyGrid::new(mean)?)
     }
 
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {
@@ -388,7 +400,7 @@ pub fn run_fleet_with(
     params: &LoopParams,
 ) -> Result<Vec<Episode>, NavError> {
     if params.replan_every == 0 {
-        return Err(NavError::Config("replan_every must be >= 1".into()));
+        return Err(NavError::BadParameter { parameter: "replan_every", what: ">= 1", value: 0.0 });
     }
     let truth = world.truth_graph()?;
     for &(start, goal) in robots {

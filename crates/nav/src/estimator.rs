@@ -1,46 +1,11 @@
 //! The GP energy-map estimator over a terrain map.
 
+use crate::NavError;
 use terrawatt_energy::Measurement;
-use terrawatt_gp::{ClassBlockGp, GpError, Point};
+use terrawatt_gp::{ClassBlockGp, Point};
 use terrawatt_terrain::{Cell, Grid, TerrainMap, cell_centre_m};
 
 use crate::{GpConfig, KernelKind};
-
-/// Everything that can go wrong configuring or updating the estimator.
-#[derive(Debug, thiserror::Error)]
-pub enum NavError {
-    /// The GP config is malformed or out of range.
-    #[error("GP config: {0}")]
-    Config(String),
-    /// The GP could not be updated.
-    #[error(transparent)]
-    Gp(#[from] GpError),
-    /// Planning failed (unreachable goal, endpoints outside the map or impassable).
-    #[error(transparent)]
-    Plan(#[from] terrawatt_planners::PlanError),
-    /// The loop exceeded its step bound.
-    #[error("the robot did not reach the goal within {steps} moves")]
-    StepBound {
-        /// The bound.
-        steps: usize,
-    },
-    /// The plan could not be followed a single step.
-    #[error("the robot is stuck at {cell}: the plan's next cell is impassable")]
-    Stuck {
-        /// Where.
-        cell: Cell,
-    },
-    /// A measurement lies outside the map.
-    #[error("measurement at cell {cell} is outside the {width}×{height} map")]
-    MeasurementOutside {
-        /// The cell.
-        cell: Cell,
-        /// Map columns.
-        width: usize,
-        /// Map rows.
-        height: usize,
-    },
-}
 
 /// The posterior over every cell: mean (J/m) and latent variance ((J/m)²).
 #[derive(Debug, Clone, PartialEq)]
@@ -269,9 +234,8 @@ impl MapEstimator {
             (0..self.labels.len()).map(|i| self.centre(Cell::new(i % self.width, i / self.width))).collect();
         let p = self.model.predict(&points, &self.labels)?;
         Ok(MapEstimate {
-            mean: Grid::from_vec(self.width, self.height, p.mean).map_err(|e| NavError::Config(e.to_string()))?,
-            variance: Grid::from_vec(self.width, self.height, p.variance)
-                .map_err(|e| NavError::Config(e.to_string()))?,
+            mean: Grid::from_vec(self.width, self.height, p.mean)?,
+            variance: Grid::from_vec(self.width, self.height, p.variance)?,
         })
     }
 
@@ -280,7 +244,7 @@ impl MapEstimator {
         let xs: Vec<f64> = (0..self.width).map(|x| self.centre(Cell::new(x, 0))[0]).collect();
         let ys: Vec<f64> = (0..self.height).map(|y| self.centre(Cell::new(0, y))[1]).collect();
         let mean = self.model.predict_mean_lattice(&xs, &ys, &self.labels)?;
-        Grid::from_array(mean).map_err(|e| NavError::Config(e.to_string()))
+        Ok(Grid::from_array(mean)?)
     }
 }
 

@@ -41,6 +41,7 @@
 pub mod budget;
 mod config;
 mod episode;
+mod error;
 mod estimator;
 mod telemetry_sensor;
 
@@ -49,5 +50,6 @@ pub use episode::{
     CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpCostEstimator, LoopParams, NoisyTruth, Sensor, Snapshot,
     World, run_episode, run_fleet, run_fleet_with,
 };
-pub use estimator::{MapEstimate, MapEstimator, NavError, PathEnergy, normal_quantile};
+pub use error::NavError;
+pub use estimator::{MapEstimate, MapEstimator, PathEnergy, normal_quantile};
 pub use telemetry_sensor::TelemetrySensor;

@@ -30,12 +30,20 @@ impl TelemetrySensor {
     /// `min_distance_m` give no measurement, sample gaps longer than `max_gap_s` are skipped
     /// (see [`terrawatt_energy::telemetry`]).
     pub fn new(sim: TelemetrySimulator, max_gap_s: f64, min_distance_m: f64) -> Result<Self, NavError> {
-        sim.validate().map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))?;
+        sim.validate().map_err(NavError::Telemetry)?;
         if !(max_gap_s.is_finite() && max_gap_s > 0.0) {
-            return Err(NavError::Config(format!("max_gap_s must be positive and finite, got {max_gap_s}")));
+            return Err(NavError::BadParameter {
+                parameter: "max_gap_s",
+                what: "positive and finite",
+                value: max_gap_s,
+            });
         }
         if !(min_distance_m.is_finite() && min_distance_m >= 0.0) {
-            return Err(NavError::Config(format!("min_distance_m must be finite and >= 0, got {min_distance_m}")));
+            return Err(NavError::BadParameter {
+                parameter: "min_distance_m",
+                what: "finite and >= 0",
+                value: min_distance_m,
+            });
         }
         Ok(Self { sim, max_gap_s, min_distance_m, truth_costs: false, reported: Vec::new() })
     }
@@ -63,7 +71,7 @@ impl TelemetrySensor {
         } else {
             sim.simulate(&world.map, trajectory)
         };
-        log.map_err(|e| NavError::Config(format!("telemetry simulator: {e}")))
+        log.map_err(NavError::Telemetry)
     }
 
     /// The options `measure` uses on `world`'s map: with an elevation grid, the gravity term of
@@ -98,8 +106,7 @@ impl Sensor for TelemetrySensor {
             self.reported.resize(robot + 1, 0);
         }
         let log = self.log(world, robot, trajectory)?;
-        let measured = measurements_from_telemetry(&log, &self.options(world))
-            .map_err(|e| NavError::Config(format!("telemetry: {e}")))?;
+        let measured = measurements_from_telemetry(&log, &self.options(world)).map_err(NavError::Telemetry)?;
         let mut visits = measured.measurements;
         // The visit of the cell the robot stands in is still going on.
         if !finished && visits.last().map(|m| m.cell) == trajectory.last().copied() {

@@ -6,6 +6,7 @@ use crate::Endpoint;
 
 /// Everything that can go wrong building a graph or planning on it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlanError {
     /// The cell size is not a positive finite number of metres.
     #[error("cell size must be a positive finite number of metres, got {0}")]

@@ -38,6 +38,7 @@ impl std::fmt::Display for ValueProblem {
 
 /// Everything that can go wrong building or reading a terrain layer.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum TerrainError {
     /// A file could not be opened or read.
     #[error("cannot read {}", path.display())]
@@ -170,6 +171,16 @@ pub enum TerrainError {
         line: u64,
         /// What is wrong.
         message: String,
+    },
+    /// A palette lists one colour for two classes.
+    #[error("colour ({}, {}, {}) is listed for class {first} and for class {second}", rgb[0], rgb[1], rgb[2])]
+    PaletteConflict {
+        /// The colour.
+        rgb: [u8; 3],
+        /// The class listed first.
+        first: crate::ClassId,
+        /// The other class.
+        second: crate::ClassId,
     },
     /// A file declares or holds more cells than the readers accept ([`crate::limits`]).
     #[error(

@@ -53,17 +53,14 @@ pub struct Palette {
 
 impl Palette {
     /// A palette from entries; fails if one colour is listed for two different classes.
-    pub fn new(entries: Vec<PaletteEntry>) -> Result<Self, String> {
+    pub fn new(entries: Vec<PaletteEntry>) -> Result<Self, TerrainError> {
         let mut by_colour = HashMap::new();
         for e in &entries {
             let rgb = [e.r, e.g, e.b];
             if let Some(previous) = by_colour.insert(rgb, e.class)
                 && previous != e.class
             {
-                return Err(format!(
-                    "colour ({}, {}, {}) is listed for class {previous} and for class {}",
-                    e.r, e.g, e.b, e.class
-                ));
+                return Err(TerrainError::PaletteConflict { rgb, first: previous, second: e.class });
             }
         }
         Ok(Self { entries, by_colour })
@@ -100,7 +97,7 @@ impl Palette {
         if entries.is_empty() {
             return Err(bad(0, "the palette lists no colours".into()));
         }
-        Self::new(entries).map_err(|m| bad(0, m))
+        Self::new(entries).map_err(|e| bad(0, e.to_string()))
     }
 
     /// The class of a colour, if listed.
@@ -394,6 +391,8 @@ mod tests {
             PaletteEntry { class: ClassId(1), name: None, r: 1, g: 1, b: 1 },
         ])
         .unwrap_err();
+        assert!(matches!(e, TerrainError::PaletteConflict { rgb: [1, 1, 1], first: ClassId(0), second: ClassId(1) }));
+        let e = e.to_string();
         assert!(e.contains("class 0") && e.contains("class 1"), "{e}");
     }
 
