@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import rasterio
 from PIL import Image
-from rasterio.transform import from_origin
+from rasterio.transform import Affine, from_origin
 
 
 def main(out: Path) -> None:
@@ -91,6 +91,14 @@ def main(out: Path) -> None:
     write("dem-deflate.tif", dem, compress="deflate", predictor=3)
     write("dem-lerc.tif", dem, compress="lerc")
     write("dem-two-bands.tif", np.stack([dem, dem]), count=2)
+    # Rotated 30° (GDAL writes a ModelTransformationTag): its frame is read, not refused.
+    rotated = Affine.translation(480_000.0, 4_980_000.0) * Affine.rotation(-30.0) * Affine.scale(0.5, -0.5)
+    with rasterio.open(
+        out / "dem-rotated.tif", "w", driver="GTiff", width=6, height=4, count=1, dtype="float32",
+        crs="EPSG:32615", transform=rotated,
+    ) as d:
+        d.write(dem, 1)
+    expected["rotated_transform"] = list(rotated)[:6]
     with rasterio.open(
         out / "dem-cog.tif", "w", driver="GTiff", width=6, height=4, count=1, dtype="float32",
         crs="EPSG:32615", transform=transform, tiled=True, blockxsize=16, blockysize=16,

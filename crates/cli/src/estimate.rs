@@ -133,7 +133,7 @@ fn parse_range(text: &str) -> Result<terrawatt_energy::occupancy::OccupancyScale
 
 /// Where the class map lies in the ROS world frame: a map_server class map's origin, else the
 /// lower-left corner at the world origin (docs/ros2.md).
-pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_experiments::ros2::MapFrame> {
+pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_experiments::ros2::GridPlacement> {
     let is_ros =
         inputs.classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
     let origin = if is_ros {
@@ -143,7 +143,7 @@ pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_experimen
     } else {
         (0.0, 0.0, 0.0)
     };
-    Ok(terrawatt_experiments::ros2::MapFrame { resolution_m: inputs.cell_size, origin, height })
+    Ok(terrawatt_experiments::ros2::GridPlacement { resolution_m: inputs.cell_size, origin, height })
 }
 
 /// The given scale, else the one spanning `grid`'s finite values.

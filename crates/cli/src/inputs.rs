@@ -106,6 +106,6 @@ pub fn geo_frame(
             path.display()
         );
     };
-    check_pixel_size(path, "--geo-frame", g.pixel_size, cell_size_m)?;
+    check_pixel_size(path, "--geo-frame", g.pixel_size(), cell_size_m)?;
     Ok(g)
 }

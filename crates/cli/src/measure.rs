@@ -188,14 +188,18 @@ pub fn run(args: &MeasureArgs) -> Result<()> {
     };
     if let Some(path) = &args.ros_frame {
         let ros = crate::inputs::ros_map(path, "--ros-frame", args.cell_size, Some(classes.shape()))?;
+        let frame = ros.frame()?;
         for s in &mut samples {
-            (s.x_m, s.y_m) = ros.world_to_map_m(s.x_m, s.y_m);
+            let p = frame.to_map([s.x_m, s.y_m].into());
+            (s.x_m, s.y_m) = (p.x, p.y);
         }
     }
     if let Some(path) = &args.geo_frame {
         let g = crate::inputs::geo_frame(path, args.cell_size, classes.shape(), "the class map")?;
+        let frame = g.frame(args.cell_size)?;
         for s in &mut samples {
-            (s.x_m, s.y_m) = g.crs_to_map(s.x_m, s.y_m, args.cell_size);
+            let p = frame.to_map([s.x_m, s.y_m].into());
+            (s.x_m, s.y_m) = (p.x, p.y);
         }
     }
     let opts = TelemetryOptions {

@@ -162,17 +162,19 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         )?;
     }
     if let Some(out) = &args.geojson {
+        // One transform, world_from_map, for whichever frame was given.
+        let world = match (&ros, &geo) {
+            (Some(r), _) => Some(r.frame()?),
+            (_, Some(g)) => Some(g.frame(args.cell_size)?),
+            _ => None,
+        };
         let coordinates: Vec<[f64; 2]> = path
             .cells
             .iter()
             .map(|&c| {
                 let (x, y) = terrawatt_terrain::cell_centre_m(c, args.cell_size);
-                let (wx, wy) = match (&ros, &geo) {
-                    (Some(r), _) => r.map_to_world_m(x, y),
-                    (_, Some(g)) => g.map_to_crs(x, y, args.cell_size),
-                    _ => (x, y),
-                };
-                [wx, wy]
+                let p = world.as_ref().map_or(terrawatt_terrain::Point::new(x, y), |f| f.to_world([x, y].into()));
+                [p.x, p.y]
             })
             .collect();
         let frame = if ros.is_some() {
@@ -207,7 +209,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         outputs.write(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))?;
     }
     if let Some(out) = &args.mcap {
-        let frame = terrawatt_experiments::ros2::MapFrame {
+        let frame = terrawatt_experiments::ros2::GridPlacement {
             resolution_m: args.cell_size,
             origin: ros.as_ref().map_or((0.0, 0.0, 0.0), |r| r.origin),
             height: energy.grid().height(),

@@ -52,7 +52,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         outputs.plan(p, "--mcap")?;
     }
     let mut file = args.mcap.as_ref().map(|_| terrawatt_experiments::ros2::McapFile::new()).transpose()?;
-    let frame = terrawatt_experiments::ros2::MapFrame {
+    let frame = terrawatt_experiments::ros2::GridPlacement {
         resolution_m: scenario.world.map.cell_size_m(),
         origin: (0.0, 0.0, 0.0),
         height: scenario.world.map.height(),

@@ -67,7 +67,7 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
         let e = terrawatt_terrain::read_elevation(&d.join(name)).unwrap_or_else(|err| panic!("{name}: {err}"));
         assert_eq!(e.pixel_size_m, Some((size, size)), "{name}");
         let g = e.georef.unwrap_or_else(|| panic!("{name}: no georeference"));
-        assert_eq!((g.top_left_x, g.top_left_y, g.epsg), (480_000.0, 4_980_000.0, Some(32615)), "{name}");
+        assert_eq!((g.top_left(), g.epsg), ((480_000.0, 4_980_000.0), Some(32615)), "{name}");
         let nodata: Vec<(usize, usize)> = want["nodata"]
             .as_array()
             .unwrap()
@@ -129,6 +129,40 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     assert!(!cells.contains(&(0, 0)) && !cells.contains(&(3, 2)), "{cells:?}");
     // Heights of 100–110 m and 20 kg: the climb term stays below m·g·10 m = 1962 J.
     assert!(v["cost_j"].as_f64().unwrap() < 2000.0, "{v}");
+    // A rotated DEM's CRS frame (rasterio's affine, independent of ours): the GeoJSON of a plan
+    // puts every cell centre where rasterio's transform puts it.
+    let geojson = d.join("rotated.geojson");
+    let rotated = d.join("dem-rotated.tif");
+    let args = [
+        "plan",
+        "--energy",
+        &energy,
+        "--from",
+        "1,0",
+        "--to",
+        "5,3",
+        "--cell-size",
+        "0.5",
+        "--geojson",
+        geojson.to_str().unwrap(),
+        "--geo-frame",
+        rotated.to_str().unwrap(),
+    ];
+    let o = common::terrawatt(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&geojson).unwrap()).unwrap();
+    let t: Vec<f64> = expected["rotated_transform"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let coordinates = g["features"][0]["geometry"]["coordinates"].as_array().unwrap();
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(coordinates.len(), cells.len());
+    for (c, p) in cells.iter().zip(coordinates) {
+        #[allow(clippy::cast_precision_loss, reason = "small cell indices")]
+        let (col, row) = (c[0].as_u64().unwrap() as f64 + 0.5, c[1].as_u64().unwrap() as f64 + 0.5);
+        let (x, y) = (t[0] * col + t[1] * row + t[2], t[3] * col + t[4] * row + t[5]);
+        let (px, py) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+        assert!((px - x).abs() < 1e-6 && (py - y).abs() < 1e-6, "cell {c}: ({px}, {py}) vs rasterio ({x}, {y})");
+    }
     // The DEM in EPSG:4326 as the CLI user meets it.
     let args = plan_args(&d.join("dem-4326.tif").to_string_lossy());
     let args: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -12,6 +12,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use terrawatt_terrain::nalgebra::{Rotation2, Vector2};
 use terrawatt_terrain::{Cell, Grid, TerrainMap, cell_centre_m};
 
 use crate::telemetry::Sample;
@@ -132,17 +133,13 @@ impl TelemetrySimulator {
                 value: self.rate_hz,
             });
         }
-        let heading = |i: usize| (points[i + 1].1 - points[i].1).atan2(points[i + 1].0 - points[i].0);
+        let segment = |i: usize| Vector2::new(points[i + 1].0 - points[i].0, points[i + 1].1 - points[i].1);
         let turns: Vec<(f64, f64)> = (1..points.len().saturating_sub(1))
             .map(|i| {
-                let mut d = heading(i) - heading(i - 1);
-                while d > std::f64::consts::PI {
-                    d -= 2.0 * std::f64::consts::PI;
-                }
-                while d < -std::f64::consts::PI {
-                    d += 2.0 * std::f64::consts::PI;
-                }
-                (along[i] / v, self.turn_energy_j_per_rad * d.abs())
+                // The turn at vertex i: the rotation from the segment before it to the one after,
+                // an angle in (−π, π].
+                let turn = Rotation2::rotation_between(&segment(i - 1), &segment(i)).angle();
+                (along[i] / v, self.turn_energy_j_per_rad * turn.abs())
             })
             .collect();
         let position = |t: f64| -> (f64, f64) {

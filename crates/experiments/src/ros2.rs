@@ -204,7 +204,7 @@ pub fn schema(name: &str) -> String {
 /// Where a map lies in the ROS world frame: its cell size and the world pose `(x, y, yaw)` of
 /// the lower-left corner of its lower-left cell (a map_server origin).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MapFrame {
+pub struct GridPlacement {
     /// Metres per cell.
     pub resolution_m: f64,
     /// World pose of the lower-left corner.
@@ -213,21 +213,30 @@ pub struct MapFrame {
     pub height: usize,
 }
 
-impl MapFrame {
-    /// The world position of a cell's centre.
-    pub fn cell_centre(&self, cell: Cell) -> (f64, f64) {
+impl GridPlacement {
+    /// The map frame's placement in the world ([`terrawatt_terrain::MapFrame::ros`]).
+    pub fn frame(&self) -> Result<terrawatt_terrain::MapFrame> {
         #[allow(clippy::cast_precision_loss, reason = "map sizes are far below 2^52")]
-        let (u, v) =
-            ((cell.x as f64 + 0.5) * self.resolution_m, (self.height as f64 - cell.y as f64 - 0.5) * self.resolution_m);
-        let (ox, oy, yaw) = self.origin;
-        let (s, c) = yaw.sin_cos();
-        (ox + c * u - s * v, oy + s * u + c * v)
+        Ok(terrawatt_terrain::MapFrame::ros(self.origin, self.height as f64 * self.resolution_m)?)
+    }
+
+    /// The world positions of cells' centres.
+    pub fn cell_centres(&self, cells: &[Cell]) -> Result<Vec<(f64, f64)>> {
+        let frame = self.frame()?;
+        Ok(cells
+            .iter()
+            .map(|&cell| {
+                let (x, y) = terrawatt_terrain::cell_centre_m(cell, self.resolution_m);
+                let p = frame.to_world([x, y].into());
+                (p.x, p.y)
+            })
+            .collect())
     }
 }
 
 /// A `nav_msgs/msg/OccupancyGrid` of `values` (0–100; anything above is unknown, −1), row 0 of
 /// the message the map's bottom row.
-pub fn occupancy_grid(values: &Grid<u8>, frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+pub fn occupancy_grid(values: &Grid<u8>, frame: &GridPlacement, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
     let (w, h) = values.shape();
     let mut c = Cdr::new();
     c.header(nanos, frame_id)?;
@@ -252,7 +261,7 @@ pub fn occupancy_grid(values: &Grid<u8>, frame: &MapFrame, frame_id: &str, nanos
 /// `(W − 1 − cx, cy)`; each layer a column-major `Float32MultiArray` with dimensions
 /// `column_index` (size H, stride W·H) and `row_index` (size W, stride W), as
 /// `grid_map_ros`'s converter writes them.
-pub fn grid_map(layers: &[(&str, &Grid<f64>)], frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+pub fn grid_map(layers: &[(&str, &Grid<f64>)], frame: &GridPlacement, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
     let Some((_, first)) = layers.first() else { bail!("a grid map needs at least one layer") };
     let (w, h) = first.shape();
     if layers.iter().any(|(_, g)| g.shape() != (w, h)) {
@@ -314,11 +323,11 @@ fn headings(points: &[(f64, f64)]) -> Vec<f64> {
 }
 
 /// A `nav_msgs/msg/Path` through the centres of `cells`, each pose heading to the next cell.
-pub fn path(cells: &[Cell], frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+pub fn path(cells: &[Cell], frame: &GridPlacement, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
     let mut c = Cdr::new();
     c.header(nanos, frame_id)?;
     c.len(cells.len())?;
-    let points: Vec<(f64, f64)> = cells.iter().map(|&cell| frame.cell_centre(cell)).collect();
+    let points = frame.cell_centres(cells)?;
     for (&(x, y), yaw) in points.iter().zip(headings(&points)) {
         c.header(nanos, frame_id)?;
         c.pose(x, y, yaw);
@@ -327,10 +336,10 @@ pub fn path(cells: &[Cell], frame: &MapFrame, frame_id: &str, nanos: u64) -> Res
 }
 
 /// A `geometry_msgs/msg/PoseStamped` at the centre of `cell` heading `yaw`.
-pub fn pose_stamped(cell: Cell, yaw: f64, frame: &MapFrame, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
+pub fn pose_stamped(cell: Cell, yaw: f64, frame: &GridPlacement, frame_id: &str, nanos: u64) -> Result<Vec<u8>> {
     let mut c = Cdr::new();
     c.header(nanos, frame_id)?;
-    let (x, y) = frame.cell_centre(cell);
+    let (x, y) = frame.cell_centres(&[cell])?[0];
     c.pose(x, y, yaw);
     Ok(c.finish())
 }
@@ -344,7 +353,7 @@ pub fn write_episode(
     file: &mut McapFile,
     prefix: &str,
     episode: &terrawatt_nav::Episode,
-    frame: &MapFrame,
+    frame: &GridPlacement,
 ) -> Result<()> {
     const SECOND: u64 = 1_000_000_000;
     let spans =
@@ -376,7 +385,7 @@ pub fn write_episode(
         let so_far = &episode.cells[..=s.at_step.min(episode.cells.len().saturating_sub(1))];
         file.write(&format!("{prefix}/trajectory"), "nav_msgs/msg/Path", t, &path(so_far, frame, "map", t)?)?;
     }
-    let points: Vec<(f64, f64)> = episode.cells.iter().map(|&c| frame.cell_centre(c)).collect();
+    let points = frame.cell_centres(&episode.cells)?;
     for (step, (&cell, yaw)) in episode.cells.iter().zip(headings(&points)).enumerate() {
         let t = at(step)?;
         file.write(

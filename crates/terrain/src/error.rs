@@ -172,6 +172,12 @@ pub enum TerrainError {
         /// What is wrong.
         message: String,
     },
+    /// A map frame's transform is not usable.
+    #[error("the map frame's transform is not usable: {what}")]
+    BadFrame {
+        /// What is wrong with it.
+        what: &'static str,
+    },
     /// A palette lists one colour for two classes.
     #[error("colour ({}, {}, {}) is listed for class {first} and for class {second}", rgb[0], rgb[1], rgb[2])]
     PaletteConflict {

@@ -1,9 +1,11 @@
 //! Elevation grids from GeoTIFF (the `tiff` crate): a single-band image of any integer or float
 //! sample type, pixel `(x, y)` = cell `(x, y)`, values in metres, with the pixel size read from
-//! the GeoTIFF `ModelPixelScaleTag` (33550) — or an axis-aligned `ModelTransformationTag`
-//! (34264) — when present, and the georeference (where the image lies in its coordinate
-//! reference system) from `ModelTiepointTag` (33922) and the `GeoKeyDirectoryTag` (34735:
-//! model type, raster type, EPSG code of the CRS, linear units) when present.
+//! the GeoTIFF `ModelPixelScaleTag` (33550) — or a `ModelTransformationTag` (34264), north-up
+//! or rotated — when present, and the georeference (where the image lies in its coordinate
+//! reference system, [`GeoReference`], whose [`GeoReference::frame`] is the map frame's
+//! `world_from_map`) from `ModelTiepointTag` (33922) or the transformation and the
+//! `GeoKeyDirectoryTag` (34735: model type, raster type, EPSG code of the CRS, linear units)
+//! when present.
 //!
 //! Rules, so that no DEM is read wrong without a word (docs/formats.md):
 //! - **nodata**: the pixels equal to the `GDAL_NODATA` value (tag 42113, e.g. `-9999`, SRTM's
@@ -15,8 +17,9 @@
 //! - **units**: a geographic CRS (`GTModelTypeGeoKey` = 2, or a `GeographicTypeGeoKey` without
 //!   a projected CRS: degrees, as SRTM and Copernicus ship) and projected CRSs in feet are
 //!   refused with the fix (reproject to a metric projected CRS with `gdalwarp`).
-//! - **geometry**: a pixel scale that is not positive and finite, a rotated or sheared
-//!   `ModelTransformationTag`, and several full-resolution images (pages) are refused;
+//! - **geometry**: a pixel scale that is not positive and finite, a sheared or singular
+//!   `ModelTransformationTag` (a rotated one is read: its pixel size is the length of its
+//!   sides), and several full-resolution images (pages) are refused;
 //!   reduced-resolution overviews and masks after the first image (COGs) are ignored.
 //! - **compression**: none, LZW, Deflate, PackBits, ZSTD and JPEG are read (with the horizontal
 //!   and floating-point predictors); anything else (LERC, LZMA, WebP, JPEG-XL) is refused by
@@ -47,18 +50,41 @@ pub struct Elevation {
     pub georef: Option<GeoReference>,
 }
 
-/// A north-up GeoTIFF's placement: the CRS coordinates of the top-left corner of pixel (0, 0),
-/// the pixel size in CRS units, and the CRS's EPSG code if the GeoKeys give one.
+/// A GeoTIFF's placement in its CRS: where each pixel lies (north-up, or rotated by a
+/// ModelTransformationTag), and the CRS's EPSG code if the GeoKeys give one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GeoReference {
-    /// CRS x (easting) of the top-left corner of pixel (0, 0).
-    pub top_left_x: f64,
-    /// CRS y (northing) of the top-left corner of pixel (0, 0).
-    pub top_left_y: f64,
-    /// Pixel size along x and y, CRS units (y grows north while rows grow south).
-    pub pixel_size: (f64, f64),
+    /// `[a, b, d, e, f, h]`: the point `(i, j)` of the raster (column, row; `(0, 0)` the top-left
+    /// corner of the top-left pixel) lies at CRS `(a·i + b·j + d, e·i + f·j + h)`. North-up:
+    /// `b = e = 0`, `a` the pixel width, `−f` its height, `(d, h)` the top-left corner.
+    pub pixel_to_crs: [f64; 6],
     /// `ProjectedCSTypeGeoKey` (3072) or, failing that, `GeographicTypeGeoKey` (2048).
     pub epsg: Option<u16>,
+}
+
+impl GeoReference {
+    /// A north-up raster with its top-left corner at `top_left` and pixels `pixel_size` CRS
+    /// units wide and high.
+    pub fn north_up(top_left: (f64, f64), pixel_size: (f64, f64), epsg: Option<u16>) -> Self {
+        Self { pixel_to_crs: [pixel_size.0, 0.0, top_left.0, 0.0, -pixel_size.1, top_left.1], epsg }
+    }
+
+    /// CRS coordinates of the top-left corner of the top-left pixel.
+    pub fn top_left(&self) -> (f64, f64) {
+        (self.pixel_to_crs[2], self.pixel_to_crs[5])
+    }
+
+    /// The length of a pixel's sides in CRS units, along its columns and its rows.
+    pub fn pixel_size(&self) -> (f64, f64) {
+        let [a, b, _, e, f, _] = self.pixel_to_crs;
+        (a.hypot(e), b.hypot(f))
+    }
+
+    /// The map frame of a grid of `cell_size_m` cells laid on this raster, one cell per pixel:
+    /// `world_from_map` takes map-frame metres to CRS coordinates (and its inverse back).
+    pub fn frame(&self, cell_size_m: f64) -> Result<crate::MapFrame, TerrainError> {
+        crate::MapFrame::raster(self.pixel_to_crs, cell_size_m)
+    }
 }
 
 impl Elevation {
@@ -77,22 +103,6 @@ impl Elevation {
     }
 }
 
-impl GeoReference {
-    /// CRS coordinates of a map-frame point (metres from the top-left corner of cell (0, 0),
-    /// y down) on a grid of `cell_size_m` cells.
-    pub fn map_to_crs(&self, x_m: f64, y_m: f64, cell_size_m: f64) -> (f64, f64) {
-        let (sx, sy) = self.pixel_size;
-        (self.top_left_x + x_m / cell_size_m * sx, self.top_left_y - y_m / cell_size_m * sy)
-    }
-
-    /// The map-frame position (m) of a point in the CRS: the inverse of
-    /// [`GeoReference::map_to_crs`].
-    pub fn crs_to_map(&self, x: f64, y: f64, cell_size_m: f64) -> (f64, f64) {
-        let (sx, sy) = self.pixel_size;
-        ((x - self.top_left_x) / sx * cell_size_m, (self.top_left_y - y) / sy * cell_size_m)
-    }
-}
-
 /// The GeoKeys of a GeoTIFF: a header of 4 shorts, then `(key, location, count, value)` per key.
 struct GeoKeys(Vec<u16>);
 
@@ -103,31 +113,31 @@ impl GeoKeys {
     }
 }
 
-/// The georeference of a decoded GeoTIFF, from its tiepoint (or transformation), pixel scale
-/// and GeoKeys.
+/// The georeference of a decoded GeoTIFF, from its transformation (or tiepoint and pixel
+/// scale) and GeoKeys.
 fn georeference(
     tie: Option<Vec<f64>>,
-    transform_origin: Option<(f64, f64)>,
+    transform: Option<[f64; 6]>,
     pixel_size: Option<(f64, f64)>,
     keys: &GeoKeys,
 ) -> Option<GeoReference> {
-    let (sx, sy) = pixel_size?;
-    // Raster space: 1 PixelIsArea (the default: the tiepoint is a pixel's corner), 2 PixelIsPoint
-    // (its centre).
+    // Raster space: 1 PixelIsArea (the default: raster coordinates are pixels' corners), 2
+    // PixelIsPoint (their centres, so the corner of pixel (0, 0) is at raster (−½, −½)).
     let half = if keys.get(1025) == Some(2) { 0.5 } else { 0.0 };
     let epsg = keys.get(3072).or_else(|| keys.get(2048)).filter(|&c| c != 0 && c != 32767);
-    let (top_left_x, top_left_y) = match (tie, transform_origin) {
-        (Some(tie), _) => {
+    let pixel_to_crs = match (transform, tie) {
+        (Some([a, b, d, e, f, h]), _) => [a, b, d - half * (a + b), e, f, h - half * (e + f)],
+        (None, Some(tie)) => {
+            let (sx, sy) = pixel_size?;
             let [i, j, _, x, y, ..] = tie[..] else { return None };
             if ![i, j, x, y].iter().all(|v| v.is_finite()) {
                 return None;
             }
-            (x - (i + half) * sx, y + (j + half) * sy)
+            [sx, 0.0, x - (i + half) * sx, 0.0, -sy, y + (j + half) * sy]
         }
-        (None, Some((x, y))) => (x - half * sx, y + half * sy),
         (None, None) => return None,
     };
-    Some(GeoReference { top_left_x, top_left_y, pixel_size: (sx, sy), epsg })
+    Some(GeoReference { pixel_to_crs, epsg })
 }
 
 /// Compression codes the reader decodes, and names for the ones it does not.
@@ -225,21 +235,22 @@ pub fn read_elevation_geotiff(path: &Path) -> Result<Elevation, TerrainError> {
         },
         None => None,
     };
-    let mut transform_origin = None;
+    let mut pixel_to_crs = None;
     if let Some(t) = &transform {
-        // x = a·i + b·j + d, y = e·i + f·j + h: north-up needs b = e = 0, a > 0, f < 0.
+        // x = a·i + b·j + d, y = e·i + f·j + h: north-up (b = e = 0) or rotated, but square
+        // pixels' sides must stay perpendicular (no shear) for a grid of square cells.
         let [a, b, _, d, e, f, _, hh, ..] = t[..] else {
             return Err(bad(format!("ModelTransformationTag has {} values, 16 expected", t.len())));
         };
-        #[allow(clippy::float_cmp, reason = "a north-up raster has exact zeros there")]
-        let north_up = b == 0.0 && e == 0.0 && a > 0.0 && f < 0.0 && [a, d, f, hh].iter().all(|v| v.is_finite());
-        if !north_up {
+        let frame = crate::MapFrame::raster([a, b, d, e, f, hh], 1.0)
+            .map_err(|e| bad(format!("ModelTransformationTag {:?}: {e}", &t[..8])))?;
+        if !frame.is_orthogonal() {
             return Err(bad(
-                "ModelTransformationTag describes a rotated or sheared raster; warp it north-up first (`gdalwarp in.tif out.tif`)".into(),
+                "ModelTransformationTag describes a sheared raster (its pixel sides are not perpendicular); warp it first (`gdalwarp in.tif out.tif`)".into(),
             ));
         }
-        pixel_size_m = pixel_size_m.or(Some((a, -f)));
-        transform_origin = Some((d, hh));
+        pixel_size_m = pixel_size_m.or(Some(frame.scale()));
+        pixel_to_crs = Some([a, b, d, e, f, hh]);
     }
     let tie = dec
         .find_tag(Tag::ModelTiepointTag)
@@ -247,7 +258,7 @@ pub fn read_elevation_geotiff(path: &Path) -> Result<Elevation, TerrainError> {
         .map(|v| v.into_f64_vec())
         .transpose()
         .map_err(tiff_error)?;
-    let georef = georeference(tie, transform_origin, pixel_size_m, &keys);
+    let georef = georeference(tie, pixel_to_crs, pixel_size_m, &keys);
     let nodata_text = dec.find_tag(Tag::GdalNodata).ok().flatten().and_then(|v| v.into_string().ok());
     let nodata_text = nodata_text.map(|t| t.trim_matches(char::from(0)).trim().to_owned());
     let nodata = match &nodata_text {
@@ -333,14 +344,30 @@ pub fn read_elevation(path: &Path) -> Result<Elevation, TerrainError> {
 mod tests {
     use super::*;
 
+    fn crs(g: &GeoReference, cell_size_m: f64, x: f64, y: f64) -> (f64, f64) {
+        let p = g.frame(cell_size_m).unwrap().to_world(crate::Point::new(x, y));
+        (p.x, p.y)
+    }
+
     #[test]
-    fn crs_to_map_inverts_map_to_crs() {
-        let g =
-            GeoReference { top_left_x: 500_000.0, top_left_y: 5_200_000.0, pixel_size: (0.5, 0.5), epsg: Some(32633) };
-        for (x, y) in [(0.0, 0.0), (12.25, 3.5), (999.75, 0.125)] {
-            let (e, n) = g.map_to_crs(x, y, 0.5);
-            let (bx, by) = g.crs_to_map(e, n, 0.5);
-            assert!((bx - x).abs() < 1e-9 && (by - y).abs() < 1e-9, "{x},{y} -> {e},{n} -> {bx},{by}");
+    fn the_frame_and_its_inverse_agree() {
+        let north_up = GeoReference::north_up((500_000.0, 5_200_000.0), (0.5, 0.5), Some(32633));
+        // Rotated by 30° with 0.5 m pixels.
+        let (s, c) = (30f64.to_radians().sin() * 0.5, 30f64.to_radians().cos() * 0.5);
+        let rotated = GeoReference { pixel_to_crs: [c, s, 500_000.0, s, -c, 5_200_000.0], epsg: None };
+        for g in [north_up, rotated] {
+            let frame = g.frame(0.5).unwrap();
+            assert!(frame.is_orthogonal());
+            let (sx, sy) = g.pixel_size();
+            assert!((sx - 0.5).abs() < 1e-12 && (sy - 0.5).abs() < 1e-12);
+            for (x, y) in [(0.0, 0.0), (12.25, 3.5), (999.75, 0.125)] {
+                let w = frame.to_world(crate::Point::new(x, y));
+                let back = frame.to_map(w);
+                assert!((back.x - x).abs() < 1e-9 && (back.y - y).abs() < 1e-9, "{x},{y} -> {w} -> {back}");
+                // Distances in metres are kept (a frame in metres).
+                let d = (w - frame.to_world(crate::Point::origin())).norm();
+                assert!((d - x.hypot(y)).abs() < 1e-6, "{d} vs {}", x.hypot(y));
+            }
         }
     }
     use tiff::encoder::{TiffEncoder, colortype};
@@ -387,9 +414,9 @@ mod tests {
         img.write_data(&[0.0f32; 12]).unwrap();
         let g = read_elevation(&p).unwrap().georef.unwrap();
         assert_eq!(g.epsg, Some(32615));
-        assert_eq!((g.top_left_x, g.top_left_y), (480_009.5, 4_980_021.0));
+        assert_eq!(g.top_left(), (480_009.5, 4_980_021.0));
         // The centre of cell (1, 2) of a 0.5 m grid: 0.25 m right of and below raster point (1, 2).
-        assert_eq!(g.map_to_crs(0.75, 1.25, 0.5), (480_010.25, 4_980_019.75));
+        assert_eq!(crs(&g, 0.5, 0.75, 1.25), (480_010.25, 4_980_019.75));
         // PixelIsPoint: the tiepoint is the pixel's centre, the corner half a pixel up and left.
         let q = dir.path().join("point.tif");
         let mut enc = TiffEncoder::new(std::fs::File::create(&q).unwrap()).unwrap();
@@ -399,7 +426,7 @@ mod tests {
         img.encoder().write_tag(Tag::GeoKeyDirectoryTag, &[1u16, 1, 0, 1, 1025, 0, 1, 2][..]).unwrap();
         img.write_data(&[0.0f32]).unwrap();
         let g = read_elevation(&q).unwrap().georef.unwrap();
-        assert_eq!((g.top_left_x, g.top_left_y, g.epsg), (99.0, 201.0, None));
+        assert_eq!((g.top_left(), g.epsg), ((99.0, 201.0), None));
         // No tiepoint: no georeference.
         let plain = dir.path().join("plain.tif");
         write_tiff(&plain, 1, 1, &[1.0], Some([1.0, 1.0, 0.0]));
@@ -485,7 +512,7 @@ mod tests {
     }
 
     #[test]
-    fn broken_pixel_scales_and_rotations_are_refused() {
+    fn broken_pixel_scales_and_shears_are_refused_rotations_read() {
         let dir = tempfile::tempdir().unwrap();
         for scale in [[0.0f64, 1.0, 0.0], [-1.0, 1.0, 0.0], [f64::NAN, 1.0, 0.0]] {
             let p = dir.path().join("s.tif");
@@ -494,9 +521,21 @@ mod tests {
             assert!(err.contains("ModelPixelScaleTag"), "{scale:?}: {err}");
         }
         let r = dir.path().join("rot.tif");
+        let sheared = [0.5f64, 0.1, 0.0, 100.0, 0.0, -0.5, 0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        write_tagged(&r, 1, 1, &[0.0], |e| e.write_tag(Tag::ModelTransformationTag, &sheared[..]).unwrap());
+        assert!(read_elevation(&r).unwrap_err().to_string().contains("sheared"));
+        let singular = [0.5f64, 0.5, 0.0, 100.0, 0.5, 0.5, 0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        write_tagged(&r, 1, 1, &[0.0], |e| e.write_tag(Tag::ModelTransformationTag, &singular[..]).unwrap());
+        assert!(read_elevation(&r).unwrap_err().to_string().contains("invertible"));
+        // Rotated by atan(0.2) (pixel sides perpendicular, 0.51 m long): read, its pixel (1, 0)
+        // one side along (0.5, 0.1) from the corner.
         let rotated = [0.5f64, 0.1, 0.0, 100.0, 0.1, -0.5, 0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
         write_tagged(&r, 1, 1, &[0.0], |e| e.write_tag(Tag::ModelTransformationTag, &rotated[..]).unwrap());
-        assert!(read_elevation(&r).unwrap_err().to_string().contains("rotated"));
+        let e = read_elevation(&r).unwrap();
+        let side = 0.26f64.sqrt();
+        assert!(e.pixel_size_m.is_some_and(|(sx, sy)| (sx - side).abs() < 1e-15 && (sy - side).abs() < 1e-15));
+        let (x, y) = crs(&e.georef.unwrap(), side, side, 0.0);
+        assert!((x - 100.5).abs() < 1e-9 && (y - 200.1).abs() < 1e-9, "({x}, {y})");
         // An axis-aligned transformation gives the pixel size and the corner.
         let a = dir.path().join("aligned.tif");
         let aligned = [0.5f64, 0.0, 0.0, 100.0, 0.0, -0.5, 0.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
@@ -504,7 +543,7 @@ mod tests {
         let e = read_elevation(&a).unwrap();
         assert_eq!(e.pixel_size_m, Some((0.5, 0.5)));
         let g = e.georef.unwrap();
-        assert_eq!((g.top_left_x, g.top_left_y), (100.0, 200.0));
+        assert_eq!(g.top_left(), (100.0, 200.0));
     }
 
     #[test]

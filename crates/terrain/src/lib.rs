@@ -45,6 +45,7 @@
 #[cfg(feature = "io")]
 mod csv_grid;
 mod error;
+mod frame;
 #[cfg(feature = "io")]
 mod geotiff;
 mod grid;
@@ -61,6 +62,7 @@ mod values;
 #[cfg(feature = "io")]
 pub use csv_grid::{read_class_csv, read_csv_grid, read_csv_grid_from, read_elevation_csv};
 pub use error::{TerrainError, ValueProblem, cut_for_message};
+pub use frame::{MapFrame, Point};
 #[cfg(feature = "io")]
 pub use geotiff::{Elevation, GeoReference, read_elevation, read_elevation_geotiff};
 pub use grid::{Cell, Grid};
@@ -70,6 +72,7 @@ pub use grid_file::{
     write_npz,
 };
 pub use map::{ClassId, MAX_CELL_SIZE_M, MIN_CELL_SIZE_M, TerrainMap, cell_centre_m};
+pub use nalgebra;
 pub use ndarray;
 #[cfg(feature = "io")]
 pub use png::{Palette, PaletteEntry, decode_class_png, read_class_map, read_class_png};

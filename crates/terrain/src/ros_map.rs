@@ -20,8 +20,8 @@
 //!
 //! The class grid is the image as it is stored (row 0 at the top), so cell `(x, y)` is pixel
 //! `(x, y)` and the cell size is the resolution. Positions convert between the ROS world frame
-//! and terrawatt's map frame (origin at the top-left corner of cell (0, 0), y down) with
-//! [`RosMap::world_to_map_m`] and [`RosMap::map_to_world_m`].
+//! and terrawatt's map frame (origin at the top-left corner of cell (0, 0), y down) through
+//! [`RosMap::frame`], one transform for both directions.
 
 use std::path::{Path, PathBuf};
 
@@ -66,26 +66,12 @@ pub struct RosMap {
 }
 
 impl RosMap {
-    /// Map-frame position (m) of a ROS world position.
-    pub fn world_to_map_m(&self, wx: f64, wy: f64) -> (f64, f64) {
-        let (ox, oy, yaw) = self.origin;
-        let (dx, dy) = (wx - ox, wy - oy);
-        let (s, c) = yaw.sin_cos();
-        // Into the image's own axes (x right, y up from the lower-left corner), then flip y.
-        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+    /// The map frame's placement in the ROS world frame (`world_from_map` from the origin and
+    /// yaw; its inverse for world → map).
+    pub fn frame(&self) -> Result<crate::MapFrame, TerrainError> {
         #[allow(clippy::cast_precision_loss, reason = "image heights are small")]
         let height_m = self.classes.height() as f64 * self.resolution_m;
-        (u, height_m - v)
-    }
-
-    /// ROS world position of a map-frame position (m).
-    pub fn map_to_world_m(&self, x_m: f64, y_m: f64) -> (f64, f64) {
-        let (ox, oy, yaw) = self.origin;
-        #[allow(clippy::cast_precision_loss, reason = "image heights are small")]
-        let height_m = self.classes.height() as f64 * self.resolution_m;
-        let (u, v) = (x_m, height_m - y_m);
-        let (s, c) = yaw.sin_cos();
-        (ox + c * u - s * v, oy + s * u + c * v)
+        crate::MapFrame::ros(self.origin, height_m)
     }
 }
 

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use terrawatt_terrain::ros_map::{FREE, OCCUPIED, UNKNOWN};
-use terrawatt_terrain::{Cell, read_class_map, read_ros_map};
+use terrawatt_terrain::{Cell, Point, read_class_map, read_ros_map};
 
 /// A binary PGM (P5) written by hand: the format is three header fields and the bytes.
 fn pgm(dir: &Path, name: &str, w: usize, h: usize, pixels: &[u8]) -> PathBuf {
@@ -60,20 +60,31 @@ fn origin_and_resolution_place_the_image_in_the_world() {
     let m = read_ros_map(&yaml(dir.path(), STANDARD)).unwrap();
     assert_eq!(m.classes[Cell::new(3, 0)], OCCUPIED);
     // The origin is the lower-left corner of the image: map frame (0, 3·0.05).
-    let (x, y) = m.world_to_map_m(-1.0, 2.0);
+    let frame = m.frame().unwrap();
+    let to_map = |wx: f64, wy: f64| {
+        let p = frame.to_map(Point::new(wx, wy));
+        (p.x, p.y)
+    };
+    let to_world = |x: f64, y: f64| {
+        let p = frame.to_world(Point::new(x, y));
+        (p.x, p.y)
+    };
+    let (x, y) = to_map(-1.0, 2.0);
     assert!(x.abs() < 1e-12 && (y - 0.15).abs() < 1e-12, "({x}, {y})");
     // The centre of the top-right pixel (3, 0): map (0.175, 0.025); world (-1 + 0.175, 2 + 0.125).
-    let (wx, wy) = m.map_to_world_m(0.175, 0.025);
+    let (wx, wy) = to_world(0.175, 0.025);
     assert!((wx + 0.825).abs() < 1e-12 && (wy - 2.125).abs() < 1e-12, "({wx}, {wy})");
     // Yaw rotates about the origin; the two conversions stay inverse.
     let m = read_ros_map(&yaml(dir.path(), &STANDARD.replace("[-1.0, 2.0, 0.0]", "[0.5, -0.25, 0.7]"))).unwrap();
-    let (wx, wy) = m.map_to_world_m(0.11, 0.07);
-    let (x, y) = m.world_to_map_m(wx, wy);
+    let frame = m.frame().unwrap();
+    let w = frame.to_world(Point::new(0.11, 0.07));
+    let (x, y) = (frame.to_map(w).x, frame.to_map(w).y);
     assert!((x - 0.11).abs() < 1e-12 && (y - 0.07).abs() < 1e-12);
     // A 90° yaw: the image's x axis points along world y.
     let m =
         read_ros_map(&yaml(dir.path(), &STANDARD.replace("[-1.0, 2.0, 0.0]", "[0, 0, 1.5707963267948966]"))).unwrap();
-    let (wx, wy) = m.map_to_world_m(0.2, 0.15);
+    let w = m.frame().unwrap().to_world(Point::new(0.2, 0.15));
+    let (wx, wy) = (w.x, w.y);
     assert!(wx.abs() < 1e-12 && (wy - 0.2).abs() < 1e-12, "({wx}, {wy})");
 }
 
