@@ -2,18 +2,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn terrawatt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(args).output().expect("the binary runs")
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_string_lossy().into_owned()
-}
+use common::{terrawatt, write};
 
 const GP: &str = "(kernel: PerClass, noise_std: 2.0,
     default: (mean: 40.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 0.0),
@@ -138,9 +131,9 @@ fn bad_inputs_are_rejected_cleanly() {
     let meas = write(d, "m.csv", "x,y,energy\n0,0,50\n");
     let gp = write(d, "gp.ron", GP);
     let bad_ron = write(d, "bad.ron", "(kernel: PerClass,\n noise_std: 2.0\n default: (mean: 1.0))");
-    let zero_ls = write(d, "zero.ron", &GP.replace("length_scale_m: 3.0", "length_scale_m: 0.0"));
-    let zero_noise = write(d, "noise.ron", &GP.replace("noise_std: 2.0", "noise_std: 0.0"));
-    let matern = write(d, "matern.ron", &GP.replace("PerClass", "Matern52"));
+    let zero_ls = write(d, "zero.ron", GP.replace("length_scale_m: 3.0", "length_scale_m: 0.0"));
+    let zero_noise = write(d, "noise.ron", GP.replace("noise_std: 2.0", "noise_std: 0.0"));
+    let matern = write(d, "matern.ron", GP.replace("PerClass", "Matern52"));
     let outside = write(d, "outside.csv", "x,y,energy\n0,0,50\n3,0,50\n");
     let nan = write(d, "nan.csv", "x,y,energy\n0,0,nan\n");
     let header = write(d, "header.csv", "col,row,energy\n0,0,50\n");
@@ -277,7 +270,7 @@ fn budget_picks_the_cheapest_path_that_fits_with_the_confidence_asked() {
     let d = dir.path();
     let p = |n: &str| d.join(n).to_string_lossy().into_owned();
     // A measured corridor of class 0 on top, an unmeasured, cheaper-looking but uncertain class 1.
-    let classes = write(d, "c.csv", &format!("{}\n{}", ["0"; 12].join(","), vec![["1"; 12].join(","); 4].join("\n")));
+    let classes = write(d, "c.csv", format!("{}\n{}", ["0"; 12].join(","), vec![["1"; 12].join(","); 4].join("\n")));
     let meas: String = std::iter::once("x,y,energy".to_owned())
         .chain((0..12).map(|x| format!("{x},0,50")))
         .collect::<Vec<_>>()
@@ -386,7 +379,7 @@ fn nav2_map_is_the_quantised_mean_and_reads_back_in_raw_mode() {
         a.extend_from_slice(extra);
         a.into_iter().map(str::to_owned).collect::<Vec<_>>()
     };
-    let run = |a: Vec<String>| Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(a).output().unwrap();
+    let run = |a: Vec<String>| std::process::Command::new(common::bin()).args(a).output().unwrap();
     let o = run(args(&[]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mean = terrawatt_energy::EnergyGrid::read_csv(&grid).unwrap();

@@ -4,31 +4,10 @@
 
 mod common;
 
+use common::{fixture, json, terrawatt, write};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn terrawatt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(args).output().expect("the binary runs")
-}
-
-fn fixture(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures").join(rel).to_string_lossy().into_owned()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_string_lossy().into_owned()
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(out.status.success(), "exit {:?}, stderr: {}", out.status, String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
-}
-
-fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
-}
+use std::process::Output;
 
 /// A deliberately simple Bellman–Ford over the 8-connected grid (flat, no corner cutting).
 fn reference_cost(costs: &[Vec<f64>], s: (usize, usize), t: (usize, usize), cell: f64) -> f64 {
@@ -80,7 +59,7 @@ fn plans_the_fixture_along_the_dirt_road() {
         .map(|l| l.split(',').map(|s| s.parse().unwrap()).collect())
         .collect();
     let truth = reference_cost(&costs, (0, 14), (19, 0), 1.0);
-    assert!(close(v["cost_j"].as_f64().unwrap(), truth), "{} vs {truth}", v["cost_j"]);
+    assert!(common::close(v["cost_j"].as_f64().unwrap(), truth, 1e-9), "{} vs {truth}", v["cost_j"]);
 }
 
 #[test]
@@ -129,7 +108,7 @@ fn agrees_with_a_reference_on_random_grids() {
                 assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be reached"));
             } else {
                 let got = json(&out)["cost_j"].as_f64().unwrap();
-                assert!(close(got, truth), "seed {seed} {algorithm}: {got} vs {truth}");
+                assert!(common::close(got, truth, 1e-9), "seed {seed} {algorithm}: {got} vs {truth}");
             }
         }
     }
@@ -153,8 +132,8 @@ fn writes_the_path_csv() {
         .collect();
     assert_eq!(&serde_json::Value::Array(rows), &v["cells"]);
     // Around the wall: 4 straight moves of 1 J each.
-    assert!(close(v["cost_j"].as_f64().unwrap(), 4.0), "{v}");
-    assert!(close(v["length_m"].as_f64().unwrap(), 4.0), "{v}");
+    assert!(common::close(v["cost_j"].as_f64().unwrap(), 4.0, 1e-9), "{v}");
+    assert!(common::close(v["length_m"].as_f64().unwrap(), 4.0, 1e-9), "{v}");
 }
 
 /// `terrawatt plan` with the gravity term of a 2 kg robot.
@@ -185,9 +164,9 @@ fn slope_term_from_an_elevation_grid() {
     let out = slope_plan(&e, "0,0", "2,0", "4", &h);
     let v = json(&out);
     let want = 50.0 + 2.0 * terrawatt_energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
-    assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
+    assert!(common::close(v["cost_j"].as_f64().unwrap(), want, 1e-9), "{v}");
     let back = json(&slope_plan(&e, "1,0", "0,0", "4", &h));
-    assert!(close(back["cost_j"].as_f64().unwrap(), 0.0), "{back}");
+    assert!(common::close(back["cost_j"].as_f64().unwrap(), 0.0, 1e-9), "{back}");
 }
 
 /// Runs a command that must fail: exit code 1, stderr containing every needle, no `--out` file.
@@ -320,7 +299,7 @@ fn elevation_from_a_geotiff_with_its_pixel_size() {
     let d = dem.to_str().unwrap();
     let v = json(&slope_plan(&e, "0,0", "2,0", "4", d));
     let want = 50.0 + 2.0 * terrawatt_energy::STANDARD_GRAVITY_M_PER_S2 * 3.0;
-    assert!(close(v["cost_j"].as_f64().unwrap(), want), "{v}");
+    assert!(common::close(v["cost_j"].as_f64().unwrap(), want, 1e-9), "{v}");
     let out = slope_plan(&e, "0,0", "2,0", "1", d);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("pixels are 4 × 4 m but --cell-size is 1 m"));

@@ -18,11 +18,6 @@ use std::process::Command;
 
 use common::python_with;
 
-fn close(a: f64, b: f64) -> bool {
-    // expected.json's floats go through serde_json's parser, which may be 1 ulp off.
-    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
-}
-
 #[test]
 fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     let Some(py) = python_with("numpy, PIL, rasterio") else { return };
@@ -57,7 +52,11 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let want = rows(want);
         for (cell, v) in g.iter_cells() {
-            assert!(close(*v, want[cell.y][cell.x]), "{name} at {cell}: {v} vs {}", want[cell.y][cell.x]);
+            assert!(
+                common::close(*v, want[cell.y][cell.x], 1e-12),
+                "{name} at {cell}: {v} vs {}",
+                want[cell.y][cell.x]
+            );
         }
     }
 
@@ -80,7 +79,11 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
             if nodata.contains(&(cell.x, cell.y)) {
                 assert!(v.is_nan(), "{name}: nodata cell {cell} is {v}");
             } else {
-                assert!(close(*v, values[cell.y][cell.x]), "{name} at {cell}: {v} vs {}", values[cell.y][cell.x]);
+                assert!(
+                    common::close(*v, values[cell.y][cell.x], 1e-12),
+                    "{name} at {cell}: {v} vs {}",
+                    values[cell.y][cell.x]
+                );
             }
         }
     }

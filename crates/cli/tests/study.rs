@@ -2,11 +2,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
+mod common;
+
 use std::process::Command;
 
-fn terrawatt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(args).output().expect("the binary runs")
-}
+use common::terrawatt;
 
 #[test]
 fn shards_merge_into_the_single_run_and_bad_arguments_fail() {

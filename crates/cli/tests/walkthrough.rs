@@ -5,19 +5,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use common::{ok, terrawatt};
 
-fn terrawatt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_terrawatt")).args(args).output().expect("terrawatt runs")
-}
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 fn field(rel: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/field").join(rel).to_str().unwrap().to_owned()
-}
-
-fn ok(out: &Output) {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]

@@ -99,10 +99,7 @@ impl RobotModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn close(a: f64, b: f64) -> bool {
-        (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
-    }
+    use approx::relative_eq;
 
     fn rover() -> RobotModel {
         // A small skid-steer rover: 20 kg, η = 0.7; μ chosen so concrete ≈ 40 J/m, grass ≈ 60 J/m
@@ -127,10 +124,20 @@ mod tests {
         let (d, dh) = (1.0, 0.2);
         let got = m.slope_energy_j(ClassId(1), d, dh).unwrap();
         let want = e * d + m.mass_kg() * STANDARD_GRAVITY_M_PER_S2 * dh / m.drivetrain_efficiency();
-        assert!(close(got, want), "{got} vs {want}");
+        assert!(relative_eq!(got, want, epsilon = 1e-9, max_relative = 1e-9), "{got} vs {want}");
         // Steep descent: rolling resistance cannot absorb gravity, clamped at 0.
-        assert!(close(m.slope_energy_j(ClassId(1), 1.0, -1.0).unwrap(), 0.0));
-        assert!(close(m.slope_energy_j(ClassId(1), 2.0, 0.0).unwrap(), 2.0 * e));
+        assert!(relative_eq!(
+            m.slope_energy_j(ClassId(1), 1.0, -1.0).unwrap(),
+            0.0,
+            epsilon = 1e-9,
+            max_relative = 1e-9
+        ));
+        assert!(relative_eq!(
+            m.slope_energy_j(ClassId(1), 2.0, 0.0).unwrap(),
+            2.0 * e,
+            epsilon = 1e-9,
+            max_relative = 1e-9
+        ));
     }
 
     #[test]
@@ -147,7 +154,12 @@ mod tests {
         let map = TerrainMap::new(classes, 1.0).unwrap().with_impassable([ClassId(7)]);
         let g = rover().energy_grid(&map).unwrap();
         assert!(g.as_slice()[2].is_infinite());
-        assert!(close(g.as_slice()[0], rover().flat_cost_j_per_m(ClassId(0)).unwrap()));
+        assert!(relative_eq!(
+            g.as_slice()[0],
+            rover().flat_cost_j_per_m(ClassId(0)).unwrap(),
+            epsilon = 1e-9,
+            max_relative = 1e-9
+        ));
         let map = map.clone();
         let unknown = TerrainMap::new(map.classes().clone(), 1.0).unwrap();
         assert!(matches!(rover().energy_grid(&unknown), Err(EnergyError::UnknownClass(ClassId(7)))));

@@ -22,15 +22,17 @@ pub fn slope_move_energy_j(e_a_j_per_m: f64, e_b_j_per_m: f64, d_m: f64, dh_m: f
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn close(a: f64, b: f64) -> bool {
-        (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
-    }
+    use approx::relative_eq;
 
     #[test]
     fn flat_is_mean_cost_times_distance() {
-        assert!(close(flat_move_energy_j(40.0, 60.0, 2.0), 100.0));
-        assert!(close(flat_move_energy_j(50.0, 50.0, std::f64::consts::SQRT_2), 50.0 * std::f64::consts::SQRT_2));
+        assert!(relative_eq!(flat_move_energy_j(40.0, 60.0, 2.0), 100.0, epsilon = 1e-9, max_relative = 1e-9));
+        assert!(relative_eq!(
+            flat_move_energy_j(50.0, 50.0, std::f64::consts::SQRT_2),
+            50.0 * std::f64::consts::SQRT_2,
+            epsilon = 1e-9,
+            max_relative = 1e-9
+        ));
     }
 
     #[test]
@@ -38,14 +40,22 @@ mod tests {
         // 3-4-5 triangle: d = 4 m, Δh = 3 m, ℓ = 5 m; e = 10 J/m on both cells; m = 2 kg.
         let g = STANDARD_GRAVITY_M_PER_S2;
         let up = slope_move_energy_j(10.0, 10.0, 4.0, 3.0, 2.0);
-        assert!(close(up, 50.0 + 2.0 * g * 3.0), "{up}");
+        assert!(relative_eq!(up, 50.0 + 2.0 * g * 3.0, epsilon = 1e-9, max_relative = 1e-9), "{up}");
         // Downhill the gravity term is −58.84 J > 50 J of rolling: clamped to 0.
         let down = slope_move_energy_j(10.0, 10.0, 4.0, -3.0, 2.0);
-        assert!(close(down, 0.0), "{down}");
+        assert!(relative_eq!(down, 0.0, epsilon = 1e-9, max_relative = 1e-9), "{down}");
         // A gentle descent where the clamp does not bite: 50 − 2·g·0.5 = 40.19 J (ℓ from Δh = 0.5).
         let gentle = slope_move_energy_j(10.0, 10.0, 4.0, -0.5, 2.0);
-        assert!(close(gentle, 10.0 * 4.0f64.hypot(0.5) - 2.0 * g * 0.5), "{gentle}");
+        assert!(
+            relative_eq!(gentle, 10.0 * 4.0f64.hypot(0.5) - 2.0 * g * 0.5, epsilon = 1e-9, max_relative = 1e-9),
+            "{gentle}"
+        );
         // Flat: reduces to the flat formula.
-        assert!(close(slope_move_energy_j(10.0, 30.0, 4.0, 0.0, 2.0), flat_move_energy_j(10.0, 30.0, 4.0)));
+        assert!(relative_eq!(
+            slope_move_energy_j(10.0, 30.0, 4.0, 0.0, 2.0),
+            flat_move_energy_j(10.0, 30.0, 4.0),
+            epsilon = 1e-9,
+            max_relative = 1e-9
+        ));
     }
 }

@@ -304,6 +304,7 @@ pub fn measurements_from_telemetry(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use approx::relative_eq;
 
     fn opts(w: usize, h: usize) -> TelemetryOptions<'static> {
         TelemetryOptions { cell_size_m: 1.0, width: w, height: h, max_gap_s: 5.0, min_distance_m: 1e-6, gravity: None }
@@ -311,10 +312,6 @@ mod tests {
 
     fn sample(t: f64, x: f64, y: f64, p: f64) -> Sample {
         Sample { t_s: t, x_m: x, y_m: y, voltage_v: 20.0, current_a: p / 20.0 }
-    }
-
-    fn close(a: f64, b: f64) -> bool {
-        (a - b).abs() <= 1e-9 * (1.0 + b.abs())
     }
 
     #[test]
@@ -325,7 +322,7 @@ mod tests {
         assert_eq!(m.measurements.len(), 3);
         for (k, me) in m.measurements.iter().enumerate() {
             assert_eq!(me.cell, Cell::new(k, 0));
-            assert!(close(me.energy_j_per_m, 40.0), "{me:?}");
+            assert!(relative_eq!(me.energy_j_per_m, 40.0, epsilon = 1e-9, max_relative = 1e-9), "{me:?}");
         }
     }
 
@@ -339,7 +336,7 @@ mod tests {
         assert_eq!(cells, vec![Cell::new(0, 0), Cell::new(1, 1)]);
         for me in &m.measurements {
             // 30 J over √2/2 m.
-            assert!(close(me.energy_j_per_m, 60.0 / 2f64.sqrt()), "{me:?}");
+            assert!(relative_eq!(me.energy_j_per_m, 60.0 / 2f64.sqrt(), epsilon = 1e-9, max_relative = 1e-9), "{me:?}");
         }
     }
 
@@ -357,12 +354,20 @@ mod tests {
         let m = measurements_from_telemetry(&s, &opts(2, 1)).unwrap();
         // Trapezoidal: 40 → 15 W over the first 5 s, 15 W for 5 s, then 15 → 40 W over 1 ns.
         let idle = 0.5 * (40.0 + 15.0) * 5.0 + 15.0 * 5.0 + 0.5 * (15.0 + 40.0) * 1e-9;
-        assert!(close(m.idle_energy_j, idle), "{}", m.idle_energy_j);
+        assert!(relative_eq!(m.idle_energy_j, idle, epsilon = 1e-9, max_relative = 1e-9), "{}", m.idle_energy_j);
         // Cell 0: 40 J over its first 0.5 m and 40 J over the next 0.5 m (the stop between does not
         // end the visit): 80 J/m; cell 1: 40 J over 0.5 m = 80 J/m.
         assert_eq!(m.measurements.len(), 2);
-        assert!(close(m.measurements[0].energy_j_per_m, 80.0), "{:?}", m.measurements);
-        assert!(close(m.measurements[1].energy_j_per_m, 80.0), "{:?}", m.measurements);
+        assert!(
+            relative_eq!(m.measurements[0].energy_j_per_m, 80.0, epsilon = 1e-9, max_relative = 1e-9),
+            "{:?}",
+            m.measurements
+        );
+        assert!(
+            relative_eq!(m.measurements[1].energy_j_per_m, 80.0, epsilon = 1e-9, max_relative = 1e-9),
+            "{:?}",
+            m.measurements
+        );
     }
 
     #[test]
@@ -371,10 +376,10 @@ mod tests {
         let ts = [0.0, 0.1, 0.35, 0.4, 1.3, 2.0, 2.9, 3.5];
         let s: Vec<Sample> = ts.iter().map(|&t| sample(t, t - 0.5, 0.5, 50.0)).collect();
         let m = measurements_from_telemetry(&s, &opts(3, 1)).unwrap();
-        assert!(close(m.outside_energy_j, 25.0), "{}", m.outside_energy_j);
+        assert!(relative_eq!(m.outside_energy_j, 25.0, epsilon = 1e-9, max_relative = 1e-9), "{}", m.outside_energy_j);
         assert_eq!(m.measurements.len(), 3);
         for me in &m.measurements {
-            assert!(close(me.energy_j_per_m, 50.0), "{me:?}");
+            assert!(relative_eq!(me.energy_j_per_m, 50.0, epsilon = 1e-9, max_relative = 1e-9), "{me:?}");
         }
     }
 
@@ -384,7 +389,7 @@ mod tests {
         let s = [sample(0.0, 0.2, 0.2, 12.0), sample(1.0, 0.8, 0.2, 12.0), sample(2.0, 0.8, 0.8, 12.0)];
         let m = measurements_from_telemetry(&s, &opts(1, 1)).unwrap();
         assert_eq!(m.measurements.len(), 1);
-        assert!(close(m.measurements[0].energy_j_per_m, 20.0));
+        assert!(relative_eq!(m.measurements[0].energy_j_per_m, 20.0, epsilon = 1e-9, max_relative = 1e-9));
         let gap = [sample(0.0, 0.2, 0.5, 10.0), sample(100.0, 2.5, 0.5, 10.0)];
         let m = measurements_from_telemetry(&gap, &opts(3, 1)).unwrap();
         assert!(m.measurements.is_empty());

@@ -120,32 +120,46 @@ fn normal_cdf(z: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn close(a: f64, b: f64, tol: f64) -> bool {
-        (a - b).abs() <= tol * b.abs().max(1e-300)
-    }
+    use approx::relative_eq;
 
     /// Expected values from scipy 1.17.1 `scipy.stats.wilcoxon(d)` (default arguments).
     #[test]
     fn wilcoxon_matches_scipy() {
         let w = wilcoxon(&[1.2, -0.5, 3.1, 2.2, 0.7, -1.1, 4.0, 2.5]);
-        assert!((w.statistic - 4.0).abs() < 1e-12 && close(w.p_value, 0.054_687_5, 1e-12), "{w:?}");
+        assert!(
+            (w.statistic - 4.0).abs() < 1e-12 && relative_eq!(w.p_value, 0.054_687_5, max_relative = 1e-12),
+            "{w:?}"
+        );
         let w = wilcoxon(&[0.3, -0.1, 0.4, 0.5, 0.2, 0.6, -0.7, 0.8, 0.9, 1.0, 1.1, 1.2]);
-        assert!((w.statistic - 8.0).abs() < 1e-12 && close(w.p_value, 0.012_207_031_25, 1e-12), "{w:?}");
+        assert!(
+            (w.statistic - 8.0).abs() < 1e-12 && relative_eq!(w.p_value, 0.012_207_031_25, max_relative = 1e-12),
+            "{w:?}"
+        );
         // n = 80 > 50: normal approximation.
         let d: Vec<f64> = (0..80).map(|i| f64::from((i * 7919) % 1000) / 500.0 - 0.8).collect();
         let w = wilcoxon(&d);
-        assert!((w.statistic - 1039.0).abs() < 1e-9 && close(w.p_value, 0.005_325_713_784_640_156, 1e-9), "{w:?}");
+        assert!(
+            (w.statistic - 1039.0).abs() < 1e-9
+                && relative_eq!(w.p_value, 0.005_325_713_784_640_156, max_relative = 1e-9),
+            "{w:?}"
+        );
         // Ties and zeros (4 zeros dropped).
         let d: Vec<f64> =
             (0..70).map(|i| ((f64::from((i * 7919) % 1000) / 500.0 - 0.9) * 10.0).round() / 10.0).collect();
         let w = wilcoxon(&d);
-        assert!((w.statistic - 860.5).abs() < 1e-9 && close(w.p_value, 0.117_082_980_605_726_26, 1e-9), "{w:?}");
+        assert!(
+            (w.statistic - 860.5).abs() < 1e-9
+                && relative_eq!(w.p_value, 0.117_082_980_605_726_26, max_relative = 1e-9),
+            "{w:?}"
+        );
         assert_eq!(w.n, 66);
         // n = 30 with ties: normal approximation with the tie correction.
         let d: Vec<f64> = (0..30).map(|i| f64::from((i * 31) % 17) - 7.5).collect();
         let w = wilcoxon(&d);
-        assert!((w.statistic - 203.0).abs() < 1e-9 && close(w.p_value, 0.543_333_869_723_746, 1e-9), "{w:?}");
+        assert!(
+            (w.statistic - 203.0).abs() < 1e-9 && relative_eq!(w.p_value, 0.543_333_869_723_746, max_relative = 1e-9),
+            "{w:?}"
+        );
         assert!((wilcoxon(&[0.0, 0.0]).p_value - 1.0).abs() < 1e-15);
     }
 

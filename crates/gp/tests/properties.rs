@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
+use approx::relative_eq;
 use std::collections::BTreeMap;
 
 use proptest::prelude::*;
@@ -94,10 +95,6 @@ fn dense_posterior(
     (means, vars)
 }
 
-fn rel_close(a: f64, b: f64, tol: f64) -> bool {
-    (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
-}
-
 fn hyper() -> impl Strategy<Value = Hyperparameters> {
     (20.0f64..80.0, 0.5f64..10.0, 0.5f64..8.0, prop_oneof![Just(0.0), 0.1f64..5.0]).prop_map(
         |(mean, signal_std, length_scale_m, offset_std)| Hyperparameters {
@@ -144,7 +141,7 @@ proptest! {
         let got = model.predict(&qs, &ql).unwrap();
         let (mean, var) = dense_posterior(&overrides, default, noise, &pts, &labels, &ys, &qs, &ql);
         for i in 0..qs.len() {
-            prop_assert!(rel_close(got.mean[i], mean[i], 1e-9), "mean {i}: {} vs {}", got.mean[i], mean[i]);
+            prop_assert!(relative_eq!(got.mean[i], mean[i], epsilon = 1e-9, max_relative = 1e-9), "mean {i}: {} vs {}", got.mean[i], mean[i]);
             // The variance is a difference of O(prior) terms: compare on the prior's scale.
             let scale = model.hyperparameters(ql[i]).prior_variance();
             prop_assert!((got.variance[i] - var[i].max(0.0)).abs() <= 1e-9 * (1.0 + scale), "var {i}: {} vs {}", got.variance[i], var[i]);
@@ -158,7 +155,7 @@ proptest! {
         let lq: Vec<Point> = (0..lat.len()).map(|i| [xs[i % xs.len()], ys_l[i / xs.len()]]).collect();
         let dense = model.predict(&lq, &lattice_labels).unwrap();
         for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
-            prop_assert!(rel_close(*a, *b, 1e-9), "lattice {i}: {a} vs {b}");
+            prop_assert!(relative_eq!(*a, *b, epsilon = 1e-9, max_relative = 1e-9), "lattice {i}: {a} vs {b}");
         }
     }
 
@@ -197,7 +194,7 @@ proptest! {
         let q: Vec<Point> = (0..w * h).map(|i| [xs[i % w], yl[i / w]]).collect();
         let dense = model.predict(&q, &labels).unwrap();
         for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
-            prop_assert!(a.is_finite() && rel_close(*a, *b, 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
+            prop_assert!(a.is_finite() && relative_eq!(*a, *b, epsilon = 1e-9, max_relative = 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
         }
     }
 
@@ -228,14 +225,14 @@ proptest! {
         let r: Vec<f64> = gp.values().iter().map(|y| y - h.mean).collect();
         let alpha = naive_solve(&fresh, &r);
         for (a, b) in gp.alpha().iter().zip(&alpha) {
-            prop_assert!(rel_close(*a, *b, 1e-8), "{a} vs {b}");
+            prop_assert!(relative_eq!(*a, *b, epsilon = 1e-8, max_relative = 1e-8), "{a} vs {b}");
         }
         // The log marginal likelihood in closed form.
         let n = gp.len() as f64;
         let fit: f64 = r.iter().zip(&alpha).map(|(a, b)| a * b).sum();
         let logdet: f64 = (0..gp.len()).map(|i| 2.0 * fresh[i][i].ln()).sum();
         let lml = -0.5 * fit - 0.5 * logdet - 0.5 * n * (2.0 * std::f64::consts::PI).ln();
-        prop_assert!(rel_close(gp.log_marginal_likelihood(), lml, 1e-9), "{} vs {lml}", gp.log_marginal_likelihood());
+        prop_assert!(relative_eq!(gp.log_marginal_likelihood(), lml, epsilon = 1e-9, max_relative = 1e-9), "{} vs {lml}", gp.log_marginal_likelihood());
     }
 
     #[test]
@@ -250,7 +247,7 @@ proptest! {
         let (mean, var) = dense_posterior(&BTreeMap::new(), h, noise, &pts, &labels, &ys, &qs, &ql);
         let got = gp.predict(&qs);
         for i in 0..qs.len() {
-            prop_assert!(rel_close(got.mean[i], mean[i], 1e-9));
+            prop_assert!(relative_eq!(got.mean[i], mean[i], epsilon = 1e-9, max_relative = 1e-9));
             prop_assert!((got.variance[i] - var[i].max(0.0)).abs() <= 1e-9 * (1.0 + h.prior_variance()));
         }
     }
@@ -307,8 +304,8 @@ fn a_class_without_data_keeps_its_prior() {
     let mut model = ClassBlockGp::new(h, BTreeMap::new(), 1.0).unwrap();
     model.add(&[[0.5, 0.5]], &[0], &[90.0]).unwrap();
     let p = model.predict(&[[0.5, 0.5]], &[7]).unwrap();
-    assert!(rel_close(p.mean[0], 35.0, 1e-15));
-    assert!(rel_close(p.variance[0], 16.0 + 4.0, 1e-15));
+    assert!(relative_eq!(p.mean[0], 35.0, epsilon = 1e-15, max_relative = 1e-15));
+    assert!(relative_eq!(p.variance[0], 16.0 + 4.0, epsilon = 1e-15, max_relative = 1e-15));
     // ... while the measured class moved, also far away thanks to the offset term.
     let far = model.predict(&[[40.5, 40.5]], &[0]).unwrap();
     assert!(far.mean[0] > 35.0 + 1.0, "{}", far.mean[0]);
@@ -386,7 +383,7 @@ proptest! {
         let mean: f64 = means.iter().zip(&w).map(|(m, wi)| m * wi).sum();
         for lattice in [None, Some(1.0)] {
             let (m, v) = model.linear_functional(&q, &ql, &w, lattice).unwrap();
-            prop_assert!(rel_close(m, mean, 1e-9), "{lattice:?}: mean {m} vs {mean}");
+            prop_assert!(relative_eq!(m, mean, epsilon = 1e-9, max_relative = 1e-9), "{lattice:?}: mean {m} vs {mean}");
             prop_assert!((v - var.max(0.0)).abs() <= 1e-7 * (1.0 + var.abs()), "{lattice:?}: variance {v} vs {var}");
         }
         // Off the lattice is an error, not a wrong number.

@@ -4,6 +4,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
+use approx::relative_eq;
 use petgraph::visit::EdgeRef;
 use proptest::prelude::*;
 use terrawatt_energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2};
@@ -112,13 +113,6 @@ impl World {
     }
 }
 
-fn close(a: f64, b: f64) -> bool {
-    if a.is_infinite() || b.is_infinite() {
-        return a.to_bits() == b.to_bits();
-    }
-    (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
-}
-
 fn cost() -> impl Strategy<Value = f64> {
     prop_oneof![
         1 => Just(f64::INFINITY),
@@ -168,8 +162,16 @@ fn check_query(w: &World, start: Cell, goal: Cell) -> Result<(), TestCaseError> 
         match result {
             Ok(path) => {
                 let walked = w.check_path(&path.cells, start, goal).map_err(TestCaseError::fail)?;
-                prop_assert!(close(walked, path.cost_j), "{name}: path sums to {walked}, reported {}", path.cost_j);
-                prop_assert!(close(path.cost_j, truth), "{name}: cost {} vs Bellman–Ford {truth}", path.cost_j);
+                prop_assert!(
+                    relative_eq!(walked, path.cost_j, epsilon = 1e-9, max_relative = 1e-9),
+                    "{name}: path sums to {walked}, reported {}",
+                    path.cost_j
+                );
+                prop_assert!(
+                    relative_eq!(path.cost_j, truth, epsilon = 1e-9, max_relative = 1e-9),
+                    "{name}: cost {} vs Bellman–Ford {truth}",
+                    path.cost_j
+                );
             }
             Err(PlanError::Impassable { which: Endpoint::Start, .. }) => prop_assert!(!w.passable(start.x, start.y)),
             Err(PlanError::Impassable { which: Endpoint::Goal, .. }) => {
@@ -195,11 +197,14 @@ fn check_field(w: &World, goal: Cell) -> Result<(), TestCaseError> {
     for (i, &t) in truth.iter().enumerate() {
         let cell = Cell::new(i % w.width, i / w.width);
         let got = field.cost_j(cell).unwrap();
-        prop_assert!(close(got, t), "cost-to-go at {cell}: {got} vs {t}");
+        prop_assert!(relative_eq!(got, t, epsilon = 1e-9, max_relative = 1e-9), "cost-to-go at {cell}: {got} vs {t}");
         if t.is_finite() {
             let path = field.path_from(&graph, cell).map_err(|e| TestCaseError::fail(e.to_string()))?;
             let walked = w.check_path(&path.cells, cell, goal).map_err(TestCaseError::fail)?;
-            prop_assert!(close(walked, t), "path from {cell} costs {walked}, field says {t}");
+            prop_assert!(
+                relative_eq!(walked, t, epsilon = 1e-9, max_relative = 1e-9),
+                "path from {cell} costs {walked}, field says {t}"
+            );
         }
     }
     Ok(())
@@ -242,12 +247,12 @@ proptest! {
         spec.sort_by_key(|e| (e.0, e.1));
         prop_assert_eq!(mine.len(), spec.len());
         for (a, b) in mine.iter().zip(&spec) {
-            prop_assert!(a.0 == b.0 && a.1 == b.1 && close(a.2, b.2), "{a:?} vs {b:?}");
+            prop_assert!(a.0 == b.0 && a.1 == b.1 && relative_eq!(a.2, b.2, epsilon = 1e-9, max_relative = 1e-9), "{a:?} vs {b:?}");
         }
         let scores = petgraph::algo::dijkstra(&graph, s, None, |e| *e.weight());
         let fast = dijkstra(&graph, start, goal);
         match (scores.get(&t), &fast) {
-            (Some(c), Ok(p)) => prop_assert!(close(*c, p.cost_j), "petgraph dijkstra {c} vs {}", p.cost_j),
+            (Some(c), Ok(p)) => prop_assert!(relative_eq!(*c, p.cost_j, epsilon = 1e-9, max_relative = 1e-9), "petgraph dijkstra {c} vs {}", p.cost_j),
             (None, Err(PlanError::Unreachable { .. })) => {}
             other => return Err(TestCaseError::fail(format!("disagree: {other:?}"))),
         }
@@ -267,10 +272,10 @@ proptest! {
         let pg = petgraph::algo::astar(&graph, s, |v| v == t, |e| *e.weight(), heuristic);
         match (pg, &fast) {
             (Some((c, nodes)), Ok(p)) => {
-                prop_assert!(close(c, p.cost_j), "petgraph astar {c} vs {}", p.cost_j);
+                prop_assert!(relative_eq!(c, p.cost_j, epsilon = 1e-9, max_relative = 1e-9), "petgraph astar {c} vs {}", p.cost_j);
                 let cells: Vec<Cell> = nodes.iter().map(|&i| graph.cell_at(i)).collect();
                 let walked = w.check_path(&cells, start, goal).map_err(TestCaseError::fail)?;
-                prop_assert!(close(walked, c));
+                prop_assert!(relative_eq!(walked, c, epsilon = 1e-9, max_relative = 1e-9));
             }
             (None, Err(PlanError::Unreachable { .. })) => {}
             other => return Err(TestCaseError::fail(format!("astar disagree: {other:?}"))),
@@ -285,8 +290,8 @@ fn no_corner_cutting() {
     let w = World { width: 2, height: 2, costs: vec![1.0, f64::INFINITY, 1.0, 1.0], gravity: None, cell_size_m: 1.0 };
     let p = dijkstra(&w.graph(), Cell::new(0, 0), Cell::new(1, 1)).unwrap();
     assert_eq!(p.cells, vec![Cell::new(0, 0), Cell::new(0, 1), Cell::new(1, 1)]);
-    assert!(close(p.cost_j, 2.0));
-    assert!(close(p.length_m, 2.0));
+    assert!(relative_eq!(p.cost_j, 2.0, epsilon = 1e-9, max_relative = 1e-9));
+    assert!(relative_eq!(p.length_m, 2.0, epsilon = 1e-9, max_relative = 1e-9));
     let e = w.graph().path_energy_j(&[Cell::new(0, 0), Cell::new(1, 1)]).unwrap_err();
     assert!(e.to_string().contains("cuts the corner"), "{e}");
 }
@@ -306,20 +311,20 @@ fn slope_directed_and_clamped_by_hand() {
     };
     let graph = w.graph();
     let (up, d) = graph.move_energy_j(Cell::new(0, 0), Cell::new(1, 0)).unwrap();
-    assert!(close(up, 50.0 + 6.0 * g), "{up}");
-    assert!(close(d, 4.0));
+    assert!(relative_eq!(up, 50.0 + 6.0 * g, epsilon = 1e-9, max_relative = 1e-9), "{up}");
+    assert!(relative_eq!(d, 4.0, epsilon = 1e-9, max_relative = 1e-9));
     let (down, _) = graph.move_energy_j(Cell::new(1, 0), Cell::new(2, 0)).unwrap();
-    assert!(close(down, 0.0), "{down}");
+    assert!(relative_eq!(down, 0.0, epsilon = 1e-9, max_relative = 1e-9), "{down}");
     // The whole crossing costs the climb only; the flat graph would say 80 J.
     let p = dijkstra(&graph, Cell::new(0, 0), Cell::new(2, 0)).unwrap();
-    assert!(close(p.cost_j, 50.0 + 6.0 * g), "{}", p.cost_j);
-    assert!(close(p.length_m, 8.0));
+    assert!(relative_eq!(p.cost_j, 50.0 + 6.0 * g, epsilon = 1e-9, max_relative = 1e-9), "{}", p.cost_j);
+    assert!(relative_eq!(p.length_m, 8.0, epsilon = 1e-9, max_relative = 1e-9));
     // Directed: reversing gives the same here by symmetry, but from the summit both ways are free.
     let back = dijkstra(&graph, Cell::new(1, 0), Cell::new(0, 0)).unwrap();
-    assert!(close(back.cost_j, 0.0));
+    assert!(relative_eq!(back.cost_j, 0.0, epsilon = 1e-9, max_relative = 1e-9));
     let field = cost_to_go(&graph, Cell::new(2, 0)).unwrap();
-    assert!(close(field.cost_j(Cell::new(1, 0)).unwrap(), 0.0));
-    assert!(close(field.cost_j(Cell::new(0, 0)).unwrap(), 50.0 + 6.0 * g));
+    assert!(relative_eq!(field.cost_j(Cell::new(1, 0)).unwrap(), 0.0, epsilon = 1e-9, max_relative = 1e-9));
+    assert!(relative_eq!(field.cost_j(Cell::new(0, 0)).unwrap(), 50.0 + 6.0 * g, epsilon = 1e-9, max_relative = 1e-9));
 }
 
 #[test]
@@ -368,7 +373,10 @@ fn start_equals_goal() {
     let w = World { width: 2, height: 2, costs: vec![3.0; 4], gravity: None, cell_size_m: 1.0 };
     let p = dijkstra(&w.graph(), Cell::new(1, 1), Cell::new(1, 1)).unwrap();
     assert_eq!(p.cells, vec![Cell::new(1, 1)]);
-    assert!(close(p.cost_j, 0.0) && close(p.length_m, 0.0));
+    assert!(
+        relative_eq!(p.cost_j, 0.0, epsilon = 1e-9, max_relative = 1e-9)
+            && relative_eq!(p.length_m, 0.0, epsilon = 1e-9, max_relative = 1e-9)
+    );
 }
 
 #[test]

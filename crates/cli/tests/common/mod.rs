@@ -178,3 +178,20 @@ pub fn python_with(modules: &str) -> Option<String> {
     eprintln!("skipped: no Python that imports {modules} (set TERRAWATT_PYTHON)");
     None
 }
+
+/// The command's stdout as one JSON object, after checking it succeeded.
+pub fn json(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "exit {:?}, stderr: {}", out.status, String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+/// Fails the test with the command's stderr unless it succeeded.
+pub fn ok(out: &Output) {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// `a` and `b` agree within `rel` relative to the larger (and `rel` absolute near 0): the one
+/// float comparison of the CLI tests.
+pub fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
+}
