@@ -35,19 +35,112 @@
 //!   measurements, the time in the planning maps, in the appends and in the rest, peak memory.
 //!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
-//! Argument parsing is by hand to keep xtask's dependencies few.
+//! Arguments are typed flags parsed by clap, as the CLI's are; every file is written
+//! atomically (`terrawatt_experiments::output::write_atomically`).
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "xtask is an edge that prints")]
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use terrawatt_experiments::output::write_atomically;
 
 mod real;
 
+/// `cargo xtask <task>`.
+#[derive(Debug, Parser)]
+#[command(name = "cargo xtask", bin_name = "cargo xtask", about = "terrawatt's own automation", version)]
+struct Cli {
+    #[command(subcommand)]
+    task: Task,
+}
+
+#[derive(Debug, Subcommand)]
+enum Task {
+    /// The paper's table, the slope table, the field test and the real-data report; --check
+    /// compares them with the committed expectations.
+    ReproduceTable(ReproduceArgs),
+    /// Writes the seeded random energy grid of the search benchmarks (CSV, or .npy by extension).
+    GenGrid {
+        /// Side of the square grid, cells.
+        #[arg(long)]
+        size: usize,
+        /// Seed of the costs.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output grid file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The terrawatt half of scripts/bench_sklearn_gp.py.
+    GpCompare {
+        /// The folder the script wrote.
+        #[arg(long)]
+        dir: PathBuf,
+    },
+    /// Writes the simulated farm of the field test (fixtures/field/).
+    FieldLayout {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// One "ours" episode on a generated Voronoi world, with where its time went.
+    ScaleEpisode {
+        /// Side of the square map, cells.
+        #[arg(long)]
+        size: usize,
+        /// Seed of the world.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+/// Options of `reproduce-table`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Fail if a result moved from its committed expectation (or a claim of the paper broke).
+    #[arg(long)]
+    check: bool,
+    /// Rewrite the expectations from this run.
+    #[arg(long)]
+    bless: bool,
+    /// Print the table as the JSON of interfaces.md instead of Markdown.
+    #[arg(long)]
+    json: bool,
+    /// The table's expectation (default fixtures/expected/table.ron).
+    #[arg(long, value_name = "FILE")]
+    expected: Option<PathBuf>,
+    /// The slope table's expectation (default fixtures/expected/slope.ron).
+    #[arg(long, value_name = "FILE")]
+    slope_expected: Option<PathBuf>,
+    /// The field test's expectation (default fixtures/expected/field.ron).
+    #[arg(long, value_name = "FILE")]
+    field_expected: Option<PathBuf>,
+    /// The calibration report's expectation (default fixtures/expected/calibration.ron).
+    #[arg(long, value_name = "FILE")]
+    calibration_expected: Option<PathBuf>,
+    /// The BorealTC data (default ../shared/data/borealtc beside the checkout).
+    #[arg(long, value_name = "DIR", conflicts_with = "no_real_data")]
+    data_dir: Option<PathBuf>,
+    /// Skip the report and checks on real data.
+    #[arg(long)]
+    no_real_data: bool,
+    /// Where the results go (default results/).
+    #[arg(long, value_name = "DIR")]
+    results: Option<PathBuf>,
+}
+
 fn main() -> std::process::ExitCode {
-    match run(std::env::args().skip(1).collect()) {
+    let cli = Cli::parse();
+    let result = match cli.task {
+        Task::ReproduceTable(args) => reproduce_table(&args),
+        Task::GenGrid { size, seed, out } => gen_grid(size, seed, &out),
+        Task::GpCompare { dir } => gp_compare(&dir),
+        Task::FieldLayout { out } => field_layout(&out),
+        Task::ScaleEpisode { size, seed } => scale_episode(size, seed),
+    };
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -56,28 +149,9 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-table [--check] [--bless] [--json] [--expected FILE] [--slope-expected FILE] [--field-expected FILE] [--calibration-expected FILE] [--data-dir DIR | --no-real-data] [--results DIR]\n       cargo xtask gen-grid --size N [--seed S] --out FILE\n       cargo xtask gp-compare --dir DIR\n       cargo xtask field-layout --out DIR\n       cargo xtask scale-episode --size N [--seed S]";
-
-fn run(args: Vec<String>) -> Result<()> {
-    match args.first().map(String::as_str) {
-        Some("reproduce-table") => reproduce_table(&args[1..]),
-        Some("gen-grid") => gen_grid(&args[1..]),
-        Some("gp-compare") => gp_compare(&args[1..]),
-        Some("field-layout") => field_layout(&args[1..]),
-        Some("scale-episode") => scale_episode(&args[1..]),
-        Some("-h" | "--help") | None => {
-            println!("{USAGE}");
-            Ok(())
-        }
-        Some(other) => bail!("unknown task {other:?}\n{USAGE}"),
-    }
-}
-
 /// One "ours" episode on a `--size`² Voronoi world with its time split, as a Markdown table row
 /// (docs/benchmarks.md), and the process's peak memory.
-fn scale_episode(args: &[String]) -> Result<()> {
-    let size: usize = flag(args, "--size").context(USAGE)?.parse().context("--size must be a whole number")?;
-    let seed: u64 = flag(args, "--seed").unwrap_or("0").parse().context("--seed must be a whole number")?;
+fn scale_episode(size: usize, seed: u64) -> Result<()> {
     let b = terrawatt_experiments::scale::ours_episode(size, seed)?;
     let peak = std::fs::read_to_string("/proc/self/status")
         .ok()
@@ -101,33 +175,21 @@ fn scale_episode(args: &[String]) -> Result<()> {
     Ok(())
 }
 
-/// The value after `--name`, if present.
-fn flag<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
-    args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).map(String::as_str)
-}
-
-fn gen_grid(args: &[String]) -> Result<()> {
-    let size: usize = flag(args, "--size").context(USAGE)?.parse().context("--size must be a whole number")?;
-    let seed: u64 = flag(args, "--seed").unwrap_or("1").parse().context("--seed must be a whole number")?;
-    let out = PathBuf::from(flag(args, "--out").context(USAGE)?);
+fn gen_grid(size: usize, seed: u64, out: &std::path::Path) -> Result<()> {
     let grid = terrawatt_energy::EnergyGrid::random_uniform(size, size, 1.0, 100.0, seed)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let mut w =
-        std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("creating {}", out.display()))?);
     let layer = terrawatt_terrain::GridLayer::Number(grid.grid());
-    terrawatt_terrain::write_grid(&mut w, &out, layer, terrawatt_energy::ENERGY_RULE.member)?;
-    w.flush()?;
+    write_atomically(out, |w| Ok(terrawatt_terrain::write_grid(w, out, layer, terrawatt_energy::ENERGY_RULE.member)?))?;
     println!("wrote {size}×{size} grid (seed {seed}) to {}", out.display());
     Ok(())
 }
 
 /// The terrawatt half of `scripts/bench_sklearn_gp.py`.
-fn gp_compare(args: &[String]) -> Result<()> {
+fn gp_compare(dir: &std::path::Path) -> Result<()> {
     const SIDE: usize = 500;
     const N_BASE: usize = 2000;
-    let dir = PathBuf::from(flag(args, "--dir").context(USAGE)?);
     let measurements = terrawatt_energy::read_measurements_csv(&dir.join("measurements.csv"), SIDE, SIDE)?;
     let point = |m: &terrawatt_energy::Measurement| {
         #[allow(clippy::cast_precision_loss, reason = "cell indices are small")]
@@ -200,10 +262,9 @@ fn gp_compare(args: &[String]) -> Result<()> {
 /// (x 22–25, 37–40, 50–53 m) between groups of rows; a dirt farm track along the block's north
 /// side (y 5–8 m, from x 10 m) and one south of it across 3 m of grass (y 35–37.5 m, from x 6 m).
 /// Classes: 0 dirt, 1 grass, 2 corn.
-fn field_layout(args: &[String]) -> Result<()> {
+fn field_layout(out: &std::path::Path) -> Result<()> {
     const CELL_M: f64 = 0.5;
     let (w, h) = (120usize, 80usize);
-    let out = PathBuf::from(flag(args, "--out").context(USAGE)?);
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "small non-negative metres")]
     let c = |m: f64| (m / CELL_M).round() as usize;
     let mut classes = vec![1u8; w * h];
@@ -225,7 +286,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     for &k in &classes {
         rgb.extend_from_slice(&palette[usize::from(k)].1);
     }
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     #[allow(clippy::cast_possible_truncation, reason = "120 × 80")]
     let image = image::RgbImage::from_raw(w as u32, h as u32, rgb).context("image buffer")?;
     let png = out.join("segmentation.png");
@@ -234,7 +295,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     for (k, [r, g, b], name) in palette {
         text.push_str(&format!("{k},{r},{g},{b},{name}\n"));
     }
-    std::fs::write(out.join("palette.csv"), text)?;
+    write_atomically(&out.join("palette.csv"), |w| Ok(w.write_all(text.as_bytes())?))?;
     // The same map as a CSV grid of class ids (numpy-readable; scripts/field_pairs.py uses it).
     let class_grid = terrawatt_terrain::Grid::from_vec(
         w,
@@ -243,7 +304,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     )?;
     let mut csv = Vec::new();
     terrawatt_terrain::write_csv_grid(&mut csv, terrawatt_terrain::GridLayer::Class(&class_grid))?;
-    std::fs::write(out.join("classes.csv"), csv)?;
+    write_atomically(&out.join("classes.csv"), |w| Ok(w.write_all(&csv)?))?;
     // The farm's DEM (field.ron and the walkthrough of docs/field.md): flat, with the dirt
     // roads and tracks 5 cm below the grass beside them (the paper's "height gap on the
     // boundary between the dirt area and the grass").
@@ -251,7 +312,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     let elevation = terrawatt_terrain::Grid::from_vec(w, h, elevation)?;
     let mut text = Vec::new();
     terrawatt_terrain::write_csv_grid(&mut text, terrawatt_terrain::GridLayer::Number(&elevation))?;
-    std::fs::write(out.join("elevation.csv"), text)?;
+    write_atomically(&out.join("elevation.csv"), |w| Ok(w.write_all(&text)?))?;
     // And a robot log: the field robot of field.ron driving a loop over grass and dirt on that
     // ground (north track, a road, back over the grass), logged by the telemetry simulator.
     let map = terrawatt_terrain::TerrainMap::new(class_grid, CELL_M)?
@@ -290,7 +351,7 @@ fn field_layout(args: &[String]) -> Result<()> {
     let log = sim.simulate(&map, &path)?;
     let mut text = Vec::new();
     terrawatt_energy::telemetry::write_telemetry_csv(&mut text, &log)?;
-    std::fs::write(out.join("robot-log.csv"), text)?;
+    write_atomically(&out.join("robot-log.csv"), |w| Ok(w.write_all(&text)?))?;
     println!(
         "wrote {}, palette.csv, classes.csv, elevation.csv and robot-log.csv ({w}×{h} cells of {CELL_M} m; a {:.0} s drive)",
         png.display(),
@@ -313,9 +374,10 @@ fn ron_files(dir: &std::path::Path) -> Result<Vec<PathBuf>> {
 /// Writes `table.md`, `table.csv` and `table.json` into `dir`.
 fn write_tables(dir: &std::path::Path, markdown: &str, csv: &str, json: &serde_json::Value) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    std::fs::write(dir.join("table.md"), markdown)?;
-    std::fs::write(dir.join("table.csv"), csv)?;
-    std::fs::write(dir.join("table.json"), serde_json::to_string_pretty(json)? + "\n")?;
+    let json = serde_json::to_string_pretty(json)? + "\n";
+    for (name, text) in [("table.md", markdown), ("table.csv", csv), ("table.json", &json)] {
+        write_atomically(&dir.join(name), |w| Ok(w.write_all(text.as_bytes())?))?;
+    }
     Ok(())
 }
 
@@ -324,8 +386,8 @@ fn bless<T: serde::Serialize>(path: &std::path::Path, expectation: &T) -> Result
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    let text = ron::ser::to_string_pretty(expectation, ron::ser::PrettyConfig::default())?;
-    std::fs::write(path, text + "\n")?;
+    let text = ron::ser::to_string_pretty(expectation, ron::ser::PrettyConfig::default())? + "\n";
+    write_atomically(path, |w| Ok(w.write_all(text.as_bytes())?))?;
     eprintln!("blessed {}", path.display());
     Ok(())
 }
@@ -342,25 +404,7 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-fn reproduce_table(args: &[String]) -> Result<()> {
-    let has = |f: &str| args.iter().any(|a| a == f);
-    let mut i = 0;
-    while i < args.len() {
-        match args[i].as_str() {
-            "--check" | "--bless" | "--json" | "--no-real-data" => i += 1,
-            "--expected"
-            | "--slope-expected"
-            | "--field-expected"
-            | "--calibration-expected"
-            | "--data-dir"
-            | "--results"
-                if i + 1 < args.len() =>
-            {
-                i += 2;
-            }
-            bad => bail!("unknown option {bad:?}\n{USAGE}"),
-        }
-    }
+fn reproduce_table(args: &ReproduceArgs) -> Result<()> {
     let root = root();
     let dir = root.join("fixtures/scenarios");
     let paths = ron_files(&dir)?;
@@ -372,21 +416,20 @@ fn reproduce_table(args: &[String]) -> Result<()> {
     let episodes = terrawatt_experiments::run_all(&scenarios)?;
     let table = terrawatt_experiments::Table::from_episodes(&scenarios, &episodes);
     let elapsed = t0.elapsed();
-    if has("--json") {
+    if args.json {
         println!("{}", serde_json::to_string_pretty(&table.json()?)?);
     } else {
         print!("{}", table.markdown());
         eprintln!("{} scenarios × 4 methods in {:.2} s", scenarios.len(), elapsed.as_secs_f64());
     }
-    let results = flag(args, "--results").map_or_else(|| root.join("results"), PathBuf::from);
+    let results = args.results.clone().unwrap_or_else(|| root.join("results"));
     write_tables(&results, &table.markdown(), &table.csv(), &table.json()?)?;
     figures(&root, &results, &scenarios, &episodes)?;
-    let expected_path =
-        flag(args, "--expected").map_or_else(|| root.join("fixtures/expected/table.ron"), PathBuf::from);
-    if has("--bless") {
+    let expected_path = args.expected.clone().unwrap_or_else(|| root.join("fixtures/expected/table.ron"));
+    if args.bless {
         bless(&expected_path, &table.expectation())?;
     }
-    if has("--check") {
+    if args.check {
         let expected: terrawatt_experiments::Expectation = read_expectation(&expected_path)?;
         let check = terrawatt_experiments::check_table(&table, &expected);
         if !check.failures.is_empty() {
@@ -403,9 +446,8 @@ fn reproduce_table(args: &[String]) -> Result<()> {
 /// of method.md §2) with the four methods and the optimum of a planner that ignores the slope,
 /// written to `results/slope/`, checked against `fixtures/expected/slope.ron`
 /// (`--slope-expected`): the table's claims, and that ignoring the slope costs energy.
-fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
+fn slope_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path::Path) -> Result<()> {
     use terrawatt_experiments::figures::{METHOD_COLOURS, Trace, map_figure};
-    let has = |f: &str| args.iter().any(|a| a == f);
     let dir = root.join("fixtures/slope");
     let paths = ron_files(&dir)?;
     let scenarios = paths.iter().map(|p| terrawatt_experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
@@ -430,7 +472,7 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
             opt
         ));
     }
-    if !has("--json") {
+    if !args.json {
         print!("\n{text}");
     }
     let out = results.join("slope");
@@ -460,12 +502,11 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
             )?,
         )?;
     }
-    let expected_path =
-        flag(args, "--slope-expected").map_or_else(|| root.join("fixtures/expected/slope.ron"), PathBuf::from);
-    if has("--bless") {
+    let expected_path = args.slope_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/slope.ron"));
+    if args.bless {
         bless(&expected_path, &table.expectation())?;
     }
-    if has("--check") {
+    if args.check {
         let expected: terrawatt_experiments::Expectation = read_expectation(&expected_path)?;
         let mut failures = terrawatt_experiments::check_table(&table, &expected).failures;
         for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
@@ -489,18 +530,17 @@ fn slope_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
 
 /// The second table: the simulated field test of `fixtures/field/field.ron`, written to
 /// `results/field/`, checked against `fixtures/expected/field.ron` (`--field-expected`).
-fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Path) -> Result<()> {
+fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path::Path) -> Result<()> {
     use terrawatt_experiments::field::{
         Field, FieldExpectation, FieldReport, REPORT_SEEDS, SAVED_TOLERANCE_PP, check_field, field_expectation,
         field_figures,
     };
-    let has = |f: &str| args.iter().any(|a| a == f);
     let t0 = std::time::Instant::now();
     let field = Field::load(&root.join("fixtures/field/field.ron"))?;
     let report = FieldReport::run(&field, Some(REPORT_SEEDS))?;
     let elapsed = t0.elapsed();
     let files = report.files(&field.file.name)?;
-    if !has("--json") {
+    if !args.json {
         print!("\n{}", files[0].1);
         eprintln!(
             "field test: {} pairs × 3 methods, then × {} seeds, in {:.2} s",
@@ -512,17 +552,16 @@ fn field_table(args: &[String], root: &std::path::Path, results: &std::path::Pat
     let dir = results.join("field");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for (name, text) in &files {
-        std::fs::write(dir.join(name), text)?;
+        write_atomically(&dir.join(name), |w| Ok(w.write_all(text.as_bytes())?))?;
     }
     for (name, png) in field_figures(&field, &report.runs)? {
         terrawatt_experiments::figures::save(&dir.join(name), &png)?;
     }
-    let expected_path =
-        flag(args, "--field-expected").map_or_else(|| root.join("fixtures/expected/field.ron"), PathBuf::from);
-    if has("--bless") {
+    let expected_path = args.field_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/field.ron"));
+    if args.bless {
         bless(&expected_path, &field_expectation(&report.runs, report.summaries()))?;
     }
-    if has("--check") {
+    if args.check {
         let expected: FieldExpectation = read_expectation(&expected_path)?;
         let failures = check_field(&report.runs, report.summaries(), &expected);
         if !failures.is_empty() {

@@ -10,18 +10,19 @@ use anyhow::{Context, Result, bail};
 use terrawatt_experiments::calibration::{self, CalibrationExpectation, REPORT_SEEDS, REPORT_SIZE};
 use terrawatt_experiments::output::Outputs;
 
+use crate::ReproduceArgs;
+
 /// The presets whose committed summaries `--check` regenerates.
 const REAL_PRESETS: [&str; 2] = ["real-informative", "real-uninformative"];
 
 /// Where the data is: `--data-dir`, else `../shared/data/borealtc` beside the checkout.
 /// `None` with `--no-real-data`, or when the default folder is missing outside CI (said on
 /// stderr); an error when a given folder is missing, or the default one under CI.
-fn data_dir(args: &[String], root: &Path) -> Result<Option<PathBuf>> {
-    if args.iter().any(|a| a == "--no-real-data") {
+fn data_dir(args: &ReproduceArgs, root: &Path) -> Result<Option<PathBuf>> {
+    if args.no_real_data {
         return Ok(None);
     }
-    if let Some(d) = crate::flag(args, "--data-dir") {
-        let d = PathBuf::from(d);
+    if let Some(d) = args.data_dir.clone() {
         if !d.is_dir() {
             bail!("--data-dir {}: no such folder", d.display());
         }
@@ -39,9 +40,8 @@ fn data_dir(args: &[String], root: &Path) -> Result<Option<PathBuf>> {
 }
 
 /// Runs the calibration report and, with `--check`, the real-study summaries.
-pub fn real_data(args: &[String], root: &Path, results: &Path) -> Result<()> {
+pub fn real_data(args: &ReproduceArgs, root: &Path, results: &Path) -> Result<()> {
     let Some(data) = data_dir(args, root)? else { return Ok(()) };
-    let has = |f: &str| args.iter().any(|a| a == f);
     terrawatt_experiments::borealtc::load_study_series(&data)?;
     let t0 = std::time::Instant::now();
     let rows = calibration::run_all(REPORT_SIZE, &REPORT_SEEDS)?;
@@ -63,15 +63,15 @@ pub fn real_data(args: &[String], root: &Path, results: &Path) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         dir.display()
     );
-    let expected_path = crate::flag(args, "--calibration-expected")
-        .map_or_else(|| root.join("fixtures/expected/calibration.ron"), PathBuf::from);
-    if has("--bless") {
+    let expected_path =
+        args.calibration_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/calibration.ron"));
+    if args.bless {
         crate::bless(
             &expected_path,
             &CalibrationExpectation { size: REPORT_SIZE, seeds: REPORT_SEEDS, coverages: coverages.clone() },
         )?;
     }
-    if !has("--check") {
+    if !args.check {
         return Ok(());
     }
     let expected: CalibrationExpectation = crate::read_expectation(&expected_path)?;

@@ -98,3 +98,17 @@ fn the_field_table_is_written_and_checked() {
     assert!(!out.status.success(), "a tampered field expectation must fail the check");
     assert!(stderr.contains("path 1: saved"), "{stderr}");
 }
+
+#[test]
+fn a_misspelt_option_is_refused_before_any_work() {
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask")).args(["reproduce-table", "--chek"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--chek") && stderr.contains("--check"), "{stderr}");
+    // A flag's value is never read as a flag (the old parser's `has("--check")` was).
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["reproduce-table", "--no-real-data", "--expected", "--check"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}
