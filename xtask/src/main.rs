@@ -606,8 +606,8 @@ fn figures(
     file.init = terrawatt_experiments::Init::High(150.0);
     let high = terrawatt_experiments::Scenario::from_file(&init_path, file)?;
     let (a, h) = (
-        admissible.run(terrawatt_experiments::Method::Ours, true)?,
-        high.run(terrawatt_experiments::Method::Ours, true)?,
+        admissible.run(terrawatt_experiments::Method::Ours, terrawatt_nav::Snapshots::Record)?,
+        high.run(terrawatt_experiments::Method::Ours, terrawatt_nav::Snapshots::Record)?,
     );
     let last = |e: &terrawatt_nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
     let (ea, eh) = (last(&a)?, last(&h)?);

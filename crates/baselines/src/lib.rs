@@ -11,22 +11,22 @@
 //! ```
 //! use terrawatt_baselines::StaticCosts;
 //! use terrawatt_energy::EnergyGrid;
-//! use terrawatt_nav::{LoopParams, World, run_episode};
+//! use terrawatt_nav::{LoopParams, NoisyTruth, World, run_episode};
 //! use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 //!
 //! let map = TerrainMap::new(Grid::filled(10, 6, ClassId(0))?, 1.0)?;
 //! let truth = EnergyGrid::new(Grid::from_vec(10, 6, (0..60).map(|i| if i % 10 == 5 && i < 50 { 200.0 } else { 20.0 }).collect())?)?;
 //! let world = World::new(map.clone(), truth.clone())?;
-//! let params = LoopParams { replan_every: 10, measurement_noise_std: 0.0, seed: 0, max_steps: None, record_snapshots: false };
+//! let (params, mut sensor) = (LoopParams::every(10), NoisyTruth::new(0.0, 0)?);
 //! let (start, goal) = (Cell::new(0, 0), Cell::new(9, 0));
-//! let shortest = run_episode(&world, start, goal, &mut StaticCosts::shortest_distance(&map)?, &params)?;
-//! let optimum = run_episode(&world, start, goal, &mut StaticCosts::optimal(&truth), &params)?;
+//! let shortest = run_episode(&world, start, goal, &mut StaticCosts::shortest_distance(&map)?, &mut sensor, &params)?;
+//! let optimum = run_episode(&world, start, goal, &mut StaticCosts::optimal(&truth), &mut sensor, &params)?;
 //! assert!(optimum.energy_j < shortest.energy_j && optimum.length_m > shortest.length_m);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 use terrawatt_energy::{EnergyGrid, Measurement};
-use terrawatt_nav::{CostEstimator, GpConfig, GpCostEstimator, KernelKind, NavError};
+use terrawatt_nav::{CostEstimator, GpConfig, GpCostEstimator, Gravity, KernelKind, NavError};
 use terrawatt_terrain::TerrainMap;
 
 /// A cost map that never changes, so the loop plans once and follows the plan: shortest
@@ -34,7 +34,7 @@ use terrawatt_terrain::TerrainMap;
 #[derive(Debug, Clone)]
 pub struct StaticCosts {
     costs: EnergyGrid,
-    slope: bool,
+    gravity: Gravity,
 }
 
 impl StaticCosts {
@@ -43,19 +43,19 @@ impl StaticCosts {
     /// nothing of energy).
     pub fn shortest_distance(map: &TerrainMap) -> Result<Self, NavError> {
         let grid = map.classes().map(|c| if map.impassable_classes().contains(c) { f64::INFINITY } else { 1.0 });
-        Ok(Self { costs: EnergyGrid::new(grid)?, slope: false })
+        Ok(Self { costs: EnergyGrid::new(grid)?, gravity: Gravity::Ignore })
     }
 
     /// The optimum: the ground truth (J/m, `inf` = impassable), with the gravity term on a
     /// world with slope.
     pub fn optimal(truth: &EnergyGrid) -> Self {
-        Self { costs: truth.clone(), slope: true }
+        Self { costs: truth.clone(), gravity: Gravity::Include }
     }
 
     /// The optimum of a world without its slope: the best path on the flat-ground truth, which
     /// on a world with slope is what a planner that ignores the DEM drives.
     pub fn optimal_ignoring_slope(truth: &EnergyGrid) -> Self {
-        Self { costs: truth.clone(), slope: false }
+        Self { costs: truth.clone(), gravity: Gravity::Ignore }
     }
 }
 
@@ -72,8 +72,8 @@ impl CostEstimator for StaticCosts {
         true
     }
 
-    fn plans_with_slope(&self) -> bool {
-        self.slope
+    fn gravity(&self) -> Gravity {
+        self.gravity
     }
 }
 

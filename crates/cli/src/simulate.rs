@@ -59,7 +59,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
     let mut out = Vec::new();
     for m in methods {
-        let e = scenario.run(m, file.is_some())?;
+        let snapshots = if file.is_some() { terrawatt_nav::Snapshots::Record } else { terrawatt_nav::Snapshots::Skip };
+        let e = scenario.run(m, snapshots)?;
         if let Some(f) = file.as_mut() {
             terrawatt_experiments::ros2::write_episode(f, &format!("/terrawatt/{}", m.name()), &e, &frame)?;
         }

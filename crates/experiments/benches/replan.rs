@@ -36,7 +36,7 @@ fn replan(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("plan_costs", |b| b.iter(|| black_box(est.plan_costs().expect("valid"))));
     let costs = est.plan_costs().expect("valid");
-    let g = s.world.graph(&costs, true).expect("valid graph");
+    let g = s.world.graph(&costs, terrawatt_nav::Gravity::Include).expect("valid graph");
     group.bench_function("dijkstra", |b| {
         b.iter(|| black_box(terrawatt_planners::dijkstra(&g, s.start(), s.goal()).expect("reachable")))
     });

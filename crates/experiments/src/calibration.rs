@@ -125,7 +125,7 @@ fn environment_rows(family: Family, size: usize, seed: u64) -> Result<Vec<Calibr
     let scenario = generate(&spec)?;
     let world = &scenario.world;
     let map = &world.map;
-    let out = scenario.run(Method::Ours, false)?;
+    let out = scenario.run(Method::Ours, terrawatt_nav::Snapshots::Skip)?;
     // The way out's measurements: each entered cell once (the start is where it stood).
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xCA1B_0000);
     let noise = scenario.file.measurement_noise_std;
@@ -143,7 +143,9 @@ fn environment_rows(family: Family, size: usize, seed: u64) -> Result<Vec<Calibr
     let (back_from, back_to) = (scenario.goal(), scenario.start());
     let uniform = EnergyGrid::new(terrawatt_terrain::Grid::filled(map.width(), map.height(), 1.0)?)?
         .with_impassable_classes(map)?;
-    let shortest = terrawatt_planners::dijkstra(&world.graph(&uniform, false)?, back_from, back_to)?.cells;
+    let shortest =
+        terrawatt_planners::dijkstra(&world.graph(&uniform, terrawatt_nav::Gravity::Ignore)?, back_from, back_to)?
+            .cells;
     let classes: Vec<u16> = map.classes_present().iter().map(|c| c.0).collect();
     let mut priors: Vec<(&'static str, GpConfig)> = vec![
         ("honest", honest_config(family, Prior::Informative, &classes, scenario.file.gp.noise_std)),
@@ -167,7 +169,9 @@ fn environment_rows(family: Family, size: usize, seed: u64) -> Result<Vec<Calibr
         let mut est = MapEstimator::new(map, &config)?;
         est.add(&measurements)?;
         let mean = EnergyGrid::new(est.mean()?.map(|v| v.max(1e-3)))?.with_impassable_classes(map)?;
-        let planned = terrawatt_planners::dijkstra(&world.graph(&mean, false)?, back_from, back_to)?.cells;
+        let planned =
+            terrawatt_planners::dijkstra(&world.graph(&mean, terrawatt_nav::Gravity::Ignore)?, back_from, back_to)?
+                .cells;
         // The budget planner's λ = 1 candidate (`terrawatt_nav::budget`): planned on μ + σ.
         let post = est.posterior()?;
         let cautious =
@@ -175,7 +179,9 @@ fn environment_rows(family: Family, size: usize, seed: u64) -> Result<Vec<Calibr
         let cautious =
             EnergyGrid::new(terrawatt_terrain::Grid::from_vec(map.width(), map.height(), cautious.collect())?)?
                 .with_impassable_classes(map)?;
-        let cautious = terrawatt_planners::dijkstra(&world.graph(&cautious, false)?, back_from, back_to)?.cells;
+        let cautious =
+            terrawatt_planners::dijkstra(&world.graph(&cautious, terrawatt_nav::Gravity::Ignore)?, back_from, back_to)?
+                .cells;
         for (path, cells) in [("planned", &planned), ("planned-λ1", &cautious), ("shortest", &shortest)] {
             let (latent, driven) = predict(&est, cells, &measured)?;
             let (realised_j, _) = truth.path_energy_j(cells)?;

@@ -287,13 +287,7 @@ impl Field {
     /// Runs every pair with the three methods. Every drive is logged by the same simulated
     /// robot; "ours" also learns from its log while it drives.
     pub fn run(&self) -> Result<Vec<FieldRun>> {
-        let params = LoopParams {
-            replan_every: self.file.replan_every,
-            measurement_noise_std: 0.0,
-            seed: self.file.seed,
-            max_steps: None,
-            record_snapshots: false,
-        };
+        let params = LoopParams::every(self.file.replan_every);
         let mut out = Vec::new();
         for spec in &self.file.runs {
             let robots = [(Cell::new(spec.start.0, spec.start.1), Cell::new(spec.goal.0, spec.goal.1))];
@@ -309,10 +303,9 @@ impl Field {
                     Method::Optimal => Box::new(terrawatt_baselines::StaticCosts::optimal(&self.world.truth)),
                     Method::Local => bail!("the field test has no local planner (the paper's had none)"),
                 };
-                let episode =
-                    terrawatt_nav::run_fleet_with(&self.world, &robots, estimator.as_mut(), &mut sensor, &params)
-                        .with_context(ctx)?
-                        .remove(0);
+                let episode = terrawatt_nav::run_fleet(&self.world, &robots, estimator.as_mut(), &mut sensor, &params)
+                    .with_context(ctx)?
+                    .remove(0);
                 let log = sensor.log(&self.world, 0, &episode.cells).with_context(ctx)?;
                 let visits = measurements_from_telemetry(&log, &sensor.options(&self.world)).with_context(ctx)?;
                 let mut along = 0.0;

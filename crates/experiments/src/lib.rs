@@ -13,12 +13,12 @@
 //! A committed scenario, run by every method:
 //!
 //! ```
-//! use terrawatt_experiments::{Method, Scenario};
+//! use terrawatt_experiments::{Method, Scenario, Snapshots};
 //!
 //! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/1-costly-middle.ron");
 //! let scenario = Scenario::load(&path)?;
-//! let ours = scenario.run(Method::Ours, false)?;
-//! let optimum = scenario.run(Method::Optimal, false)?;
+//! let ours = scenario.run(Method::Ours, Snapshots::Skip)?;
+//! let optimum = scenario.run(Method::Optimal, Snapshots::Skip)?;
 //! assert!(ours.energy_j >= optimum.energy_j);
 //! assert_eq!(ours.cells.last(), Some(&scenario.goal()));
 //! # Ok::<(), anyhow::Error>(())
@@ -40,5 +40,7 @@ pub mod study;
 mod table;
 
 pub use generate::GeneratedTruth;
-pub use scenario::{Init, Method, Scenario, ScenarioFile, TruthSource};
+pub use scenario::{Init, Method, Scenario, ScenarioFile, Sharing, TruthSource};
 pub use table::{ByMethod, Check, Expectation, ExpectedRow, Table, TableRow, check_table, run_all};
+/// What [`Scenario::run`] takes and returns, re-exported.
+pub use terrawatt_nav::{Episode, Snapshots};

@@ -40,8 +40,8 @@ impl<E: CostEstimator> CostEstimator for Timed<E> {
         self.inner.is_static()
     }
 
-    fn plans_with_slope(&self) -> bool {
-        self.inner.plans_with_slope()
+    fn gravity(&self) -> terrawatt_nav::Gravity {
+        self.inner.gravity()
     }
 }
 
@@ -84,7 +84,8 @@ pub fn ours_episode(size: usize, seed: u64) -> Result<Breakdown> {
         scenario.start(),
         scenario.goal(),
         &mut timed,
-        &scenario.loop_params(false),
+        &mut scenario.sensor()?,
+        &scenario.loop_params(terrawatt_nav::Snapshots::Skip),
     )?;
     let episode_s = t.elapsed().as_secs_f64();
     Ok(Breakdown {

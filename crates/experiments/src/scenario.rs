@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 use terrawatt_energy::EnergyGrid;
-use terrawatt_nav::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, World};
+use terrawatt_nav::{
+    CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, Episode, GpConfig, GpCostEstimator, LoopParams, NoisyTruth, Snapshots,
+    World,
+};
 use terrawatt_terrain::{Cell, ClassId, Palette, TerrainMap};
 
 use crate::generate::GeneratedTruth;
@@ -119,6 +122,15 @@ impl Method {
     pub fn parse(name: &str) -> Option<Method> {
         Method::ALL.into_iter().find(|m| m.name() == name)
     }
+}
+
+/// Whether several robots learn one estimate together or each its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sharing {
+    /// One GP fed by every robot's measurements ([`terrawatt_nav::run_fleet`]).
+    OneEstimate,
+    /// Independent runs, each robot with its own GP (and its own noise seed).
+    EachOwn,
 }
 
 /// A loaded scenario: the world, the endpoints and the configuration.
@@ -240,36 +252,37 @@ impl Scenario {
     }
 
     /// The loop parameters of this scenario.
-    pub fn loop_params(&self, record_snapshots: bool) -> LoopParams {
-        LoopParams {
-            replan_every: self.file.replan_every,
-            measurement_noise_std: self.file.measurement_noise_std,
-            seed: self.file.seed,
-            max_steps: None,
-            record_snapshots,
-        }
+    pub fn loop_params(&self, snapshots: Snapshots) -> LoopParams {
+        LoopParams { replan_every: self.file.replan_every, max_steps: None, snapshots }
+    }
+
+    /// The scenario's sensor: the truth plus its measurement noise, from its seed.
+    pub fn sensor(&self) -> Result<NoisyTruth> {
+        Ok(NoisyTruth::new(self.file.measurement_noise_std, self.file.seed)?)
     }
 
     /// Runs "ours" for several robots with their own (start, goal), either sharing one GP
     /// ([`terrawatt_nav::run_fleet`]) or each with its own (independent runs). Returns one episode per robot.
-    pub fn run_robots(&self, robots: &[(Cell, Cell)], shared: bool) -> Result<Vec<Episode>> {
+    pub fn run_robots(&self, robots: &[(Cell, Cell)], sharing: Sharing) -> Result<Vec<Episode>> {
         let map = self.robot_map.as_ref().unwrap_or(&self.world.map);
         let ours = || -> Result<GpCostEstimator> {
             Ok(GpCostEstimator::new(map, &self.ours_config(), DEFAULT_COST_FLOOR_J_PER_M)?
                 .with_optimism(self.file.optimism_kappa)?)
         };
-        let params = self.loop_params(false);
-        if shared {
-            Ok(terrawatt_nav::run_fleet(&self.world, robots, &mut ours()?, &params)?)
-        } else {
-            robots
+        let params = self.loop_params(Snapshots::Skip);
+        match sharing {
+            Sharing::OneEstimate => {
+                Ok(terrawatt_nav::run_fleet(&self.world, robots, &mut ours()?, &mut self.sensor()?, &params)?)
+            }
+            Sharing::EachOwn => robots
                 .iter()
                 .enumerate()
                 .map(|(i, &(s, g))| {
-                    let p = LoopParams { seed: params.seed.wrapping_add(i as u64), ..params };
-                    Ok(terrawatt_nav::run_episode(&self.world, s, g, &mut ours()?, &p)?)
+                    let seed = self.file.seed.wrapping_add(i as u64);
+                    let mut sensor = NoisyTruth::new(self.file.measurement_noise_std, seed)?;
+                    Ok(terrawatt_nav::run_episode(&self.world, s, g, &mut ours()?, &mut sensor, &params)?)
                 })
-                .collect()
+                .collect(),
         }
     }
 
@@ -300,10 +313,11 @@ impl Scenario {
     }
 
     /// Runs one method through the online loop.
-    pub fn run(&self, method: Method, record_snapshots: bool) -> Result<Episode> {
+    pub fn run(&self, method: Method, snapshots: Snapshots) -> Result<Episode> {
         let mut estimator = self.estimator(method)?;
-        let params = self.loop_params(record_snapshots);
-        terrawatt_nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &params)
+        let params = self.loop_params(snapshots);
+        let mut sensor = self.sensor()?;
+        terrawatt_nav::run_episode(&self.world, self.start(), self.goal(), estimator.as_mut(), &mut sensor, &params)
             .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))
     }
 
@@ -311,15 +325,12 @@ impl Scenario {
     /// truth (e.g. [`terrawatt_nav::TelemetrySensor`]).
     pub fn run_with_sensor(&self, method: Method, sensor: &mut dyn terrawatt_nav::Sensor) -> Result<Episode> {
         let mut estimator = self.estimator(method)?;
-        let params = self.loop_params(false);
-        let mut eps = terrawatt_nav::run_fleet_with(
-            &self.world,
-            &[(self.start(), self.goal())],
-            estimator.as_mut(),
-            sensor,
-            &params,
-        )
-        .with_context(|| format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name()))?;
+        let params = self.loop_params(Snapshots::Skip);
+        let mut eps =
+            terrawatt_nav::run_fleet(&self.world, &[(self.start(), self.goal())], estimator.as_mut(), sensor, &params)
+                .with_context(|| {
+                    format!("scenario {} ({}), method {}", self.file.name, self.path.display(), method.name())
+                })?;
         eps.pop().context("no episode")
     }
 }
@@ -330,7 +341,8 @@ impl Scenario {
     /// gravity term. Equal to the optimal method on flat scenarios.
     pub fn run_flat_optimum(&self) -> Result<Episode> {
         let mut estimator = terrawatt_baselines::StaticCosts::optimal_ignoring_slope(&self.world.truth);
-        terrawatt_nav::run_episode(&self.world, self.start(), self.goal(), &mut estimator, &self.loop_params(false))
+        let (params, mut sensor) = (self.loop_params(Snapshots::Skip), self.sensor()?);
+        terrawatt_nav::run_episode(&self.world, self.start(), self.goal(), &mut estimator, &mut sensor, &params)
             .with_context(|| format!("scenario {} ({}), flat optimum", self.file.name, self.path.display()))
     }
 }

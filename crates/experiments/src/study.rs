@@ -478,7 +478,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
             let mut runs: Vec<(String, terrawatt_nav::Episode)> = Vec::new();
             let mut fleet_rows: Vec<(String, f64, f64, f64, usize, usize)> = Vec::new();
             for m in Method::ALL {
-                runs.push((m.name().to_owned(), scenario.run(m, false)?));
+                runs.push((m.name().to_owned(), scenario.run(m, terrawatt_nav::Snapshots::Skip)?));
             }
             for v in preset.variants {
                 let mut file = scenario.file.clone();
@@ -507,7 +507,8 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 }
                 if let Some((k, shared)) = v.fleet {
                     let robots = crate::families::fleet_endpoints(&variant, k, seed)?;
-                    let eps = variant.run_robots(&robots, shared)?;
+                    let sharing = if shared { crate::Sharing::OneEstimate } else { crate::Sharing::EachOwn };
+                    let eps = variant.run_robots(&robots, sharing)?;
                     let graph = scenario.world.truth_graph()?;
                     let mut optimal = 0.0;
                     for &(s, g) in &robots {
@@ -529,7 +530,7 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                     runs.push((v.name.to_owned(), variant.run_with_sensor(Method::Ours, &mut sensor)?));
                     continue;
                 }
-                runs.push((v.name.to_owned(), variant.run(Method::Ours, false)?));
+                runs.push((v.name.to_owned(), variant.run(Method::Ours, terrawatt_nav::Snapshots::Skip)?));
             }
             let optimal_j = runs[3].1.energy_j;
             on_done();

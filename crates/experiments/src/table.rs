@@ -49,7 +49,8 @@ impl ByMethod {
 pub fn run_all(scenarios: &[Scenario]) -> Result<Vec<[Episode; 4]>> {
     let jobs: Vec<(usize, Method)> =
         (0..scenarios.len()).flat_map(|i| Method::ALL.into_iter().map(move |m| (i, m))).collect();
-    let mut episodes: Vec<Result<Episode>> = jobs.par_iter().map(|&(i, m)| scenarios[i].run(m, false)).collect();
+    let mut episodes: Vec<Result<Episode>> =
+        jobs.par_iter().map(|&(i, m)| scenarios[i].run(m, terrawatt_nav::Snapshots::Skip)).collect();
     let mut out = Vec::new();
     while !episodes.is_empty() {
         let rest = episodes.split_off(4);

@@ -76,9 +76,9 @@ proptest! {
             .map(|y| (0..w).map(|x| levels[cls[y][x] as usize] * variation[y * w + x]).collect())
             .collect();
         let s = scenario(dir.path(), &cls, &truth, start, goal, GP, "").unwrap();
-        let optimal = s.run(Method::Optimal, false).unwrap();
+        let optimal = s.run(Method::Optimal, terrawatt_nav::Snapshots::Skip).unwrap();
         for m in Method::ALL {
-            let e = s.run(m, false).unwrap();
+            let e = s.run(m, terrawatt_nav::Snapshots::Skip).unwrap();
             prop_assert!(e.energy_j >= optimal.energy_j * (1.0 - 1e-12), "{} {} < optimal {}", m.name(), e.energy_j, optimal.energy_j);
             let walked = walked_energy(&truth, &e.cells);
             prop_assert!((walked - e.energy_j).abs() <= 1e-9 * (1.0 + walked), "{}: {walked} vs {}", m.name(), e.energy_j);
@@ -103,7 +103,7 @@ fn ours_plans_optimally_once_every_class_is_measured() {
     let mut file = s.file.clone();
     file.measurement_noise_std = 0.0;
     let s = Scenario::from_file(&s.path, file).unwrap();
-    let e = s.run(Method::Ours, true).unwrap();
+    let e = s.run(Method::Ours, terrawatt_nav::Snapshots::Record).unwrap();
     let truth_graph = s.world.truth_graph().unwrap();
     let field = terrawatt_planners::cost_to_go(&truth_graph, s.goal()).unwrap();
     let mut checked = 0;
@@ -140,8 +140,8 @@ fn only_the_admissible_init_explores_the_cheap_class() {
     let low = scenario(dir.path(), &cls, &truth, (1, 13), (28, 13), gp, "").unwrap();
     let high = scenario(dir.path(), &cls, &truth, (1, 13), (28, 13), gp, "init: High(200.0)").unwrap();
     assert_eq!(high.file.init, Init::High(200.0));
-    let a = low.run(Method::Ours, false).unwrap();
-    let b = high.run(Method::Ours, false).unwrap();
+    let a = low.run(Method::Ours, terrawatt_nav::Snapshots::Skip).unwrap();
+    let b = high.run(Method::Ours, terrawatt_nav::Snapshots::Skip).unwrap();
     let on_dirt = |cells: &[Cell]| cells.iter().filter(|c| cls[c.y][c.x] == 0).count();
     assert!(on_dirt(&a.cells) > 10, "admissible init should explore and use the road: {:?}", a.cells);
     assert_eq!(on_dirt(&b.cells), 0, "high init should never enter the road: {:?}", b.cells);
@@ -203,7 +203,7 @@ fn a_generated_truth_loads_and_runs() {
     let again = Scenario::load(&path).unwrap();
     assert_eq!(s.world.truth, again.world.truth, "seeded");
     for m in Method::ALL {
-        assert!(s.run(m, false).unwrap().energy_j > 0.0);
+        assert!(s.run(m, terrawatt_nav::Snapshots::Skip).unwrap().energy_j > 0.0);
     }
     let missing = text.replace("2: 90.0", "3: 90.0");
     std::fs::write(&path, missing).unwrap();
@@ -217,14 +217,14 @@ fn a_fleet_of_one_is_the_single_robot_loop_and_fleets_never_beat_the_optimum() {
     let spec =
         EnvironmentSpec { family: Family::Voronoi, prior: Prior::Uninformative, size: 24, seed: 3, replan_every: 5 };
     let s = generate(&spec).unwrap();
-    let one = s.run_robots(&[(s.start(), s.goal())], true).unwrap();
-    let single = s.run(Method::Ours, false).unwrap();
+    let one = s.run_robots(&[(s.start(), s.goal())], terrawatt_experiments::Sharing::OneEstimate).unwrap();
+    let single = s.run(Method::Ours, terrawatt_nav::Snapshots::Skip).unwrap();
     assert_eq!(one[0], single, "one robot sharing with nobody is the plain loop");
     let robots = fleet_endpoints(&s, 4, 11).unwrap();
     assert_eq!(robots.len(), 4);
     let graph = s.world.truth_graph().unwrap();
-    for shared in [true, false] {
-        let eps = s.run_robots(&robots, shared).unwrap();
+    for sharing in [terrawatt_experiments::Sharing::OneEstimate, terrawatt_experiments::Sharing::EachOwn] {
+        let eps = s.run_robots(&robots, sharing).unwrap();
         for (e, &(a, b)) in eps.iter().zip(&robots) {
             assert_eq!((e.cells.first(), e.cells.last()), (Some(&a), Some(&b)));
             let best = terrawatt_planners::dijkstra(&graph, a, b).unwrap().cost_j;

@@ -31,10 +31,10 @@ fn walked_energy(s: &Scenario, cells: &[Cell]) -> f64 {
 #[test]
 fn the_slope_changes_the_best_path_and_the_energies_are_method_md_s() {
     let s = Scenario::load(&hill()).unwrap();
-    let optimal = s.run(Method::Optimal, false).unwrap();
+    let optimal = s.run(Method::Optimal, terrawatt_nav::Snapshots::Skip).unwrap();
     let flat = s.run_flat_optimum().unwrap();
-    let shortest = s.run(Method::Shortest, false).unwrap();
-    let ours = s.run(Method::Ours, false).unwrap();
+    let shortest = s.run(Method::Shortest, terrawatt_nav::Snapshots::Skip).unwrap();
+    let ours = s.run(Method::Ours, terrawatt_nav::Snapshots::Skip).unwrap();
     for (name, ep) in [("optimal", &optimal), ("flat", &flat), ("shortest", &shortest), ("ours", &ours)] {
         let want = walked_energy(&s, &ep.cells);
         assert!((ep.energy_j - want).abs() < 1e-9 * want, "{name}: {} vs {want}", ep.energy_j);

@@ -9,7 +9,7 @@ use terrawatt_energy::telemetry_sim::TelemetrySimulator;
 use terrawatt_energy::{Measurement, RobotModel};
 use terrawatt_nav::{
     ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, NoisyTruth, Sensor, TelemetrySensor, World,
-    run_fleet_with,
+    run_fleet,
 };
 use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
@@ -67,7 +67,7 @@ fn simulator(model: RobotModel, turn: f64) -> TelemetrySimulator {
 }
 
 fn params() -> LoopParams {
-    LoopParams { replan_every: 3, measurement_noise_std: 0.0, seed: 1, max_steps: None, record_snapshots: false }
+    LoopParams::every(3)
 }
 
 #[test]
@@ -101,7 +101,7 @@ fn telemetry_sensor_reports_what_measure_makes_of_the_final_log() {
         let sensor = TelemetrySensor::new(simulator(model.clone(), turn), 1.0, 0.05).unwrap();
         let mut rec = Recording { inner: sensor, got: Vec::new() };
         let mut est = GpCostEstimator::new(&world.map, &config(), 1e-3).unwrap();
-        let ep = run_fleet_with(&world, &robots, &mut est, &mut rec, &params()).unwrap().remove(0);
+        let ep = run_fleet(&world, &robots, &mut est, &mut rec, &params()).unwrap().remove(0);
         assert!(ep.replans > 2, "the loop replanned: {}", ep.replans);
         let log = rec.inner.log(&world, 0, &ep.cells).unwrap();
         let whole = measurements_from_telemetry(&log, &rec.inner.options(&world)).unwrap().measurements;
@@ -127,7 +127,7 @@ fn telemetry_sensor_recovers_the_physics() {
     let sensor = TelemetrySensor::new(simulator(model.clone(), 0.0), 1.0, 0.05).unwrap();
     let mut rec = Recording { inner: sensor, got: Vec::new() };
     let mut est = GpCostEstimator::new(&world.map, &config(), 1e-3).unwrap();
-    let ep = run_fleet_with(&world, &[(start, goal)], &mut est, &mut rec, &params()).unwrap().remove(0);
+    let ep = run_fleet(&world, &[(start, goal)], &mut est, &mut rec, &params()).unwrap().remove(0);
     for m in &rec.got {
         let want = model.flat_cost_j_per_m(world.map.class_at(m.cell).unwrap()).unwrap();
         // Sensor noise and the trapezoid's smearing across class borders.

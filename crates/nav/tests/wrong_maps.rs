@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 
 use terrawatt_energy::EnergyGrid;
-use terrawatt_nav::{ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, World, run_episode};
+use terrawatt_nav::{ClassPrior, GpConfig, GpCostEstimator, KernelKind, LoopParams, NoisyTruth, World, run_episode};
 use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
 const WALL: ClassId = ClassId(2);
@@ -30,9 +30,8 @@ fn run(truth_rows: &[&str], robot_rows: &[&str], start: Cell, goal: Cell) -> (te
         classes: BTreeMap::new(),
     };
     let mut est = GpCostEstimator::new(&map(robot_rows), &config, 1e-3).unwrap();
-    let params =
-        LoopParams { replan_every: 3, measurement_noise_std: 0.0, seed: 1, max_steps: None, record_snapshots: false };
-    let ep = run_episode(&world, start, goal, &mut est, &params).unwrap();
+    let mut sensor = NoisyTruth::new(0.0, 1).unwrap();
+    let ep = run_episode(&world, start, goal, &mut est, &mut sensor, &LoopParams::every(3)).unwrap();
     let graph = world.truth_graph().unwrap();
     // Legal on the truth, move by move (path_energy_j checks), and no better than the optimum.
     let (e, _) = graph.path_energy_j(&ep.cells).unwrap();

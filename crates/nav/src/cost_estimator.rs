@@ -1,0 +1,149 @@
+//! What the loop plans on: the [`CostEstimator`] trait, and "ours", the GP's
+//! [`GpCostEstimator`] (the baselines' estimators are in `terrawatt-baselines`).
+
+use terrawatt_energy::{EnergyGrid, Measurement};
+use terrawatt_terrain::TerrainMap;
+
+use crate::{Gravity, MapEstimator, NavError};
+
+/// What the robot believes each cell costs, updated from measurements.
+pub trait CostEstimator {
+    /// The cost map to plan on now: J/m per cell, `inf` on impassable cells.
+    fn plan_costs(&self) -> Result<EnergyGrid, NavError>;
+    /// Takes a batch of new measurements into account.
+    fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError>;
+    /// Whether the estimate never changes (then the loop plans once and follows the plan).
+    fn is_static(&self) -> bool {
+        false
+    }
+    /// Whether plans add the gravity term of a world with slope (method.md §2) to the costs;
+    /// a planner that knows nothing of energy (shortest distance) does not.
+    fn gravity(&self) -> Gravity {
+        Gravity::Include
+    }
+}
+
+/// "Ours" (and, with a distance-only config, the local planner): the GP posterior mean,
+/// clamped below at a floor, with `inf` on impassable classes.
+#[derive(Debug, Clone)]
+pub struct GpCostEstimator {
+    estimator: MapEstimator,
+    impassable: Vec<bool>,
+    floor_j_per_m: f64,
+    optimism_kappa: f64,
+    fitting: Option<(terrawatt_gp::FitGrid, std::collections::BTreeMap<u32, usize>)>,
+    /// `k` of the robust update, and each class's measurements so far (as taken).
+    clip: Option<(f64, std::collections::BTreeMap<u16, Vec<f64>>)>,
+    classes: Vec<u16>,
+}
+
+/// The default floor of the planning map (method.md §4: "clamped below at a small positive
+/// floor"), J/m.
+pub const DEFAULT_COST_FLOOR_J_PER_M: f64 = 1e-3;
+
+impl GpCostEstimator {
+    /// A GP estimator over `map` with `config`; the planning map is the posterior mean clamped
+    /// below at `floor_j_per_m`.
+    pub fn new(map: &TerrainMap, config: &crate::GpConfig, floor_j_per_m: f64) -> Result<Self, NavError> {
+        if !(floor_j_per_m.is_finite() && floor_j_per_m > 0.0) {
+            return Err(NavError::BadParameter { parameter: "the cost floor", what: "> 0", value: floor_j_per_m });
+        }
+        let impassable = map.classes().as_slice().iter().map(|c| map.impassable_classes().contains(c)).collect();
+        Ok(Self {
+            estimator: MapEstimator::new(map, config)?,
+            impassable,
+            floor_j_per_m,
+            optimism_kappa: 0.0,
+            fitting: None,
+            clip: None,
+            classes: map.classes().as_slice().iter().map(|c| c.0).collect(),
+        })
+    }
+
+    /// A robust update for heavy-tailed measurements: once a class has 8 measurements, each new
+    /// one is winsorised to `median ± k · 1.4826 · MAD` of that class's measurements so far
+    /// before the GP sees it (an outlier still says "dear", but not by a factor of ten). `k`
+    /// must be finite and `> 0`. Off by default (the paper's Gaussian update).
+    pub fn with_outlier_clipping(mut self, k: f64) -> Result<Self, NavError> {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(NavError::BadParameter { parameter: "the clipping width k", what: "finite and > 0", value: k });
+        }
+        self.clip = Some((k, Default::default()));
+        Ok(self)
+    }
+
+    /// Plans on `mean − κ·std` of the posterior instead of the mean (optimism in the face of
+    /// uncertainty: a generalisation of the admissible initialisation; κ = 0 is the paper's
+    /// method). κ must be finite and `>= 0`. With κ > 0 every replan computes the posterior
+    /// variance (O(n²) per cell).
+    pub fn with_optimism(mut self, kappa: f64) -> Result<Self, NavError> {
+        if !(kappa.is_finite() && kappa >= 0.0) {
+            return Err(NavError::BadParameter { parameter: "optimism κ", what: "finite and >= 0", value: kappa });
+        }
+        self.optimism_kappa = kappa;
+        Ok(self)
+    }
+
+    /// Fits each class's signal std, length scale and offset std to its measurements by
+    /// maximising the log marginal likelihood over `grid`, whenever the class has at least 8
+    /// measurements and twice as many as at its last fit (so O(log n) fits per class).
+    #[must_use]
+    pub fn with_hyperparameter_fitting(mut self, grid: terrawatt_gp::FitGrid) -> Self {
+        self.fitting = Some((grid, Default::default()));
+        self
+    }
+
+    /// The underlying map estimator.
+    pub fn estimator(&self) -> &MapEstimator {
+        &self.estimator
+    }
+}
+
+impl CostEstimator for GpCostEstimator {
+    fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
+        let mut mean = if self.optimism_kappa > 0.0 {
+            let p = self.estimator.posterior()?;
+            let mut m = p.mean;
+            for (v, var) in m.as_mut_slice().iter_mut().zip(p.variance.as_slice()) {
+                *v -= self.optimism_kappa * var.sqrt();
+            }
+            m
+        } else {
+            self.estimator.mean()?
+        };
+        for (m, &blocked) in mean.as_mut_slice().iter_mut().zip(&self.impassable) {
+            *m = if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
+        }
+        Ok(EnergyGrid::new(mean)?)
+    }
+
+    fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {
+        if let Some((k, seen)) = &mut self.clip {
+            let width = self.estimator.width();
+            let mut clipped = Vec::with_capacity(batch.len());
+            for m in batch {
+                let class = self.classes.get(m.cell.y * width + m.cell.x).copied().unwrap_or(0);
+                let history = seen.entry(class).or_default();
+                let mut value = m.energy_j_per_m;
+                if history.len() >= 8 {
+                    let mut sorted = history.clone();
+                    sorted.sort_by(f64::total_cmp);
+                    let median = sorted[sorted.len() / 2];
+                    let mut dev: Vec<f64> = sorted.iter().map(|v| (v - median).abs()).collect();
+                    dev.sort_by(f64::total_cmp);
+                    let half = *k * 1.4826 * dev[dev.len() / 2];
+                    value = value.clamp(median - half, median + half);
+                }
+                history.push(value);
+                clipped.push(Measurement { cell: m.cell, energy_j_per_m: value });
+            }
+            self.estimator.add(&clipped)?;
+        } else {
+            self.estimator.add(batch)?;
+        }
+        if let Some((grid, fitted_at)) = &mut self.fitting {
+            self.estimator.refit(grid, 8, fitted_at)?;
+        }
+        Ok(())
+    }
+}
