@@ -1,6 +1,13 @@
 //! `terrawatt plan` run as a program on files, as users and the outside check run it.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_sign_loss,
+    reason = "test and benchmark sizes, indices and counts are small"
+)]
 
 mod common;
 

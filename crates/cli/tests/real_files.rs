@@ -10,6 +10,11 @@
 //! `TERRAWATT_REQUIRE_PYTHON=1` (CI) a missing Python is a failure, not a skip.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    reason = "test and benchmark sizes, indices and counts are small"
+)]
 
 mod common;
 

@@ -1,6 +1,7 @@
 //! `terrawatt simulate` on the fixture scenarios, as the outside check runs it.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(clippy::cast_possible_truncation, reason = "test and benchmark sizes, indices and counts are small")]
 
 use std::path::Path;
 use std::process::Command;

@@ -1,4 +1,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "tests")]
+#![allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    reason = "test and benchmark sizes, indices and counts are small"
+)]
 //! The three commands of docs/field.md: a segmentation PNG, a DEM and a robot log become
 //! measurements, an estimated energy map (PNG and grid) and a planned path (GeoJSON). Also a ROS
 //! map as the class map.

@@ -983,6 +983,7 @@ mod tests {
 
     #[test]
     #[allow(clippy::needless_range_loop, reason = "a dense Cholesky written out by index")]
+    #[allow(clippy::cast_precision_loss, reason = "sample indices of a series (a few thousand) are exact in f64")]
     fn the_fit_finds_the_model_that_made_the_data() {
         // Two stretches of 60 metres from a GP with σ_f = 80, ℓ = 8 m, σ_ε = 20: the grid point
         // nearest the truth must win over white noise by a wide margin.

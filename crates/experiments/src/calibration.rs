@@ -245,6 +245,7 @@ pub struct Coverage {
 /// The coverages of `rows`, grouped in a fixed order (families as [`FAMILIES`], honest before
 /// honest-std before admissible, planned before planned-λ1 before shortest, latent before as-driven — the latter
 /// only on the real worlds).
+#[allow(clippy::cast_precision_loss, reason = "counts of a few thousand predictions are exact in f64")]
 pub fn coverages(rows: &[CalibrationRow]) -> Vec<Coverage> {
     let mut out = Vec::new();
     for family in FAMILIES {

@@ -199,6 +199,12 @@ pub fn fleet_endpoints(scenario: &Scenario, k: usize, seed: u64) -> Result<Vec<(
 /// neighbour's class) and spurious patches (a disc of radius 1–3 cells takes a random other
 /// class present in the map) — chosen half and half, seeded. Returns the wrong labels and the
 /// fraction actually changed.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_possible_wrap,
+    clippy::cast_sign_loss,
+    reason = "map coordinates are below the cell limit (2^24 cells), so they fit i64 and come back non-negative after clamping"
+)]
 pub fn mislabel(classes: &Grid<ClassId>, fraction: f64, seed: u64) -> (Grid<ClassId>, f64) {
     let (w, h) = classes.shape();
     let mut out = classes.clone();

@@ -132,6 +132,11 @@ fn nice_ticks(lo: f64, hi: f64, format: &dyn Fn(f64) -> String) -> Vec<(f64, Str
 }
 
 /// A tick label with as many decimals as the spacing needs.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "pixel sizes and counts of a figure are small (below 2^16), tick decimals are small and non-negative"
+)]
 fn tick_text(step: f64) -> impl Fn(f64) -> String {
     let decimals = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize };
     move |v| format!("{v:.decimals$}")
@@ -375,6 +380,10 @@ fn metres(v: f64) -> String {
 /// Axes in metres along the bottom and the left of a map panel whose top-left corner is at
 /// `(x0, y0)` (the map frame: x along columns, y down the rows, origin at the top-left corner).
 #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss, reason = "pixel positions")]
+#[allow(
+    clippy::cast_possible_wrap,
+    reason = "pixel sizes and counts of a figure are small (below 2^16), tick decimals are small and non-negative"
+)]
 fn metre_axes<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     labels: &mut Labels,
@@ -619,6 +628,11 @@ pub fn line_plot(
 
 /// A study's plot: the mean ratio to the optimum of every method with its 95% CI as an error bar,
 /// and the optimum (1.0) as a line.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    reason = "pixel sizes and counts of a figure are small (below 2^16), tick decimals are small and non-negative"
+)]
 pub fn study_plot(title: &str, stats: &[crate::study::MethodStats]) -> Result<Vec<u8>> {
     let (width, height) = (140 + 100 * stats.len() as u32, 440u32);
     let lo = stats.iter().map(|s| s.ci.0.min(s.mean)).fold(1.0f64, f64::min);

@@ -68,6 +68,12 @@ impl GeneratedTruth {
 }
 
 /// Zero-mean, unit-std smooth field: seeded white noise blurred by a Gaussian of `sigma_cells`.
+#[allow(
+    clippy::cast_possible_wrap,
+    clippy::cast_precision_loss,
+    clippy::cast_sign_loss,
+    reason = "map sides and blur radii are below the cell limit (2^24), far inside isize and exact in f64"
+)]
 fn smooth_field(width: usize, height: usize, sigma_cells: f64, seed: u64) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut a: Vec<f64> = (0..width * height).map(|_| StandardNormal.sample(&mut rng)).collect();
@@ -119,6 +125,10 @@ mod tests {
     }
 
     #[test]
+    #[allow(
+        clippy::cast_precision_loss,
+        reason = "map sides and blur radii are below the cell limit (2^24), far inside isize and exact in f64"
+    )]
     fn levels_and_variation() {
         let g = GeneratedTruth { levels: [(0, 40.0), (1, 80.0)].into(), variation: 0.05, length_scale_m: 4.0, seed: 3 };
         let e = g.generate(&map()).unwrap();

@@ -95,6 +95,7 @@ pub fn wilcoxon(differences: &[f64]) -> Wilcoxon {
 }
 
 /// Exact two-sided p-value: `2·P(W <= t)` under the null, by counting subsets of ranks 1..=n.
+#[allow(clippy::cast_possible_wrap, reason = "n <= 50 for the exact test")]
 fn exact_p(n: usize, t: f64) -> f64 {
     let max = n * (n + 1) / 2;
     let mut counts = vec![0f64; max + 1];

@@ -1,6 +1,11 @@
 //! The online loop and the table against independent truths.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "test and benchmark sizes, indices and counts are small"
+)]
 
 use std::path::{Path, PathBuf};
 

@@ -1,4 +1,5 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "tests")]
+#![allow(clippy::cast_possible_wrap, reason = "test and benchmark sizes, indices and counts are small")]
 //! The simulated field test: physics recovered from the telemetry, turning peaks, determinism,
 //! the check, and bad field files.
 

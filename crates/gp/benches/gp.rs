@@ -6,6 +6,7 @@
 //! `scripts/bench_sklearn_gp.py`, uses the same sizes and hyperparameters).
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
+#![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
 
 use std::hint::black_box;
 

@@ -2,6 +2,7 @@
 //! closed-form log marginal likelihood, and algebraic properties.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
 
 use approx::relative_eq;
 use std::collections::BTreeMap;

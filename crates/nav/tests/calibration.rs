@@ -5,6 +5,7 @@
 //! (where choosing the cheapest-looking path biases the prediction low).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

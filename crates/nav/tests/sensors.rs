@@ -1,4 +1,5 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "tests")]
+#![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
 //! The loop's sensors: the default noisy-truth sensor keeps the loop's old behaviour, and the
 //! telemetry sensor reports, leg by leg, exactly what `measure` makes of the final log.
 

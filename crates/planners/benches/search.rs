@@ -4,6 +4,7 @@
 //! `cargo xtask gen-grid` writes for the SciPy comparison script.
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
+#![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};

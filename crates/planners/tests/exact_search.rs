@@ -3,6 +3,7 @@
 //! implicit grid, and hand-computed slope cases.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
+#![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
 
 use approx::relative_eq;
 use petgraph::visit::EdgeRef;
