@@ -447,76 +447,22 @@ fn reproduce_table(args: &ReproduceArgs) -> Result<()> {
 /// written to `results/slope/`, checked against `fixtures/expected/slope.ron`
 /// (`--slope-expected`): the table's claims, and that ignoring the slope costs energy.
 fn slope_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path::Path) -> Result<()> {
-    use terrawatt_experiments::figures::{METHOD_COLOURS, Trace, map_figure};
-    let dir = root.join("fixtures/slope");
-    let paths = ron_files(&dir)?;
-    let scenarios = paths.iter().map(|p| terrawatt_experiments::Scenario::load(p)).collect::<Result<Vec<_>>>()?;
-    let episodes = terrawatt_experiments::run_all(&scenarios)?;
-    let flat = scenarios.iter().map(terrawatt_experiments::Scenario::run_flat_optimum).collect::<Result<Vec<_>>>()?;
-    let table = terrawatt_experiments::Table::from_episodes(&scenarios, &episodes);
-    let mut text = String::from(
-        "Slope (fixtures/slope/): energies with the gravity term of method.md §2; under the table, what \
-         the optimum of the flat-ground truth (a planner that ignores the DEM) costs on the slope.\n\n",
-    );
-    text.push_str(&table.markdown());
-    text.push('\n');
-    for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
-        let opt = eps[3].energy_j;
-        text.push_str(&format!(
-            "- {}: the flat optimum ({:.1} m) costs {:.0} J on the slope, {:.0}% of the optimum ({:.1} m, {:.0} J)\n",
-            s.file.name,
-            f.length_m,
-            f.energy_j,
-            100.0 * f.energy_j / opt,
-            eps[3].length_m,
-            opt
-        ));
-    }
+    let report = terrawatt_experiments::slope::SlopeReport::run(&ron_files(&root.join("fixtures/slope"))?)?;
+    let text = report.markdown();
     if !args.json {
         print!("\n{text}");
     }
     let out = results.join("slope");
-    write_tables(&out, &text, &table.csv(), &table.json()?)?;
-    let labels = ["ours", "shortest distance", "local planner", "optimal"];
-    for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
-        let mut traces: Vec<Trace<'_>> = eps
-            .iter()
-            .zip(labels)
-            .zip(METHOD_COLOURS)
-            .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
-            .collect();
-        traces.push(Trace {
-            label: "optimum ignoring the slope",
-            cells: &f.cells,
-            colour: terrawatt_experiments::figures::RGBColor(255, 0, 200),
-        });
-        let elevation = s.world.map.elevation_m().context("a slope scenario needs an elevation grid")?;
-        terrawatt_experiments::figures::save(
-            &out.join(format!("{}.png", s.file.name)),
-            &map_figure(
-                &format!("{}: elevation and trajectories", s.file.name),
-                elevation,
-                s.world.map.cell_size_m(),
-                "m",
-                &traces,
-            )?,
-        )?;
+    write_tables(&out, &text, &report.table.csv(), &report.table.json()?)?;
+    for (name, png) in report.figures()? {
+        terrawatt_experiments::figures::save(&out.join(name), &png)?;
     }
     let expected_path = args.slope_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/slope.ron"));
     if args.bless {
-        bless(&expected_path, &table.expectation())?;
+        bless(&expected_path, &report.table.expectation())?;
     }
     if args.check {
-        let expected: terrawatt_experiments::Expectation = read_expectation(&expected_path)?;
-        let mut failures = terrawatt_experiments::check_table(&table, &expected).failures;
-        for ((s, eps), f) in scenarios.iter().zip(&episodes).zip(&flat) {
-            if f.energy_j <= 1.01 * eps[3].energy_j {
-                failures.push(format!(
-                    "{}: the slope no longer changes the best path (flat optimum {:.1} J, optimum {:.1} J)",
-                    s.file.name, f.energy_j, eps[3].energy_j
-                ));
-            }
-        }
+        let failures = report.check(&read_expectation(&expected_path)?);
         if !failures.is_empty() {
             bail!("reproduce-table --check failed on the slope table:\n  {}", failures.join("\n  "));
         }
@@ -576,65 +522,20 @@ fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
     Ok(())
 }
 
-/// One figure per scenario (truth + the four trajectories) and the initialisation figure.
+/// One figure per scenario (truth + the four trajectories) and the initialisation figure, in
+/// `results/figures/` ([`terrawatt_experiments::figures::table_figures`]).
 fn figures(
     root: &std::path::Path,
     results: &std::path::Path,
     scenarios: &[terrawatt_experiments::Scenario],
     episodes: &[[terrawatt_nav::Episode; 4]],
 ) -> Result<()> {
-    use terrawatt_experiments::figures::{METHOD_COLOURS, Trace, init_figure, scenario_figure};
     let dir = results.join("figures");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let labels = ["ours", "shortest distance", "local planner", "optimal"];
-    for (s, eps) in scenarios.iter().zip(episodes) {
-        let traces: Vec<Trace<'_>> = eps
-            .iter()
-            .zip(labels)
-            .zip(METHOD_COLOURS)
-            .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
-            .collect();
-        let title = format!("{}: ground truth and trajectories", s.file.name);
-        terrawatt_experiments::figures::save(
-            &dir.join(format!("{}.png", s.file.name)),
-            &scenario_figure(&title, s.world.truth.grid(), s.world.map.cell_size_m(), &traces)?,
-        )?;
+    let init = root.join("fixtures/init/scenario.ron");
+    for (name, png) in terrawatt_experiments::figures::table_figures(scenarios, episodes, &init)? {
+        terrawatt_experiments::figures::save(&dir.join(name), &png)?;
     }
-    let init_path = root.join("fixtures/init/scenario.ron");
-    let admissible = terrawatt_experiments::Scenario::load(&init_path)?;
-    let mut file = admissible.file.clone();
-    file.init = terrawatt_experiments::Init::High(150.0);
-    let high = terrawatt_experiments::Scenario::from_file(&init_path, file)?;
-    let (a, h) = (
-        admissible.run(terrawatt_experiments::Method::Ours, terrawatt_nav::Snapshots::Record)?,
-        high.run(terrawatt_experiments::Method::Ours, terrawatt_nav::Snapshots::Record)?,
-    );
-    let last = |e: &terrawatt_nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
-    let (ea, eh) = (last(&a)?, last(&h)?);
-    let png = init_figure(
-        &[
-            (
-                "high initial cost (150 J/m): estimate at the goal",
-                &eh,
-                Trace {
-                    label: &format!("ours, high init: {:.0} J", h.energy_j),
-                    cells: &h.cells,
-                    colour: METHOD_COLOURS[0],
-                },
-            ),
-            (
-                "admissible initial cost (30 J/m): estimate at the goal",
-                &ea,
-                Trace {
-                    label: &format!("ours, admissible init: {:.0} J", a.energy_j),
-                    cells: &a.cells,
-                    colour: METHOD_COLOURS[0],
-                },
-            ),
-        ],
-        admissible.world.map.cell_size_m(),
-    )?;
-    terrawatt_experiments::figures::save(&dir.join("initialisation.png"), &png)?;
     eprintln!("figures in {}", dir.display());
     Ok(())
 }

@@ -786,3 +786,61 @@ pub fn field_figure(
     labels.render(&mut buf, width, height)?;
     encode_png(width, height, buf)
 }
+
+/// The table's figures: `NAME.png` per scenario (the truth and the four trajectories), and
+/// `initialisation.png`, "ours" on the scenario `init_scenario` with a high initial cost
+/// (150 J/m) beside the admissible one, each with its estimate at the goal.
+pub fn table_figures(
+    scenarios: &[crate::Scenario],
+    episodes: &[[terrawatt_nav::Episode; 4]],
+    init_scenario: &Path,
+) -> Result<Vec<(String, Vec<u8>)>> {
+    let labels = ["ours", "shortest distance", "local planner", "optimal"];
+    let mut out = Vec::new();
+    for (s, eps) in scenarios.iter().zip(episodes) {
+        let traces: Vec<Trace<'_>> = eps
+            .iter()
+            .zip(labels)
+            .zip(METHOD_COLOURS)
+            .map(|((e, label), colour)| Trace { label, cells: &e.cells, colour })
+            .collect();
+        let title = format!("{}: ground truth and trajectories", s.file.name);
+        out.push((
+            format!("{}.png", s.file.name),
+            scenario_figure(&title, s.world.truth.grid(), s.world.map.cell_size_m(), &traces)?,
+        ));
+    }
+    let admissible = crate::Scenario::load(init_scenario)?;
+    let mut file = admissible.file.clone();
+    file.init = crate::Init::High(150.0);
+    let high = crate::Scenario::from_file(init_scenario, file)?;
+    let snapshots = terrawatt_nav::Snapshots::Record;
+    let (a, h) = (admissible.run(crate::Method::Ours, snapshots)?, high.run(crate::Method::Ours, snapshots)?);
+    let last = |e: &terrawatt_nav::Episode| e.snapshots.last().map(|s| s.costs.clone()).context("no snapshot recorded");
+    let (ea, eh) = (last(&a)?, last(&h)?);
+    let png = init_figure(
+        &[
+            (
+                "high initial cost (150 J/m): estimate at the goal",
+                &eh,
+                Trace {
+                    label: &format!("ours, high init: {:.0} J", h.energy_j),
+                    cells: &h.cells,
+                    colour: METHOD_COLOURS[0],
+                },
+            ),
+            (
+                "admissible initial cost (30 J/m): estimate at the goal",
+                &ea,
+                Trace {
+                    label: &format!("ours, admissible init: {:.0} J", a.energy_j),
+                    cells: &a.cells,
+                    colour: METHOD_COLOURS[0],
+                },
+            ),
+        ],
+        admissible.world.map.cell_size_m(),
+    )?;
+    out.push(("initialisation.png".to_owned(), png));
+    Ok(out)
+}

@@ -35,6 +35,7 @@ pub mod ros2;
 pub mod rosbag;
 pub mod scale;
 mod scenario;
+pub mod slope;
 pub mod stats;
 pub mod study;
 mod table;
