@@ -27,19 +27,11 @@ pub const MAX_ENERGY_J_PER_M: f64 = 1e12;
 /// NaN, negative values (including `-inf`) and finite values above [`MAX_ENERGY_J_PER_M`] are
 /// rejected.
 pub fn parse_energy(text: &str) -> Result<f64, ValueProblem> {
-    let v = terrawatt_terrain::parse_number(text)?;
-    if v.is_nan() {
-        Err(ValueProblem::NaN)
-    } else if v < 0.0 {
-        Err(ValueProblem::Negative)
-    } else if v.is_finite() && v > MAX_ENERGY_J_PER_M {
-        Err(ValueProblem::AboveMax(MAX_ENERGY_J_PER_M))
-    } else {
-        Ok(v)
-    }
+    energy_from_array(terrawatt_terrain::Number::Float(terrawatt_terrain::parse_number(text)?))
 }
 
-/// An energy per metre from an array element: the rules of [`parse_energy`].
+/// An energy per metre from an array element: the rules of [`parse_energy`] (which parses the
+/// text and comes here).
 pub fn energy_from_array(n: terrawatt_terrain::Number) -> Result<f64, ValueProblem> {
     let v = n.to_f64()?;
     if v.is_nan() {

@@ -9,40 +9,18 @@ pub fn parse_number(text: &str) -> Result<f64, ValueProblem> {
     text.parse::<f64>().map_err(|_| ValueProblem::NotNumeric)
 }
 
-/// Parses a finite number (elevations in metres).
+/// Parses a finite number (elevations in metres): the rules of [`finite_from_array`].
 pub fn parse_finite(text: &str) -> Result<f64, ValueProblem> {
-    let v = parse_number(text)?;
-    if v.is_nan() {
-        Err(ValueProblem::NaN)
-    } else if v.is_infinite() {
-        Err(ValueProblem::Infinite)
-    } else {
-        Ok(v)
-    }
+    finite_from_array(Number::Float(parse_number(text)?))
 }
 
 /// Parses a class id: a non-negative whole number. `3`, `3.0` and numpy's default
-/// `3.000000000000000000e+00` are all class 3.
+/// `3.000000000000000000e+00` are all class 3 (the rules of [`class_from_array`] for floats).
 pub fn parse_class(text: &str) -> Result<ClassId, ValueProblem> {
     if let Ok(id) = text.parse::<u16>() {
         return Ok(ClassId(id));
     }
-    let v = parse_number(text)?;
-    if v.is_nan() {
-        Err(ValueProblem::NaN)
-    } else if v.is_infinite() {
-        Err(ValueProblem::Infinite)
-    } else if v < 0.0 {
-        Err(ValueProblem::Negative)
-    } else if v.fract() != 0.0 {
-        Err(ValueProblem::NotInteger)
-    } else if v > f64::from(ClassId::MAX.0) {
-        Err(ValueProblem::TooLarge)
-    } else {
-        // In 0..=65535 and whole, so the conversion is exact.
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "range checked above")]
-        Ok(ClassId(v as u16))
-    }
+    class_from_array(Number::Float(parse_number(text)?))
 }
 
 /// One element of a binary array (`.npy`): numpy's float dtypes as `Float` (`f32` widened
