@@ -109,25 +109,13 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
 
     // A plan on GDAL's DEM with nodata goes around the nodata cells, at finite cost.
     let energy = common::write(d, "e.csv", "10,10,10,10,10,10\n".repeat(4));
-    let plan_args = |dem: &str| -> Vec<String> {
-        let a = [
-            "plan",
-            "--energy",
-            &energy,
-            "--from",
-            "1,0",
-            "--to",
-            "5,3",
-            "--cell-size",
-            "0.5",
-            "--elevation",
-            dem,
-            "--mass-kg",
-            "20",
-        ];
-        a.iter().map(|s| (*s).to_owned()).collect()
+    // The plan every DEM below is tried with, and the options that differ.
+    let plan_args = |extra: &[&str]| -> Vec<String> {
+        let base = ["plan", "--energy", energy.as_str(), "--from", "1,0", "--to", "5,3", "--cell-size", "0.5"];
+        base.iter().chain(extra).map(|s| (*s).to_owned()).collect()
     };
-    let args = plan_args(&d.join("dem-nodata.tif").to_string_lossy());
+    let with_dem = |dem: &Path| plan_args(&["--elevation", &dem.to_string_lossy(), "--mass-kg", "20"]);
+    let args = with_dem(&d.join("dem-nodata.tif"));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = common::terrawatt(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
@@ -141,21 +129,8 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
     // puts every cell centre where rasterio's transform puts it.
     let geojson = d.join("rotated.geojson");
     let rotated = d.join("dem-rotated.tif");
-    let args = [
-        "plan",
-        "--energy",
-        &energy,
-        "--from",
-        "1,0",
-        "--to",
-        "5,3",
-        "--cell-size",
-        "0.5",
-        "--geojson",
-        geojson.to_str().unwrap(),
-        "--geo-frame",
-        rotated.to_str().unwrap(),
-    ];
+    let args = plan_args(&["--geojson", geojson.to_str().unwrap(), "--geo-frame", rotated.to_str().unwrap()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = common::terrawatt(&args);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -172,7 +147,7 @@ fn terrawatt_reads_what_pillow_numpy_and_gdal_write() {
         assert!((px - x).abs() < 1e-6 && (py - y).abs() < 1e-6, "cell {c}: ({px}, {py}) vs rasterio ({x}, {y})");
     }
     // The DEM in EPSG:4326 as the CLI user meets it.
-    let args = plan_args(&d.join("dem-4326.tif").to_string_lossy());
+    let args = with_dem(&d.join("dem-4326.tif"));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     common::assert_clean_failure(&common::terrawatt(&args), "gdalwarp", &args);
 }
