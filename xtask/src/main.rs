@@ -44,6 +44,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
+use terrawatt_experiments::bless_or_check;
 use terrawatt_experiments::output::write_atomically;
 
 mod real;
@@ -193,7 +194,7 @@ fn gp_compare(dir: &std::path::Path) -> Result<()> {
     let measurements = terrawatt_energy::read_measurements_csv(&dir.join("measurements.csv"), SIDE, SIDE)?;
     let point = |m: &terrawatt_energy::Measurement| {
         #[allow(clippy::cast_precision_loss, reason = "cell indices are small")]
-        [m.cell.x as f64 + 0.5, m.cell.y as f64 + 0.5]
+        terrawatt_gp::Point::new(m.cell.x as f64 + 0.5, m.cell.y as f64 + 0.5)
     };
     let pts: Vec<terrawatt_gp::Point> = measurements.iter().map(point).collect();
     let ys: Vec<f64> = measurements.iter().map(|m| m.energy_j_per_m).collect();
@@ -381,24 +382,6 @@ fn write_tables(dir: &std::path::Path, markdown: &str, csv: &str, json: &serde_j
     Ok(())
 }
 
-/// Writes an expectation (`--bless`).
-fn bless<T: serde::Serialize>(path: &std::path::Path, expectation: &T) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let text = ron::ser::to_string_pretty(expectation, ron::ser::PrettyConfig::default())? + "\n";
-    write_atomically(path, |w| Ok(w.write_all(text.as_bytes())?))?;
-    eprintln!("blessed {}", path.display());
-    Ok(())
-}
-
-/// Reads an expectation (`--check`).
-fn read_expectation<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading the expectation {} (run --bless to create it)", path.display()))?;
-    ron::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-}
-
 /// The repository root (xtask's manifest is in `xtask/`).
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -426,17 +409,7 @@ fn reproduce_table(args: &ReproduceArgs) -> Result<()> {
     write_tables(&results, &table.markdown(), &table.csv(), &table.json()?)?;
     figures(&root, &results, &scenarios, &episodes)?;
     let expected_path = args.expected.clone().unwrap_or_else(|| root.join("fixtures/expected/table.ron"));
-    if args.bless {
-        bless(&expected_path, &table.expectation())?;
-    }
-    if args.check {
-        let expected: terrawatt_experiments::Expectation = read_expectation(&expected_path)?;
-        let check = terrawatt_experiments::check_table(&table, &expected);
-        if !check.failures.is_empty() {
-            bail!("reproduce-table --check failed:\n  {}", check.failures.join("\n  "));
-        }
-        eprintln!("check passed: every ratio within 0.1 pp of {}, the paper's claims hold", expected_path.display());
-    }
+    bless_or_check(&table, &expected_path, args.bless, args.check)?;
     slope_table(args, &root, &results)?;
     field_table(args, &root, &results)?;
     real::real_data(args, &root, &results)
@@ -458,29 +431,13 @@ fn slope_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
         terrawatt_experiments::figures::save(&out.join(name), &png)?;
     }
     let expected_path = args.slope_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/slope.ron"));
-    if args.bless {
-        bless(&expected_path, &report.table.expectation())?;
-    }
-    if args.check {
-        let failures = report.check(&read_expectation(&expected_path)?);
-        if !failures.is_empty() {
-            bail!("reproduce-table --check failed on the slope table:\n  {}", failures.join("\n  "));
-        }
-        eprintln!(
-            "slope check passed: ratios within 0.1 pp of {}, ignoring the slope costs energy",
-            expected_path.display()
-        );
-    }
-    Ok(())
+    bless_or_check(&report, &expected_path, args.bless, args.check)
 }
 
 /// The second table: the simulated field test of `fixtures/field/field.ron`, written to
 /// `results/field/`, checked against `fixtures/expected/field.ron` (`--field-expected`).
 fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path::Path) -> Result<()> {
-    use terrawatt_experiments::field::{
-        Field, FieldExpectation, FieldReport, REPORT_SEEDS, SAVED_TOLERANCE_PP, check_field, field_expectation,
-        field_figures,
-    };
+    use terrawatt_experiments::field::{Field, FieldReport, REPORT_SEEDS, field_figures};
     let t0 = std::time::Instant::now();
     let field = Field::load(&root.join("fixtures/field/field.ron"))?;
     let report = FieldReport::run(&field, Some(REPORT_SEEDS))?;
@@ -491,7 +448,7 @@ fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
         eprintln!(
             "field test: {} pairs × 3 methods, then × {} seeds, in {:.2} s",
             report.runs.len(),
-            REPORT_SEEDS.end - REPORT_SEEDS.start,
+            REPORT_SEEDS.len(),
             elapsed.as_secs_f64()
         );
     }
@@ -504,22 +461,7 @@ fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
         terrawatt_experiments::figures::save(&dir.join(name), &png)?;
     }
     let expected_path = args.field_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/field.ron"));
-    if args.bless {
-        bless(&expected_path, &field_expectation(&report.runs, report.summaries()))?;
-    }
-    if args.check {
-        let expected: FieldExpectation = read_expectation(&expected_path)?;
-        let failures = check_field(&report.runs, report.summaries(), &expected);
-        if !failures.is_empty() {
-            bail!("reproduce-table --check failed on the field test:\n  {}", failures.join("\n  "));
-        }
-        eprintln!(
-            "field check passed: savings (seed {} and the mean over the seeds) within {SAVED_TOLERANCE_PP} pp of {}, ours longer and cheaper than the shortest path on every pair",
-            field.file.seed,
-            expected_path.display()
-        );
-    }
-    Ok(())
+    bless_or_check(&report, &expected_path, args.bless, args.check)
 }
 
 /// One figure per scenario (truth + the four trajectories) and the initialisation figure, in

@@ -7,7 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use terrawatt_experiments::calibration::{self, CalibrationExpectation, REPORT_SEEDS, REPORT_SIZE};
+use terrawatt_experiments::bless_or_check;
+use terrawatt_experiments::calibration::{self, CalibrationReport, REPORT_SEEDS, REPORT_SIZE};
 use terrawatt_experiments::output::Outputs;
 
 use crate::ReproduceArgs;
@@ -65,29 +66,11 @@ pub fn real_data(args: &ReproduceArgs, root: &Path, results: &Path) -> Result<()
     );
     let expected_path =
         args.calibration_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/calibration.ron"));
-    if args.bless {
-        crate::bless(
-            &expected_path,
-            &CalibrationExpectation { size: REPORT_SIZE, seeds: REPORT_SEEDS, coverages: coverages.clone() },
-        )?;
-    }
+    let report = CalibrationReport { size: REPORT_SIZE, seeds: REPORT_SEEDS, coverages };
+    bless_or_check(&report, &expected_path, args.bless, args.check)?;
     if !args.check {
         return Ok(());
     }
-    let expected: CalibrationExpectation = crate::read_expectation(&expected_path)?;
-    if (expected.size, &expected.seeds) != (REPORT_SIZE, &REPORT_SEEDS) {
-        bail!("{}: made for another size or seed range; run --bless", expected_path.display());
-    }
-    let failures = calibration::check(&coverages, &expected);
-    if !failures.is_empty() {
-        bail!("reproduce-table --check failed on the calibration report:\n  {}", failures.join("\n  "));
-    }
-    eprintln!(
-        "calibration check passed: coverages within {} pp of {}, synthetic honest ones within {} pp of nominal",
-        calibration::COVERAGE_TOLERANCE_PP,
-        expected_path.display(),
-        calibration::NOMINAL_TOLERANCE_PP
-    );
     for name in REAL_PRESETS {
         check_study(root, name)?;
     }
@@ -107,10 +90,10 @@ fn check_study(root: &Path, name: &str) -> Result<()> {
     let text =
         std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?;
     let m: Manifest = serde_json::from_str(&text).with_context(|| format!("parsing {}", manifest_path.display()))?;
-    let preset = terrawatt_experiments::study::preset(name).with_context(|| format!("no study preset {name}"))?;
+    let preset = terrawatt_experiments::study::preset(name)?;
     let seeds: Vec<u64> = (m.seeds[0]..m.seeds[1]).collect();
     let t0 = std::time::Instant::now();
-    let rows = terrawatt_experiments::study::run_study(&preset, &seeds, m.size, &|| {})?;
+    let rows = terrawatt_experiments::study::run_study(preset, &seeds, m.size, &|| {})?;
     let got = terrawatt_experiments::study::summary_markdown(&rows);
     let committed_path = dir.join("summary.md");
     let committed =

@@ -40,7 +40,7 @@ fn check_passes_on_the_committed_expectation_and_fails_when_tampered() {
     let out = reproduce(&["--check", "--expected", tampered.to_str().unwrap(), "--results", r]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a tampered expectation must fail the check");
-    assert!(stderr.contains("ours") && stderr.contains("more than 0.1 pp apart"), "{stderr}");
+    assert!(stderr.contains("ours % of optimal") && stderr.contains("± 0.1"), "{stderr}");
 
     let out = reproduce(&["--json", "--results", r]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use terrawatt_experiments::field::{Field, FieldReport, field_figures};
 
@@ -23,8 +23,8 @@ pub struct FieldArgs {
     logs: bool,
     /// Also run every pair once per sensor-noise seed A..B (half-open): mean saving with a 95%
     /// bootstrap interval in table.md, per seed in seeds.csv.
-    #[arg(long, value_name = "A..B")]
-    seeds: Option<String>,
+    #[arg(long, value_name = "A..B", value_parser = crate::args::seed_range)]
+    seeds: Option<terrawatt_experiments::study::SeedRange>,
     #[command(flatten)]
     limits: crate::limits::CellLimit,
     #[command(flatten)]
@@ -33,9 +33,9 @@ pub struct FieldArgs {
 
 /// Runs `terrawatt field`: the simulated field test of a field file.
 pub fn run(args: &FieldArgs) -> Result<()> {
-    let seeds = args.seeds.as_deref().map(terrawatt_experiments::study::parse_seeds).transpose().context("--seeds")?;
+    let seeds = args.seeds;
     if let Some(r) = &seeds {
-        args.seed_limit.check(r, r.end - r.start, "--seeds")?;
+        args.seed_limit.check(r, r.len(), "--seeds")?;
     }
     args.limits.apply();
     let field = Field::load(&args.file)?;

@@ -44,12 +44,10 @@ pub struct SeedLimit {
 impl SeedLimit {
     /// Checks the `n` seeds a run of `range` (given with `option`) would take: the whole range,
     /// or one shard's part of it.
-    pub fn check(&self, range: &std::ops::Range<u64>, n: u64, option: &str) -> Result<()> {
+    pub fn check(&self, range: &terrawatt_experiments::study::SeedRange, n: u64, option: &str) -> Result<()> {
         if n > self.max_seeds {
             bail!(
-                "{option} {}..{} gives {n} seeds to this run, more than --max-seeds {}; raise --max-seeds or split the range with --shard K/N",
-                range.start,
-                range.end,
+                "{option} {range} gives {n} seeds to this run, more than --max-seeds {}; raise --max-seeds or split the range with --shard K/N",
                 self.max_seeds
             );
         }

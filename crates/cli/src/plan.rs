@@ -172,8 +172,8 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             .cells
             .iter()
             .map(|&c| {
-                let (x, y) = terrawatt_terrain::cell_centre_m(c, args.cell_size);
-                let p = world.as_ref().map_or(terrawatt_terrain::Point::new(x, y), |f| f.to_world([x, y].into()));
+                let centre = terrawatt_terrain::cell_centre_m(c, args.cell_size);
+                let p = world.as_ref().map_or(centre, |f| f.to_world(centre));
                 [p.x, p.y]
             })
             .collect();

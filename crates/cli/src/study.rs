@@ -5,8 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use terrawatt_experiments::study::{
-    EpisodeRow, PRESETS, merge_rows, parse_seeds, parse_shard, preset, read_episodes, run_study, shard_seeds,
-    summary_markdown,
+    EpisodeRow, SeedRange, Shard, merge_rows, preset, read_episodes, run_study, summary_markdown,
 };
 
 use crate::output::Outputs;
@@ -18,13 +17,13 @@ pub struct StudyArgs {
     #[arg(long, value_name = "NAME")]
     preset: String,
     /// Environment seeds A..B (half-open).
-    #[arg(long, value_name = "A..B")]
-    seeds: String,
+    #[arg(long, value_name = "A..B", value_parser = crate::args::seed_range)]
+    seeds: SeedRange,
     /// Run only shard K of N (every N-th seed from the K-th); merge shards with study-merge.
     /// Without it, inside a Slurm job array task, the shard is the task's (SLURM_ARRAY_TASK_ID
     /// within SLURM_ARRAY_TASK_MIN..MAX) and it writes to OUT/shard-K-of-N.
-    #[arg(long, value_name = "K/N")]
-    shard: Option<String>,
+    #[arg(long, value_name = "K/N", value_parser = crate::args::shard)]
+    shard: Option<Shard>,
     /// Skip the run if the output directory already holds this run's finished outputs (its
     /// study.json matches and episodes.csv and summary.md verify): for requeued or restarted
     /// shards.
@@ -122,22 +121,19 @@ fn write_outputs(mut outputs: Outputs, out: &Path, rows: &[EpisodeRow], manifest
 
 /// Runs `terrawatt study`.
 pub fn run(args: &StudyArgs) -> Result<()> {
-    let Some(p) = preset(&args.preset) else {
-        let names: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
-        bail!("--preset {:?} is not known; presets: {}", args.preset, names.join(", "));
-    };
-    let range = parse_seeds(&args.seeds)?;
+    let p = preset(&args.preset).context("--preset")?;
+    let range = args.seeds;
     let size = args.size.unwrap_or(p.size);
     if let Some(n) = args.sbatch {
         return print_sbatch(args, &range, size, n);
     }
-    let (shard, out) = match args.shard.as_deref().map(parse_shard).transpose()? {
+    let (shard, out) = match args.shard {
         Some(s) => (Some(s), args.out.clone()),
         None => match terrawatt_experiments::study::slurm_shard(|k| std::env::var(k).ok())? {
-            Some((k, n)) => {
-                let out = args.out.join(format!("shard-{k}-of-{n}"));
-                eprintln!("Slurm array task: shard {k}/{n}, writing {}", out.display());
-                (Some((k, n)), out)
+            Some(s) => {
+                let out = args.out.join(format!("shard-{}-of-{}", s.k(), s.n()));
+                eprintln!("Slurm array task: shard {s}, writing {}", out.display());
+                (Some(s), out)
             }
             None => (None, args.out.clone()),
         },
@@ -146,13 +142,12 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         bail!("--size must be at least 8 cells, got {size}");
     }
     args.limits.check_side(size, "--size")?;
-    let per_shard = shard.map_or(range.end - range.start, |(_, n)| (range.end - range.start).div_ceil(n));
-    args.seed_limit.check(&range, per_shard, "--seeds")?;
+    args.seed_limit.check(&range, range.per_shard(shard), "--seeds")?;
     let mut manifest = Manifest {
-        preset: p.name.to_owned(),
+        preset: p.name.clone(),
         size,
-        seeds: [range.start, range.end],
-        shard: shard.map(|(k, n)| [k, n]),
+        seeds: [range.start(), range.end()],
+        shard: shard.map(|s| [s.k(), s.n()]),
         version: env!("CARGO_PKG_VERSION").to_owned(),
         rows: 0,
     };
@@ -165,7 +160,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     if p.family == terrawatt_experiments::families::Family::Borealtc {
         terrawatt_experiments::borealtc::load_study_series(&args.data_dir).context("--data-dir")?;
     }
-    let seeds = shard_seeds(range.clone(), shard);
+    let seeds = range.seeds(shard);
     let bar = indicatif::ProgressBar::new(seeds.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} environments, {elapsed} (eta {eta})")
@@ -173,7 +168,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     );
     bar.set_message(format!("study {}", p.name));
     let t0 = std::time::Instant::now();
-    let rows = merge_rows(run_study(&p, &seeds, size, &|| bar.inc(1))?)?;
+    let rows = merge_rows(run_study(p, &seeds, size, &|| bar.inc(1))?)?;
     bar.finish_and_clear();
     manifest.rows = rows.len();
     write_outputs(outputs, &out, &rows, &manifest)?;
@@ -214,7 +209,7 @@ fn shell_quote(word: &str) -> String {
 
 /// `terrawatt study --sbatch N`: prints the script that submits the study as a Slurm array and
 /// its merge (docs/scale.md).
-fn print_sbatch(args: &StudyArgs, range: &std::ops::Range<u64>, size: usize, n: u64) -> Result<()> {
+fn print_sbatch(args: &StudyArgs, range: &SeedRange, size: usize, n: u64) -> Result<()> {
     use std::fmt::Write as _;
     if n == 0 {
         bail!("--sbatch needs at least one task, got 0");
@@ -222,7 +217,7 @@ fn print_sbatch(args: &StudyArgs, range: &std::ops::Range<u64>, size: usize, n: 
     if args.shard.is_some() || args.resume {
         bail!("--sbatch prints the whole array's script; leave out --shard and --resume (every task resumes)");
     }
-    let total = range.end - range.start;
+    let total = range.len();
     if n > total {
         bail!("--sbatch {n}: more tasks than the {total} seeds of --seeds {}", args.seeds);
     }
@@ -236,8 +231,8 @@ fn print_sbatch(args: &StudyArgs, range: &std::ops::Range<u64>, size: usize, n: 
         "{} study --preset {} --seeds {}..{} --size {size} --data-dir {} --max-cells {} --max-seeds {} --out {} --resume",
         q(&exe),
         shell_quote(&args.preset),
-        range.start,
-        range.end,
+        range.start(),
+        range.end(),
         q(&data),
         args.limits.max_cells,
         args.seed_limit.max_seeds,
@@ -251,7 +246,9 @@ fn print_sbatch(args: &StudyArgs, range: &std::ops::Range<u64>, size: usize, n: 
     let _ = writeln!(
         s,
         "# terrawatt study {} (seeds {}..{}, {size}×{size}) as a Slurm array of {n} tasks and a merge.",
-        args.preset, range.start, range.end
+        args.preset,
+        range.start(),
+        range.end()
     );
     let _ = writeln!(s, "# Run this script on the login node (it calls sbatch twice). Each task is shard K/{n}");
     let _ = writeln!(s, "# (from SLURM_ARRAY_TASK_ID) and writes OUT/shard-K-of-{n}; a requeued task whose outputs");

@@ -17,7 +17,7 @@ fn shards_merge_into_the_single_run_and_bad_arguments_fail() {
     assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
     let csv = std::fs::read_to_string(dir.path().join("whole/episodes.csv")).unwrap();
     assert!(csv.starts_with("preset,family,seed,size,method,energy_j,optimal_j,ratio,"), "{csv}");
-    let per_env = 4 + terrawatt_experiments::study::EXTENDED.len();
+    let per_env = 4 + terrawatt_experiments::study::preset("informative").unwrap().variants.len();
     assert_eq!(csv.lines().count(), 1 + 6 * per_env, "4 methods and the variants of ours per environment");
     for k in ["1/2", "2/2"] {
         let out = terrawatt(&[&base[..], &["--shard", k, "--out", &d(&format!("s{}", &k[..1]))]].concat());
@@ -58,13 +58,20 @@ fn shards_merge_into_the_single_run_and_bad_arguments_fail() {
     assert_eq!(mixed.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&mixed.stderr).contains("not shards of one study"));
     assert!(!dir.path().join("bad").exists(), "a refused merge writes nothing");
-    for (args, needle) in [
-        (vec!["study", "--preset", "nope", "--seeds", "0..2", "--out", "x"], "presets: informative"),
-        (vec!["study", "--preset", "informative", "--seeds", "5..2", "--out", "x"], "empty"),
-        (vec!["study", "--preset", "informative", "--seeds", "0..2", "--shard", "3/2", "--out", "x"], "1 <= K <= N"),
+    // An unknown preset is a bad value (exit 1); a malformed seed range or shard is a usage
+    // error that clap reports naming the option (exit 2), before any work.
+    for (args, code, needle) in [
+        (vec!["study", "--preset", "nope", "--seeds", "0..2", "--out", "x"], 1, "presets: informative"),
+        (
+            vec!["study", "--preset", "informative", "--seeds", "5..2", "--out", "x"],
+            2,
+            "'--seeds <A..B>': the seed range 5..2 is empty",
+        ),
+        (vec!["study", "--preset", "informative", "--seeds", "0..2", "--shard", "3/2", "--out", "x"], 2, "1 <= K <= N"),
+        (vec!["study", "--preset", "informative", "--seeds", "0-2", "--out", "x"], 2, "expected A..B"),
     ] {
         let out = terrawatt(&args);
-        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert_eq!(out.status.code(), Some(code), "{args:?}");
         assert!(
             String::from_utf8_lossy(&out.stderr).contains(needle),
             "{args:?}: {}",

@@ -113,11 +113,11 @@ impl TelemetrySimulator {
             return Ok(Vec::new());
         }
         let s = map.cell_size_m();
-        let points: Vec<(f64, f64)> = path.iter().map(|&c| cell_centre_m(c, s)).collect();
+        let points: Vec<terrawatt_terrain::Point> = path.iter().map(|&c| cell_centre_m(c, s)).collect();
         // Cumulative distance at each vertex.
         let mut along = vec![0.0];
         for w in points.windows(2) {
-            along.push(along.last().copied().unwrap_or(0.0) + (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1));
+            along.push(along.last().copied().unwrap_or(0.0) + (w[1].x - w[0].x).hypot(w[1].y - w[0].y));
         }
         let total_m = along.last().copied().unwrap_or(0.0);
         let v = self.speed_m_per_s;
@@ -133,7 +133,7 @@ impl TelemetrySimulator {
                 value: self.rate_hz,
             });
         }
-        let segment = |i: usize| Vector2::new(points[i + 1].0 - points[i].0, points[i + 1].1 - points[i].1);
+        let segment = |i: usize| -> Vector2<f64> { points[i + 1] - points[i] };
         let turns: Vec<(f64, f64)> = (1..points.len().saturating_sub(1))
             .map(|i| {
                 // The turn at vertex i: the rotation from the segment before it to the one after,
@@ -148,8 +148,8 @@ impl TelemetrySimulator {
             let seg = along[k] - along[k - 1];
             let u = if seg > 0.0 { (d - along[k - 1]) / seg } else { 0.0 };
             (
-                points[k - 1].0 + u * (points[k].0 - points[k - 1].0),
-                points[k - 1].1 + u * (points[k].1 - points[k - 1].1),
+                points[k - 1].x + u * (points[k].x - points[k - 1].x),
+                points[k - 1].y + u * (points[k].y - points[k - 1].y),
             )
         };
         let m = self.model.mass_kg();
@@ -158,7 +158,7 @@ impl TelemetrySimulator {
             |x: f64, y: f64| -> f64 { map.elevation_m().map_or(0.0, |h| crate::telemetry::elevation_at(h, s, x, y)) };
         let power = |t: f64| -> Result<f64, EnergyError> {
             let (x, y) = position(t);
-            let cell = map.cell_containing_m(x, y).unwrap_or(path[0]);
+            let cell = map.cell_containing_m(terrawatt_terrain::Point::new(x, y)).unwrap_or(path[0]);
             let dt = 1e-3;
             let (x2, y2) = position(t + dt);
             let climb = (elevation(x2, y2) - elevation(x, y)) / dt;

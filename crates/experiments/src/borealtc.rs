@@ -569,7 +569,8 @@ pub fn fit_gp(metres: &[Metre], window_m: f64) -> Result<Vec<GpFit>> {
             .map(|ms| {
                 let first = ms[0].metre;
                 #[allow(clippy::cast_precision_loss, reason = "metre indices")]
-                let points = ms.iter().map(|m| [(m.metre - first) as f64 * window_m, 0.0]).collect();
+                let points =
+                    ms.iter().map(|m| terrawatt_gp::Point::new((m.metre - first) as f64 * window_m, 0.0)).collect();
                 (points, ms.iter().map(|m| m.energy_j_per_m).collect())
             })
             .collect();
@@ -995,7 +996,10 @@ mod tests {
         for stretch in 0..2 {
             let n = 60;
             // Sample the smooth part through its Cholesky factor (a dense one, written here).
-            let k = |i: usize, j: usize| h.kernel([i as f64, 0.0], [j as f64, 0.0]) + if i == j { 1e-6 } else { 0.0 };
+            let k = |i: usize, j: usize| {
+                h.kernel(terrawatt_gp::Point::new(i as f64, 0.0), terrawatt_gp::Point::new(j as f64, 0.0))
+                    + if i == j { 1e-6 } else { 0.0 }
+            };
             let mut l = vec![vec![0.0; n]; n];
             for i in 0..n {
                 for j in 0..=i {

@@ -28,6 +28,7 @@
 //! is energy really spent, not a sensor error). On the synthetic worlds the noise is the
 //! sensor's and the truth is the latent field, so the latent interval is the right one there.
 
+use crate::check::{Check, Expected};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
@@ -357,27 +358,27 @@ pub struct CalibrationExpectation {
 /// The failures of a report against its expectation: a group missing or added, a coverage moved
 /// more than [`COVERAGE_TOLERANCE_PP`], or a synthetic family's honest latent coverage more than
 /// [`NOMINAL_TOLERANCE_PP`] from nominal.
-pub fn check(got: &[Coverage], expected: &CalibrationExpectation) -> Vec<String> {
+pub fn check(got: &[Coverage], expected: &CalibrationExpectation) -> Check {
     let key = |c: &Coverage| format!("{} / {} / {} / {}", c.family, c.prior, c.path, c.interval);
-    let mut failures = Vec::new();
+    let mut failures = Check::default();
     if got.len() != expected.coverages.len() {
-        failures.push(format!("{} coverage groups, expected {}", got.len(), expected.coverages.len()));
+        failures.fail(format!("{} coverage groups, expected {}", got.len(), expected.coverages.len()));
     }
     for (g, e) in got.iter().zip(&expected.coverages) {
         if key(g) != key(e) {
-            failures.push(format!("group {} where {} was expected", key(g), key(e)));
+            failures.fail(format!("group {} where {} was expected", key(g), key(e)));
             continue;
         }
         for (what, a, b) in [("in 50%", g.in_50_pct, e.in_50_pct), ("in 90%", g.in_90_pct, e.in_90_pct)] {
             if (a - b).abs() > COVERAGE_TOLERANCE_PP {
-                failures.push(format!("{}: {what} is {a:.1}%, expected {b:.1}% ± {COVERAGE_TOLERANCE_PP}", key(g)));
+                failures.fail(format!("{}: {what} is {a:.1}%, expected {b:.1}% ± {COVERAGE_TOLERANCE_PP}", key(g)));
             }
         }
     }
     for g in got.iter().filter(|g| g.prior == "honest" && g.family != Family::Borealtc.name()) {
         for (what, a, nominal) in [("in 50%", g.in_50_pct, 50.0), ("in 90%", g.in_90_pct, 90.0)] {
             if (a - nominal).abs() > NOMINAL_TOLERANCE_PP {
-                failures.push(format!(
+                failures.fail(format!(
                     "{}: {what} is {a:.1}%, more than {NOMINAL_TOLERANCE_PP} points from nominal",
                     key(g)
                 ));
@@ -385,6 +386,44 @@ pub fn check(got: &[Coverage], expected: &CalibrationExpectation) -> Vec<String>
         }
     }
     failures
+}
+
+/// The calibration report: its size, seeds and coverage groups.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationReport {
+    /// Map side.
+    pub size: usize,
+    /// Seeds per family.
+    pub seeds: std::ops::Range<u64>,
+    /// Every coverage group ([`coverages`]).
+    pub coverages: Vec<Coverage>,
+}
+
+impl Expected for CalibrationReport {
+    type Expectation = CalibrationExpectation;
+    const WHAT: &'static str = "the calibration report";
+
+    fn expectation(&self) -> CalibrationExpectation {
+        CalibrationExpectation { size: self.size, seeds: self.seeds.clone(), coverages: self.coverages.clone() }
+    }
+
+    fn check(&self, expected: &CalibrationExpectation) -> Check {
+        if (expected.size, &expected.seeds) != (self.size, &self.seeds) {
+            let mut c = Check::default();
+            c.fail(format!(
+                "the expectation was made for {}² and seeds {:?}, this report is {}² and {:?}; run --bless",
+                expected.size, expected.seeds, self.size, self.seeds
+            ));
+            return c;
+        }
+        check(&self.coverages, expected)
+    }
+
+    fn passed_means(&self) -> String {
+        format!(
+            "coverages within {COVERAGE_TOLERANCE_PP} pp, synthetic honest ones within {NOMINAL_TOLERANCE_PP} pp of nominal"
+        )
+    }
 }
 
 /// Runs every family of [`FAMILIES`] on `seeds` (the real one needs the BorealTC series loaded,
@@ -440,15 +479,21 @@ mod tests {
     fn check_names_a_moved_coverage_and_a_miss_of_nominal() {
         let good = vec![coverage("voronoi", "honest", 50.0, 90.0), coverage("borealtc", "honest", 30.0, 60.0)];
         let expected = CalibrationExpectation { size: 48, seeds: 0..10, coverages: good.clone() };
-        assert!(check(&good, &expected).is_empty());
+        assert!(check(&good, &expected).passed());
+        let report = CalibrationReport { size: 48, seeds: 0..10, coverages: good.clone() };
+        assert!(Expected::check(&report, &expected).passed());
+        let other = CalibrationReport { size: 64, ..report.clone() };
+        assert!(Expected::check(&other, &expected).failures()[0].contains("run --bless"));
         let mut moved = good.clone();
         moved[1].in_90_pct = 61.5;
         let f = check(&moved, &expected);
+        let f = f.failures();
         assert!(f.len() == 1 && f[0].contains("borealtc") && f[0].contains("in 90%"), "{f:?}");
         // A synthetic family far from nominal fails even when the expectation says so.
         let off = vec![coverage("voronoi", "honest", 50.0, 80.0), good[1].clone()];
         let f = check(&off, &CalibrationExpectation { coverages: off.clone(), ..expected.clone() });
+        let f = f.failures();
         assert!(f.len() == 1 && f[0].contains("nominal"), "{f:?}");
-        assert!(!check(&good[..1], &expected).is_empty(), "a missing group fails");
+        assert!(!check(&good[..1], &expected).passed(), "a missing group fails");
     }
 }

@@ -26,6 +26,7 @@
 
 pub mod borealtc;
 pub mod calibration;
+pub mod check;
 pub mod families;
 pub mod field;
 pub mod figures;
@@ -40,8 +41,9 @@ pub mod stats;
 pub mod study;
 mod table;
 
+pub use check::{Check, Expected, bless_or_check};
 pub use generate::GeneratedTruth;
 pub use scenario::{Init, Method, Scenario, ScenarioFile, Sharing, TruthSource};
-pub use table::{ByMethod, Check, Expectation, ExpectedRow, Table, TableRow, check_table, run_all};
+pub use table::{ByMethod, Expectation, ExpectedRow, Table, TableRow, check_table, run_all};
 /// What [`Scenario::run`] takes and returns, re-exported.
 pub use terrawatt_nav::{Episode, Snapshots};

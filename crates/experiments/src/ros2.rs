@@ -226,8 +226,7 @@ impl GridPlacement {
         Ok(cells
             .iter()
             .map(|&cell| {
-                let (x, y) = terrawatt_terrain::cell_centre_m(cell, self.resolution_m);
-                let p = frame.to_world([x, y].into());
+                let p = frame.to_world(terrawatt_terrain::cell_centre_m(cell, self.resolution_m));
                 (p.x, p.y)
             })
             .collect())

@@ -108,6 +108,16 @@ impl Method {
     /// Every method, in the table's column order.
     pub const ALL: [Method; 4] = [Method::Ours, Method::Shortest, Method::Local, Method::Optimal];
 
+    /// The method's place in [`Method::ALL`] (and in a table row's episodes).
+    pub fn index(self) -> usize {
+        match self {
+            Method::Ours => 0,
+            Method::Shortest => 1,
+            Method::Local => 2,
+            Method::Optimal => 3,
+        }
+    }
+
     /// The name used on the command line and in JSON.
     pub fn name(self) -> &'static str {
         match self {
@@ -125,7 +135,7 @@ impl Method {
 }
 
 /// Whether several robots learn one estimate together or each its own.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 pub enum Sharing {
     /// One GP fed by every robot's measurements ([`terrawatt_nav::run_fleet`]).
     OneEstimate,

@@ -8,8 +8,9 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use terrawatt_nav::Episode;
 
+use crate::check::{Check, Expected};
 use crate::figures::{METHOD_COLOURS, RGBColor, Trace, map_figure};
-use crate::{Expectation, Scenario, Table, check_table, run_all};
+use crate::{Expectation, Method, Scenario, Table, check_table, run_all};
 
 /// The slope scenarios, run.
 #[derive(Debug)]
@@ -81,19 +82,33 @@ impl SlopeReport {
         }
         Ok(out)
     }
+}
 
-    /// What fails against `expected`: the table's check, and every scenario where ignoring the
-    /// slope no longer costs more than 1% (the slope must change the best path).
-    pub fn check(&self, expected: &Expectation) -> Vec<String> {
-        let mut failures = check_table(&self.table, expected).failures;
+impl Expected for SlopeReport {
+    type Expectation = Expectation;
+    const WHAT: &'static str = "the slope table";
+
+    fn expectation(&self) -> Expectation {
+        self.table.expectation()
+    }
+
+    /// The table's check and claims, and that ignoring the slope costs energy: on every
+    /// scenario the flat optimum costs more than 101% of the optimum.
+    fn check(&self, expected: &Expectation) -> Check {
+        let mut check = check_table(&self.table, expected);
         for ((s, eps), f) in self.scenarios.iter().zip(&self.episodes).zip(&self.flat) {
-            if f.energy_j <= 1.01 * eps[3].energy_j {
-                failures.push(format!(
+            let optimum = eps[Method::Optimal.index()].energy_j;
+            check.claim(f.energy_j > 1.01 * optimum, || {
+                format!(
                     "{}: the slope no longer changes the best path (flat optimum {:.1} J, optimum {:.1} J)",
-                    s.file.name, f.energy_j, eps[3].energy_j
-                ));
-            }
+                    s.file.name, f.energy_j, optimum
+                )
+            });
         }
-        failures
+        check
+    }
+
+    fn passed_means(&self) -> String {
+        "ratios within 0.1 pp, ignoring the slope costs energy".to_owned()
     }
 }

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use terrawatt_nav::Episode;
 
+use crate::check::{Check, Expected};
 use crate::{Method, Scenario};
 
 /// Energy in J of each method on one scenario.
@@ -169,13 +170,6 @@ pub struct ExpectedRow {
     pub percent: ByMethod,
 }
 
-/// What `--check` found.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Check {
-    /// One line per failure; empty when the check passes.
-    pub failures: Vec<String>,
-}
-
 /// Largest allowed move of a ratio, percentage points.
 pub const RATIO_TOLERANCE_PP: f64 = 0.1;
 
@@ -183,56 +177,54 @@ pub const RATIO_TOLERANCE_PP: f64 = 0.1;
 /// paper's claims: ours within 120% of optimal and cheaper than both baselines in every
 /// scenario, and no method below the optimum.
 pub fn check_table(table: &Table, expected: &Expectation) -> Check {
-    let mut failures = Vec::new();
+    let mut check = Check::default();
     if table.rows.len() != expected.rows.len() {
-        failures.push(format!("{} scenarios ran but the expectation lists {}", table.rows.len(), expected.rows.len()));
+        check.fail(format!("{} scenarios ran but the expectation lists {}", table.rows.len(), expected.rows.len()));
     }
     for (r, e) in table.rows.iter().zip(&expected.rows) {
         if r.scenario != e.scenario {
-            failures
-                .push(format!("row {}: scenario {:?} but the expectation has {:?}", r.index, r.scenario, e.scenario));
+            check.fail(format!("row {}: scenario {:?} but the expectation has {:?}", r.index, r.scenario, e.scenario));
             continue;
         }
         let p = r.percent();
         for m in Method::ALL {
-            let (got, want) = (p.get(m), e.percent.get(m));
-            if (got - want).abs() > RATIO_TOLERANCE_PP || got.is_nan() {
-                failures.push(format!(
-                    "row {} ({}), {}: {got:.3}% of optimal, expected {want:.3}% (more than {RATIO_TOLERANCE_PP} pp apart)",
-                    r.index,
-                    r.scenario,
-                    m.name()
-                ));
-            }
+            let label = format!("row {} ({}), {} % of optimal", r.index, r.scenario, m.name());
+            check.within(label, p.get(m), e.percent.get(m), RATIO_TOLERANCE_PP, "", 3);
         }
     }
     for r in &table.rows {
         let (p, e) = (r.percent(), r.energy_j);
         let name = format!("row {} ({})", r.index, r.scenario);
-        if p.ours > 120.0 {
-            failures.push(format!("{name}: claim broken: ours is {:.1}% of optimal (> 120%)", p.ours));
-        }
+        check.claim(p.ours <= 120.0, || format!("{name}: claim broken: ours is {:.1}% of optimal (> 120%)", p.ours));
         for (m, v) in [(Method::Shortest, e.shortest), (Method::Local, e.local)] {
-            if e.ours.partial_cmp(&v) != Some(std::cmp::Ordering::Less) {
-                failures.push(format!(
-                    "{name}: claim broken: ours ({:.1} J) is not cheaper than {} ({v:.1} J)",
-                    e.ours,
-                    m.name()
-                ));
-            }
+            check.claim(e.ours < v, || {
+                format!("{name}: claim broken: ours ({:.1} J) is not cheaper than {} ({v:.1} J)", e.ours, m.name())
+            });
         }
         for m in Method::ALL {
-            if e.get(m) < e.optimal * (1.0 - 1e-9) {
-                failures.push(format!(
-                    "{name}: {} ({:.3} J) is below the optimum ({:.3} J)",
-                    m.name(),
-                    e.get(m),
-                    e.optimal
-                ));
-            }
+            check.claim(e.get(m) >= e.optimal * (1.0 - 1e-9), || {
+                format!("{name}: {} ({:.3} J) is below the optimum ({:.3} J)", m.name(), e.get(m), e.optimal)
+            });
         }
     }
-    Check { failures }
+    check
+}
+
+impl Expected for Table {
+    type Expectation = Expectation;
+    const WHAT: &'static str = "the table";
+
+    fn expectation(&self) -> Expectation {
+        Table::expectation(self)
+    }
+
+    fn check(&self, expected: &Expectation) -> Check {
+        check_table(self, expected)
+    }
+
+    fn passed_means(&self) -> String {
+        format!("every ratio within {RATIO_TOLERANCE_PP} pp, the paper's claims hold")
+    }
 }
 
 #[cfg(test)]
@@ -252,27 +244,27 @@ mod tests {
     #[test]
     fn check_passes_on_its_own_expectation_and_fails_when_tampered() {
         let t = table(110.0);
-        assert!(check_table(&t, &t.expectation()).failures.is_empty());
+        assert!(check_table(&t, &t.expectation()).passed());
         let mut e = t.expectation();
         e.rows[0].percent.ours += 0.11;
         let c = check_table(&t, &e);
-        assert_eq!(c.failures.len(), 1, "{:?}", c.failures);
-        assert!(c.failures[0].contains("ours"), "{:?}", c.failures);
+        assert_eq!(c.failures().len(), 1, "{:?}", c.failures());
+        assert!(c.failures()[0].contains("ours"), "{:?}", c.failures());
         let mut e = t.expectation();
         e.rows[0].percent.local -= 0.09;
-        assert!(check_table(&t, &e).failures.is_empty(), "within 0.1 pp");
+        assert!(check_table(&t, &e).passed(), "within 0.1 pp");
     }
 
     #[test]
     fn broken_claims_fail() {
         let t = table(125.0);
         let c = check_table(&t, &t.expectation());
-        assert!(c.failures.iter().any(|f| f.contains("> 120%")), "{:?}", c.failures);
+        assert!(c.failures().iter().any(|f| f.contains("> 120%")), "{:?}", c.failures());
         let t = table(145.0);
         let c = check_table(&t, &t.expectation());
-        assert!(c.failures.iter().any(|f| f.contains("not cheaper than local")), "{:?}", c.failures);
+        assert!(c.failures().iter().any(|f| f.contains("not cheaper than local")), "{:?}", c.failures());
         let t = table(99.0);
         let c = check_table(&t, &t.expectation());
-        assert!(c.failures.iter().any(|f| f.contains("below the optimum")), "{:?}", c.failures);
+        assert!(c.failures().iter().any(|f| f.contains("below the optimum")), "{:?}", c.failures());
     }
 }

@@ -80,7 +80,7 @@ fn the_check_guards_the_papers_finding() {
     let field = Field::load(&fixture()).unwrap();
     let runs = field.run().unwrap();
     let expected = field_expectation(&runs, None);
-    assert!(check_field(&runs, None, &expected).is_empty(), "{:?}", check_field(&runs, None, &expected));
+    assert!(check_field(&runs, None, &expected).passed(), "{:?}", check_field(&runs, None, &expected));
     // Swap ours and the shortest path: longer-and-cheaper breaks both ways.
     let mut swapped = runs.clone();
     for r in &mut swapped {
@@ -92,9 +92,9 @@ fn the_check_guards_the_papers_finding() {
         r.trajectories[a] = terrawatt_experiments::field::FieldTrajectory { method: Method::Ours, ..eb };
         r.trajectories[b] = terrawatt_experiments::field::FieldTrajectory { method: Method::Shortest, ..ea };
     }
-    let failures = check_field(&swapped, None, &field_expectation(&swapped, None)).join("\n");
+    let failures = check_field(&swapped, None, &field_expectation(&swapped, None)).failures().join("\n");
     assert!(failures.contains("longer path") && failures.contains("must be cheaper"), "{failures}");
-    let failures = check_field(&runs[..1], None, &expected).join("\n");
+    let failures = check_field(&runs[..1], None, &expected).failures().join("\n");
     assert!(failures.contains("1 field runs, the expectation has 2"), "{failures}");
 }
 
@@ -147,7 +147,7 @@ fn the_seed_study_is_deterministic_and_checked() {
     let field = Field::load(&fixture()).unwrap();
     let at = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| field.run_seeds(1..5).unwrap())
+        pool.install(|| field.run_seeds(terrawatt_experiments::study::SeedRange::new(1, 5).unwrap()).unwrap())
     };
     let seeds = at(2);
     assert_eq!(seeds, at(1));
@@ -157,9 +157,9 @@ fn the_seed_study_is_deterministic_and_checked() {
     let runs = field.run().unwrap();
     assert_eq!(seeds[0].saved_percent[0].to_bits(), runs[0].saved_percent().to_bits(), "bit-identical");
     let mut expected = field_expectation(&runs, Some(&seeds));
-    assert!(check_field(&runs, Some(&seeds), &expected).is_empty());
+    assert!(check_field(&runs, Some(&seeds), &expected).passed());
     expected.runs[1].seeds_mean_saved_percent = expected.runs[1].seeds_mean_saved_percent.map(|v| v + 0.2);
-    let failures = check_field(&runs, Some(&seeds), &expected).join("\n");
+    let failures = check_field(&runs, Some(&seeds), &expected).failures().join("\n");
     assert!(failures.contains("path 2: mean saving over the seeds"), "{failures}");
-    assert!(!check_field(&runs, None, &expected).is_empty(), "an expected seed study must be run");
+    assert!(!check_field(&runs, None, &expected).passed(), "an expected seed study must be run");
 }

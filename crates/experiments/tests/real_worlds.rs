@@ -50,7 +50,7 @@ fn real_measurement_worlds() {
     // Seeded; a preset runs.
     assert_eq!(generate(&spec).unwrap().world.truth, s.world.truth);
     let p = terrawatt_experiments::study::preset("real-informative").unwrap();
-    let rows = terrawatt_experiments::study::run_study(&p, &[0, 1, 2], 24, &|| {}).unwrap();
+    let rows = terrawatt_experiments::study::run_study(p, &[0, 1, 2], 24, &|| {}).unwrap();
     assert_eq!(rows.len(), 3 * (4 + p.variants.len()));
     assert!(rows.iter().all(|r| r.ratio >= 1.0 - 1e-12 && r.ratio.is_finite()));
 }

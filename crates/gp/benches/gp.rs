@@ -20,7 +20,7 @@ const HYPER: Hyperparameters = Hyperparameters { mean: 50.0, signal_std: 5.0, le
 fn data(n: usize, seed: u64) -> (Vec<Point>, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let pts = (0..n)
-        .map(|_| [f64::from(rng.random_range(0u32..500)) + 0.5, f64::from(rng.random_range(0u32..500)) + 0.5])
+        .map(|_| Point::new(f64::from(rng.random_range(0u32..500)) + 0.5, f64::from(rng.random_range(0u32..500)) + 0.5))
         .collect();
     let ys = (0..n).map(|_| 50.0 + rng.random_range(-8.0..8.0)).collect();
     (pts, ys)
@@ -100,7 +100,7 @@ fn mean(c: &mut Criterion) {
         });
     }
     let xs = lattice(250);
-    let queries: Vec<Point> = xs.iter().flat_map(|&y| xs.iter().map(move |&x| [x, y])).collect();
+    let queries: Vec<Point> = xs.iter().flat_map(|&y| xs.iter().map(move |&x| Point::new(x, y))).collect();
     group.throughput(Throughput::Elements(queries.len() as u64));
     group.bench_function("dense_mean_n2000_cells_62500", |b| b.iter(|| gp.predict_mean(black_box(&queries))));
     let few: Vec<Point> = queries.iter().step_by(25).copied().collect();
@@ -116,7 +116,7 @@ fn path(k: usize) -> (Vec<Point>, Vec<f64>) {
     let (mut x, mut y) = (10u32, 10u32);
     let mut pts = Vec::with_capacity(k);
     for _ in 0..k {
-        pts.push([f64::from(x) + 0.5, f64::from(y) + 0.5]);
+        pts.push(Point::new(f64::from(x) + 0.5, f64::from(y) + 0.5));
         if rng.random_range(0..2) == 0 { x += 1 } else { y += 1 }
     }
     (pts, vec![1.2; k])

@@ -101,7 +101,7 @@ mod tests {
         // 30 measurements of a class whose level is 20 J/m above the prior mean, little spatial
         // structure: the fit should prefer a clear offset std over the start's 0.
         let points: Vec<Point> =
-            (0..30).map(|i| [f64::from(i % 6) * 3.0 + 0.5, f64::from(i / 6) * 3.0 + 0.5]).collect();
+            (0..30).map(|i| Point::new(f64::from(i % 6) * 3.0 + 0.5, f64::from(i / 6) * 3.0 + 0.5)).collect();
         let values: Vec<f64> = (0..30).map(|i| 70.0 + f64::from(i % 3) - 1.0).collect();
         let start = Hyperparameters { mean: 50.0, signal_std: 1.0, length_scale_m: 1.0, offset_std: 0.0 };
         let grid = FitGrid::default_for(32.0);

@@ -52,7 +52,7 @@ impl Hyperparameters {
     /// `k(p, q) = σ_b² + σ_f² · exp(−|p − q|² / (2 σ_d²))`.
     #[inline]
     pub fn kernel(&self, p: Point, q: Point) -> f64 {
-        let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+        let (dx, dy) = (p.x - q.x, p.y - q.y);
         self.offset_std * self.offset_std
             + self.signal_std * self.signal_std * exp_neg(-(dx * dx + dy * dy) * self.inv_two_l2())
     }
@@ -88,7 +88,7 @@ mod tests {
             crate::Gp::new(Hyperparameters { mean: 0.0, signal_std: 1.0, length_scale_m: 1.0, offset_std: 0.0 }, 1.0)
                 .unwrap();
         let n = crate::MAX_MEASUREMENTS + 1;
-        let e = g.add(&vec![[0.0, 0.0]; n], &vec![1.0; n]).unwrap_err();
+        let e = g.add(&vec![crate::Point::origin(); n], &vec![1.0; n]).unwrap_err();
         assert_eq!(e, crate::GpError::TooLarge { n, max: crate::MAX_MEASUREMENTS });
         assert_eq!(g.len(), 0);
     }

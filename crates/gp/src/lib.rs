@@ -34,15 +34,16 @@
 //!
 //! ```
 //! use std::collections::BTreeMap;
-//! use terrawatt_gp::{ClassBlockGp, Hyperparameters};
+//! use terrawatt_gp::{ClassBlockGp, Hyperparameters, Point};
 //!
 //! let prior = Hyperparameters { mean: 40.0, signal_std: 8.0, length_scale_m: 3.0, offset_std: 0.0 };
 //! let corn = Hyperparameters { mean: 70.0, ..prior };
 //! let mut gp = ClassBlockGp::new(prior, BTreeMap::from([(2, corn)]), 1.5)?;
 //! // Positions in metres, class labels, J/m: two grass cells (class 0) and a corn cell.
-//! gp.add(&[[0.5, 0.5], [1.5, 0.5], [5.5, 4.5]], &[0, 0, 2], &[52.0, 50.0, 64.0])?;
-//! gp.add(&[[2.5, 0.5]], &[0], &[49.0])?; // a later batch extends the factor
-//! let at = gp.predict(&[[2.0, 0.5], [2.0, 0.5]], &[0, 1])?;
+//! let p = Point::new;
+//! gp.add(&[p(0.5, 0.5), p(1.5, 0.5), p(5.5, 4.5)], &[0, 0, 2], &[52.0, 50.0, 64.0])?;
+//! gp.add(&[p(2.5, 0.5)], &[0], &[49.0])?; // a later batch extends the factor
+//! let at = gp.predict(&[p(2.0, 0.5), p(2.0, 0.5)], &[0, 1])?;
 //! assert!(at.mean[0] > 45.0 && at.variance[0] < 64.0); // grass learnt near the drive
 //! assert_eq!((at.mean[1], at.variance[1]), (40.0, 64.0)); // class 1: no data, its prior
 //! let labels = [0, 0, 2, 0, 2, 2];
@@ -64,5 +65,9 @@ pub use fit::{FitGrid, fit_hyperparameters};
 pub use kernel::{Hyperparameters, MAX_LENGTH_SCALE_M, MAX_STD, MIN_LENGTH_SCALE_M};
 pub use single::{Gp, MAX_MEASUREMENTS, Posterior};
 
-/// A position in metres, `[x_m, y_m]`.
-pub type Point = [f64; 2];
+/// A position in metres (`p.x`, `p.y`): nalgebra's point, the same type as
+/// `terrawatt_terrain::Point`, so a map's cell centres go into the GP as they are.
+pub type Point = nalgebra::Point2<f64>;
+
+/// The linear-algebra crate of [`Point`], re-exported so that its version is the one used here.
+pub use nalgebra;

@@ -133,7 +133,7 @@ impl Gp {
             return Err(GpError::LengthMismatch { what: "points and values", left: points.len(), right: values.len() });
         }
         for (index, (p, &v)) in points.iter().zip(values).enumerate() {
-            for (what, value) in [("x_m", p[0]), ("y_m", p[1]), ("value", v)] {
+            for (what, value) in [("x_m", p.x), ("y_m", p.y), ("value", v)] {
                 if !value.is_finite() {
                     return Err(GpError::NonFinite { index, what, value });
                 }
@@ -262,7 +262,7 @@ impl Gp {
             });
         }
         for (index, (q, &w)) in queries.iter().zip(weights).enumerate() {
-            for (what, value) in [("x_m", q[0]), ("y_m", q[1]), ("weight", w)] {
+            for (what, value) in [("x_m", q.x), ("y_m", q.y), ("weight", w)] {
                 if !value.is_finite() {
                     return Err(GpError::NonFinite { index, what, value });
                 }
@@ -291,7 +291,7 @@ impl Gp {
                     }
                 };
                 let cells = |ps: &[Point]| -> Result<Vec<(i64, i64)>, GpError> {
-                    ps.iter().map(|p| Ok((index(p[0])?, index(p[1])?))).collect()
+                    ps.iter().map(|p| Ok((index(p.x)?, index(p.y)?))).collect()
                 };
                 let (qc, pc) = (cells(queries)?, cells(&self.points)?);
                 let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
@@ -367,7 +367,7 @@ impl Gp {
         let h = self.hyper;
         let c = h.inv_two_l2();
         let b = Mat::from_fn(self.len(), xs.len(), |k, j| {
-            let d = xs[j] - self.points[k][0];
+            let d = xs[j] - self.points[k].x;
             exp_neg(-d * d * c)
         });
         LatticeColumns { b, base: h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>() }
@@ -389,7 +389,7 @@ impl Gp {
         let h = self.hyper;
         let (c, s2) = (h.inv_two_l2(), h.signal_std * h.signal_std);
         let a = Mat::from_fn(block.len(), n, |i, k| {
-            let d = block[i] - self.points[k][1];
+            let d = block[i] - self.points[k].y;
             s2 * self.alpha[k] * exp_neg(-d * d * c)
         });
         for &(lo, hi) in spans {

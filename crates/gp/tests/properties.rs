@@ -109,8 +109,9 @@ fn hyper() -> impl Strategy<Value = Hyperparameters> {
 
 /// Measurements on integer cell centres (duplicates allowed), labels 0..3, values 10..120.
 fn data(max: usize) -> impl Strategy<Value = Vec<(Point, u32, f64)>> {
-    proptest::collection::vec(((0u32..12, 0u32..12), 0u32..3, 10.0f64..120.0), 1..max)
-        .prop_map(|v| v.into_iter().map(|((x, y), c, e)| ([f64::from(x) + 0.5, f64::from(y) + 0.5], c, e)).collect())
+    proptest::collection::vec(((0u32..12, 0u32..12), 0u32..3, 10.0f64..120.0), 1..max).prop_map(|v| {
+        v.into_iter().map(|((x, y), c, e)| (Point::new(f64::from(x) + 0.5, f64::from(y) + 0.5), c, e)).collect()
+    })
 }
 
 proptest! {
@@ -137,7 +138,7 @@ proptest! {
         let pts: Vec<Point> = all.iter().map(|m| m.0).collect();
         let labels: Vec<u32> = all.iter().map(|m| m.1).collect();
         let ys: Vec<f64> = all.iter().map(|m| m.2).collect();
-        let qs: Vec<Point> = queries.iter().map(|q| [q.0.0, q.0.1]).collect();
+        let qs: Vec<Point> = queries.iter().map(|q| Point::new(q.0.0, q.0.1)).collect();
         let ql: Vec<u32> = queries.iter().map(|q| q.1).collect();
         let got = model.predict(&qs, &ql).unwrap();
         let (mean, var) = dense_posterior(&overrides, default, noise, &pts, &labels, &ys, &qs, &ql);
@@ -153,7 +154,7 @@ proptest! {
         let lattice_labels: Vec<u32> = (0..xs.len() * ys_l.len()).map(|i| u32::try_from(i % 4).unwrap()).collect();
         let lat = model.predict_mean_lattice(&xs, &ys_l, &lattice_labels).unwrap();
         prop_assert_eq!(lat.dim(), (ys_l.len(), xs.len()));
-        let lq: Vec<Point> = (0..lat.len()).map(|i| [xs[i % xs.len()], ys_l[i / xs.len()]]).collect();
+        let lq: Vec<Point> = (0..lat.len()).map(|i| Point::new(xs[i % xs.len()], ys_l[i / xs.len()])).collect();
         let dense = model.predict(&lq, &lattice_labels).unwrap();
         for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
             prop_assert!(relative_eq!(*a, *b, epsilon = 1e-9, max_relative = 1e-9), "lattice {i}: {a} vs {b}");
@@ -185,14 +186,14 @@ proptest! {
         let cell = |x: u32, y: u32| labels[y as usize * w + x as usize];
         // Only classes 0–2 get data; 3 and 4 stay at their prior.
         let kept: Vec<&((u32, u32), f64)> = measurements.iter().filter(|m| cell(m.0.0, m.0.1) < 3).collect();
-        let pts: Vec<Point> = kept.iter().map(|m| [f64::from(m.0.0) + 0.5, f64::from(m.0.1) + 0.5]).collect();
+        let pts: Vec<Point> = kept.iter().map(|m| Point::new(f64::from(m.0.0) + 0.5, f64::from(m.0.1) + 0.5)).collect();
         let pl: Vec<u32> = kept.iter().map(|m| cell(m.0.0, m.0.1)).collect();
         let ys: Vec<f64> = kept.iter().map(|m| m.1).collect();
         model.add(&pts, &pl, &ys).unwrap();
         let xs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
         let yl: Vec<f64> = (0..h).map(|y| y as f64 + 0.5).collect();
         let lat = model.predict_mean_lattice(&xs, &yl, &labels).unwrap();
-        let q: Vec<Point> = (0..w * h).map(|i| [xs[i % w], yl[i / w]]).collect();
+        let q: Vec<Point> = (0..w * h).map(|i| Point::new(xs[i % w], yl[i / w])).collect();
         let dense = model.predict(&q, &labels).unwrap();
         for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
             prop_assert!(a.is_finite() && relative_eq!(*a, *b, epsilon = 1e-9, max_relative = 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
@@ -242,7 +243,7 @@ proptest! {
         let ys: Vec<f64> = d.iter().map(|m| m.2).collect();
         let mut gp = Gp::new(h, noise).unwrap();
         gp.add(&pts, &ys).unwrap();
-        let qs: Vec<Point> = (0..15).map(|i| [f64::from(i) * 0.8, 11.0 - f64::from(i) * 0.7]).collect();
+        let qs: Vec<Point> = (0..15).map(|i| Point::new(f64::from(i) * 0.8, 11.0 - f64::from(i) * 0.7)).collect();
         let labels = vec![0u32; pts.len()];
         let ql = vec![0u32; qs.len()];
         let (mean, var) = dense_posterior(&BTreeMap::new(), h, noise, &pts, &labels, &ys, &qs, &ql);
@@ -257,11 +258,11 @@ proptest! {
 fn sample_model(n: usize) -> (ClassBlockGp, Vec<Point>, Vec<u32>) {
     let default = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 3.0, offset_std: 1.0 };
     let mut model = ClassBlockGp::new(default, BTreeMap::new(), 1.0).unwrap();
-    let pts: Vec<Point> = (0..n).map(|i| [(i * 7 % 40) as f64 + 0.5, (i * 13 % 40) as f64 + 0.5]).collect();
+    let pts: Vec<Point> = (0..n).map(|i| Point::new((i * 7 % 40) as f64 + 0.5, (i * 13 % 40) as f64 + 0.5)).collect();
     let labels: Vec<u32> = (0..n).map(|i| u32::try_from(i % 5).unwrap()).collect();
     let ys: Vec<f64> = (0..n).map(|i| 40.0 + (i % 17) as f64).collect();
     model.add(&pts, &labels, &ys).unwrap();
-    let qs: Vec<Point> = (0..1600).map(|i| [(i % 40) as f64 + 0.5, (i / 40) as f64 + 0.5]).collect();
+    let qs: Vec<Point> = (0..1600).map(|i| Point::new((i % 40) as f64 + 0.5, (i / 40) as f64 + 0.5)).collect();
     let ql: Vec<u32> = (0..1600).map(|i| u32::try_from(i % 6).unwrap()).collect();
     (model, qs, ql)
 }
@@ -290,8 +291,8 @@ fn mean_moves_toward_a_measurement_as_noise_shrinks() {
     let mut last_gap = f64::INFINITY;
     for noise in [10.0, 3.0, 1.0, 0.3, 0.1, 0.01] {
         let mut gp = Gp::new(h, noise).unwrap();
-        gp.add(&[[1.5, 1.5]], &[80.0]).unwrap();
-        let m = gp.predict(&[[1.5, 1.5]]).mean[0];
+        gp.add(&[Point::new(1.5, 1.5)], &[80.0]).unwrap();
+        let m = gp.predict(&[Point::new(1.5, 1.5)]).mean[0];
         let gap = (80.0 - m).abs();
         assert!(gap < last_gap, "noise {noise}: gap {gap} did not shrink from {last_gap}");
         last_gap = gap;
@@ -303,12 +304,12 @@ fn mean_moves_toward_a_measurement_as_noise_shrinks() {
 fn a_class_without_data_keeps_its_prior() {
     let h = Hyperparameters { mean: 35.0, signal_std: 4.0, length_scale_m: 5.0, offset_std: 2.0 };
     let mut model = ClassBlockGp::new(h, BTreeMap::new(), 1.0).unwrap();
-    model.add(&[[0.5, 0.5]], &[0], &[90.0]).unwrap();
-    let p = model.predict(&[[0.5, 0.5]], &[7]).unwrap();
+    model.add(&[Point::new(0.5, 0.5)], &[0], &[90.0]).unwrap();
+    let p = model.predict(&[Point::new(0.5, 0.5)], &[7]).unwrap();
     assert!(relative_eq!(p.mean[0], 35.0, epsilon = 1e-15, max_relative = 1e-15));
     assert!(relative_eq!(p.variance[0], 16.0 + 4.0, epsilon = 1e-15, max_relative = 1e-15));
     // ... while the measured class moved, also far away thanks to the offset term.
-    let far = model.predict(&[[40.5, 40.5]], &[0]).unwrap();
+    let far = model.predict(&[Point::new(40.5, 40.5)], &[0]).unwrap();
     assert!(far.mean[0] > 35.0 + 1.0, "{}", far.mean[0]);
 }
 
@@ -317,12 +318,12 @@ fn duplicates_and_near_singular_kernels_do_not_fail() {
     // Long length scale on adjacent cells with a tiny noise: K is numerically singular.
     let h = Hyperparameters { mean: 50.0, signal_std: 20.0, length_scale_m: 1e4, offset_std: 0.0 };
     let mut gp = Gp::new(h, 1e-9).unwrap();
-    let pts: Vec<Point> = (0..40).map(|i| [f64::from(i % 8) + 0.5, f64::from(i / 8) + 0.5]).collect();
+    let pts: Vec<Point> = (0..40).map(|i| Point::new(f64::from(i % 8) + 0.5, f64::from(i / 8) + 0.5)).collect();
     let ys: Vec<f64> = (0..40).map(|i| 50.0 + f64::from(i % 3)).collect();
     gp.add(&pts, &ys).unwrap();
     gp.add(&pts[..5], &ys[..5]).unwrap(); // exact duplicates
     assert!(gp.jitter_added() > 0.0, "this case needs jitter");
-    let p = gp.predict(&[[3.0, 3.0], [100.0, 100.0]]);
+    let p = gp.predict(&[Point::new(3.0, 3.0), Point::new(100.0, 100.0)]);
     assert!(p.mean.iter().chain(&p.variance).all(|v| v.is_finite()));
     assert!(p.variance.iter().all(|&v| (0.0..=400.0 * (1.0 + 1e-12)).contains(&v)));
 }
@@ -336,9 +337,9 @@ fn bad_input_is_a_typed_error() {
     assert!(Gp::new(h, 0.0).is_err());
     assert!(Gp::new(h, -1.0).is_err());
     let mut gp = Gp::new(h, 1.0).unwrap();
-    assert!(gp.add(&[[0.0, 0.0]], &[1.0, 2.0]).is_err());
-    assert!(gp.add(&[[0.0, f64::NAN]], &[1.0]).is_err());
-    assert!(gp.add(&[[0.0, 0.0]], &[f64::INFINITY]).is_err());
+    assert!(gp.add(&[Point::new(0.0, 0.0)], &[1.0, 2.0]).is_err());
+    assert!(gp.add(&[Point::new(0.0, f64::NAN)], &[1.0]).is_err());
+    assert!(gp.add(&[Point::new(0.0, 0.0)], &[f64::INFINITY]).is_err());
     assert!(gp.is_empty(), "a rejected batch changes nothing");
 }
 
@@ -361,7 +362,7 @@ proptest! {
         let labels: Vec<u32> = measured.iter().map(|m| m.1).collect();
         let ys: Vec<f64> = measured.iter().map(|m| m.2).collect();
         model.add(&pts, &labels, &ys).unwrap();
-        let q: Vec<Point> = path.iter().map(|((x, y), _, _)| [f64::from(*x) + 0.5, f64::from(*y) + 0.5]).collect();
+        let q: Vec<Point> = path.iter().map(|((x, y), _, _)| Point::new(f64::from(*x) + 0.5, f64::from(*y) + 0.5)).collect();
         let ql: Vec<u32> = path.iter().map(|p| p.1).collect();
         let w: Vec<f64> = path.iter().map(|p| p.2).collect();
         // Dense: posterior means and the full posterior covariance between the queries.
@@ -388,6 +389,6 @@ proptest! {
             prop_assert!((v - var.max(0.0)).abs() <= 1e-7 * (1.0 + var.abs()), "{lattice:?}: variance {v} vs {var}");
         }
         // Off the lattice is an error, not a wrong number.
-        prop_assert!(model.linear_functional(&[[0.3, 0.5]], &[0], &[1.0], Some(1.0)).is_err());
+        prop_assert!(model.linear_functional(&[Point::new(0.3, 0.5)], &[0], &[1.0], Some(1.0)).is_err());
     }
 }

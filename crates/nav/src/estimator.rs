@@ -224,8 +224,7 @@ impl MapEstimator {
     }
 
     fn centre(&self, cell: Cell) -> Point {
-        let (x, y) = cell_centre_m(cell, self.cell_size_m);
-        [x, y]
+        cell_centre_m(cell, self.cell_size_m)
     }
 
     /// Mean and latent variance at every cell (dense: O(n²) per cell for the variance).

@@ -19,13 +19,13 @@
 //!
 //! ```
 //! use terrawatt_terrain::ndarray::array;
-//! use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
+//! use terrawatt_terrain::{Cell, ClassId, Grid, Point, TerrainMap};
 //!
 //! let classes = Grid::from_array(array![[0u16, 0, 1], [2, 1, 1]].mapv(ClassId))?; // 2 rows × 3 columns
 //! let map = TerrainMap::new(classes, 0.5)?.with_impassable([ClassId(2)]); // 0.5 m cells
 //! assert_eq!(map.class_at(Cell::new(2, 0)), Some(ClassId(1))); // column 2, row 0
 //! assert!(!map.is_passable(Cell::new(0, 1)));
-//! assert_eq!(map.cell_centre_m(Cell::new(1, 1)), (0.75, 0.75));
+//! assert_eq!(map.cell_centre_m(Cell::new(1, 1)), Point::new(0.75, 0.75));
 //! # Ok::<(), terrawatt_terrain::TerrainError>(())
 //! ```
 //!

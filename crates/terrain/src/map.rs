@@ -4,7 +4,7 @@ use std::collections::BTreeSet;
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Cell, Grid, TerrainError};
+use crate::{Cell, Grid, Point, TerrainError};
 
 /// A terrain class id (grass, dirt, corn, …), as segmented from an aerial image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -107,13 +107,14 @@ impl TerrainMap {
     }
 
     /// The centre of `cell` in the map frame, metres: `((x + ½)·s, (y + ½)·s)`.
-    pub fn cell_centre_m(&self, cell: Cell) -> (f64, f64) {
+    pub fn cell_centre_m(&self, cell: Cell) -> Point {
         cell_centre_m(cell, self.cell_size_m)
     }
 
-    /// The cell containing the map-frame point `(x_m, y_m)`, or `None` outside the map.
+    /// The cell containing the map-frame point `p` (metres), or `None` outside the map.
     /// Cell `(x, y)` covers `[x·s, (x+1)·s) × [y·s, (y+1)·s)`.
-    pub fn cell_containing_m(&self, x_m: f64, y_m: f64) -> Option<Cell> {
+    pub fn cell_containing_m(&self, p: Point) -> Option<Cell> {
+        let (x_m, y_m) = (p.x, p.y);
         let s = self.cell_size_m;
         if !(x_m.is_finite() && y_m.is_finite()) || x_m < 0.0 || y_m < 0.0 {
             return None;
@@ -132,9 +133,9 @@ impl TerrainMap {
 }
 
 /// The centre of `cell` in the map frame for cell size `cell_size_m`.
-pub fn cell_centre_m(cell: Cell, cell_size_m: f64) -> (f64, f64) {
+pub fn cell_centre_m(cell: Cell, cell_size_m: f64) -> Point {
     #[allow(clippy::cast_precision_loss, reason = "grid dimensions are far below 2^52")]
-    ((cell.x as f64 + 0.5) * cell_size_m, (cell.y as f64 + 0.5) * cell_size_m)
+    Point::new((cell.x as f64 + 0.5) * cell_size_m, (cell.y as f64 + 0.5) * cell_size_m)
 }
 
 #[cfg(test)]
@@ -159,12 +160,12 @@ mod tests {
     #[test]
     fn map_frame() {
         let m = map();
-        assert_eq!(m.cell_centre_m(Cell::new(2, 1)), (1.25, 0.75));
-        assert_eq!(m.cell_containing_m(1.25, 0.75), Some(Cell::new(2, 1)));
-        assert_eq!(m.cell_containing_m(0.5, 0.0), Some(Cell::new(1, 0)), "lower edges belong to the cell");
-        assert_eq!(m.cell_containing_m(1.5, 0.2), None, "right edge of the map is outside");
-        assert_eq!(m.cell_containing_m(-0.01, 0.2), None);
-        assert_eq!(m.cell_containing_m(f64::NAN, 0.2), None);
+        assert_eq!(m.cell_centre_m(Cell::new(2, 1)), Point::new(1.25, 0.75));
+        assert_eq!(m.cell_containing_m(Point::new(1.25, 0.75)), Some(Cell::new(2, 1)));
+        assert_eq!(m.cell_containing_m(Point::new(0.5, 0.0)), Some(Cell::new(1, 0)), "lower edges belong to the cell");
+        assert_eq!(m.cell_containing_m(Point::new(1.5, 0.2)), None, "right edge of the map is outside");
+        assert_eq!(m.cell_containing_m(Point::new(-0.01, 0.2)), None);
+        assert_eq!(m.cell_containing_m(Point::new(f64::NAN, 0.2)), None);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::Method;
+use crate::check::{Check, Expected};
 
 use super::*;
 
@@ -65,18 +66,18 @@ pub const SEEDS_FINDING_SHARE: f64 = 0.9;
 /// ours is longer than the shortest path and cheaper in logged energy; the saving is within
 /// [`SAVED_TOLERANCE_PP`] of the expectation and the lengths within 1 mm. With a seed study,
 /// its mean saving is within the same tolerance and the finding holds in at least
-/// [`SEEDS_FINDING_SHARE`] of the seeds. Returns the failures.
-pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &FieldExpectation) -> Vec<String> {
-    let mut failures = Vec::new();
+/// [`SEEDS_FINDING_SHARE`] of the seeds.
+pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &FieldExpectation) -> Check {
+    let mut failures = Check::default();
     if runs.len() != expected.runs.len() {
-        failures.push(format!("{} field runs, the expectation has {}", runs.len(), expected.runs.len()));
+        failures.fail(format!("{} field runs, the expectation has {}", runs.len(), expected.runs.len()));
     }
     let got = field_expectation(runs, seeds);
     for m in seeds.unwrap_or_default() {
         #[allow(clippy::cast_precision_loss, reason = "seed counts are small")]
         let share = m.finding_holds as f64 / m.saved_percent.len().max(1) as f64;
         if share < SEEDS_FINDING_SHARE {
-            failures.push(format!(
+            failures.fail(format!(
                 "{}: ours is longer and cheaper than the shortest path in only {} of {} seeds",
                 m.path,
                 m.finding_holds,
@@ -86,19 +87,19 @@ pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &
     }
     for (g, e) in got.runs.iter().zip(&expected.runs) {
         if g.path != e.path {
-            failures.push(format!("field run {:?} where the expectation has {:?}", g.path, e.path));
+            failures.fail(format!("field run {:?} where the expectation has {:?}", g.path, e.path));
             continue;
         }
         match (g.seeds_mean_saved_percent, e.seeds_mean_saved_percent) {
-            (Some(a), Some(b)) if (a - b).abs() > SAVED_TOLERANCE_PP || a.is_nan() => failures.push(format!(
+            (Some(a), Some(b)) if (a - b).abs() > SAVED_TOLERANCE_PP || a.is_nan() => failures.fail(format!(
                 "{}: mean saving over the seeds {a:.2}% (expected {b:.2}% ± {SAVED_TOLERANCE_PP} pp)",
                 g.path
             )),
-            (None, Some(_)) => failures.push(format!("{}: the expectation has a seed study, this run none", g.path)),
+            (None, Some(_)) => failures.fail(format!("{}: the expectation has a seed study, this run none", g.path)),
             _ => {}
         }
         if (g.saved_percent - e.saved_percent).abs() > SAVED_TOLERANCE_PP || g.saved_percent.is_nan() {
-            failures.push(format!(
+            failures.fail(format!(
                 "{}: saved {:.2}% (expected {:.2}% ± {SAVED_TOLERANCE_PP} pp)",
                 g.path, g.saved_percent, e.saved_percent
             ));
@@ -108,21 +109,40 @@ pub fn check_field(runs: &[FieldRun], seeds: Option<&[SeedSummary]>, expected: &
             ("ours length", g.ours_length_m, e.ours_length_m),
         ] {
             if (a - b).abs() > 1e-3 || a.is_nan() {
-                failures.push(format!("{}: {what} {a:.3} m (expected {b:.3} m)", g.path));
+                failures.fail(format!("{}: {what} {a:.3} m (expected {b:.3} m)", g.path));
             }
         }
         if g.ours_length_m.partial_cmp(&g.shortest_length_m) != Some(std::cmp::Ordering::Greater) {
-            failures.push(format!(
+            failures.fail(format!(
                 "{}: the paper's finding is a longer path ({:.1} m) than the shortest ({:.1} m)",
                 g.path, g.ours_length_m, g.shortest_length_m
             ));
         }
         if g.ours_energy_j.partial_cmp(&g.shortest_energy_j) != Some(std::cmp::Ordering::Less) {
-            failures.push(format!(
+            failures.fail(format!(
                 "{}: ours ({:.1} J) must be cheaper than the shortest path ({:.1} J)",
                 g.path, g.ours_energy_j, g.shortest_energy_j
             ));
         }
     }
     failures
+}
+
+impl Expected for FieldReport {
+    type Expectation = FieldExpectation;
+    const WHAT: &'static str = "the field test";
+
+    fn expectation(&self) -> FieldExpectation {
+        field_expectation(&self.runs, self.summaries())
+    }
+
+    fn check(&self, expected: &FieldExpectation) -> Check {
+        check_field(&self.runs, self.summaries(), expected)
+    }
+
+    fn passed_means(&self) -> String {
+        format!(
+            "savings (the file's seed and the mean over the seeds) within {SAVED_TOLERANCE_PP} pp, ours longer and cheaper than the shortest path on every pair"
+        )
+    }
 }

@@ -13,6 +13,7 @@ use terrawatt_nav::{
 use terrawatt_terrain::{Cell, ClassId, Palette};
 
 use crate::Method;
+use crate::study::SeedRange;
 
 use super::*;
 
@@ -219,10 +220,10 @@ impl SeedSummary {
 impl Field {
     /// Runs every pair once per seed of `seeds` (the sensor noise; everything else as in the
     /// file), in parallel; bit-identical at any thread count.
-    pub fn run_seeds(&self, seeds: std::ops::Range<u64>) -> Result<Vec<SeedSummary>> {
+    pub fn run_seeds(&self, seeds: SeedRange) -> Result<Vec<SeedSummary>> {
         use rayon::prelude::*;
         let per_seed: Vec<Vec<FieldRun>> = seeds
-            .collect::<Vec<_>>()
+            .seeds(None)
             .par_iter()
             .map(|&seed| {
                 let mut f = self.clone();
@@ -248,10 +249,10 @@ impl Field {
 }
 
 /// Per seed and pair, ours' saving: CSV `path,seed,saved_percent`.
-pub fn seeds_csv(summaries: &[SeedSummary], seeds: std::ops::Range<u64>) -> String {
+pub fn seeds_csv(summaries: &[SeedSummary], seeds: SeedRange) -> String {
     let mut s = String::from("path,seed,saved_percent\n");
     for m in summaries {
-        for (seed, v) in seeds.clone().zip(&m.saved_percent) {
+        for (seed, v) in seeds.range().zip(&m.saved_percent) {
             s.push_str(&format!("{},{seed},{v}\n", m.path));
         }
     }
@@ -259,7 +260,7 @@ pub fn seeds_csv(summaries: &[SeedSummary], seeds: std::ops::Range<u64>) -> Stri
 }
 
 /// The sensor-noise seeds `reproduce-table` runs the field test over.
-pub const REPORT_SEEDS: std::ops::Range<u64> = 1..51;
+pub const REPORT_SEEDS: SeedRange = SeedRange::constant(1, 51);
 
 /// Everything the field test reports: the runs with the file's seed and, optionally, a seed
 /// study.
@@ -268,14 +269,14 @@ pub struct FieldReport {
     /// The runs with the file's seed.
     pub runs: Vec<FieldRun>,
     /// The seed study: the seeds and each pair's results over them.
-    pub seeds: Option<(std::ops::Range<u64>, Vec<SeedSummary>)>,
+    pub seeds: Option<(SeedRange, Vec<SeedSummary>)>,
 }
 
 impl FieldReport {
     /// Runs the field once with its seed and, if `seeds` is given, once per seed.
-    pub fn run(field: &Field, seeds: Option<std::ops::Range<u64>>) -> Result<Self> {
+    pub fn run(field: &Field, seeds: Option<SeedRange>) -> Result<Self> {
         let runs = field.run()?;
-        let seeds = seeds.map(|r| field.run_seeds(r.clone()).map(|s| (r, s))).transpose()?;
+        let seeds = seeds.map(|r| field.run_seeds(r).map(|s| (r, s))).transpose()?;
         Ok(Self { runs, seeds })
     }
 
@@ -292,7 +293,7 @@ impl FieldReport {
         if let Some((range, summaries)) = &self.seeds {
             md.push('\n');
             md.push_str(&seeds_markdown(summaries));
-            files.push(("seeds.csv", seeds_csv(summaries, range.clone())));
+            files.push(("seeds.csv", seeds_csv(summaries, *range)));
         }
         files.insert(0, ("table.json", serde_json::to_string_pretty(&field_json(&self.runs))? + "\n"));
         files.insert(0, ("table.csv", field_csv(&self.runs)));

@@ -48,13 +48,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn parsing() {
-        assert_eq!(parse_seeds("0..200").unwrap(), 0..200);
-        assert!(parse_seeds("5..5").is_err() && parse_seeds("a..b").is_err() && parse_seeds("3").is_err());
-        assert_eq!(parse_shard("2/4").unwrap(), (2, 4));
+    fn seed_ranges_and_shards() {
+        let r = SeedRange::new(10, 20).unwrap();
+        assert_eq!((r.start(), r.end(), r.len(), r.to_string()), (10, 20, 10, "10..20".to_owned()));
+        assert!(SeedRange::new(5, 5).is_err() && SeedRange::new(6, 5).is_err());
+        assert!(Shard::new(0, 4).is_err() && Shard::new(5, 4).is_err() && Shard::new(1, 0).is_err());
+        let s = Shard::new(2, 3).unwrap();
+        assert_eq!(r.seeds(Some(s)), vec![11, 14, 17]);
+        assert_eq!((r.per_shard(Some(s)), r.per_shard(None)), (4, 10));
+        let mut all: Vec<u64> = (1..=3).flat_map(|k| r.seeds(Some(Shard::new(k, 3).unwrap()))).collect();
+        all.sort_unstable();
+        assert_eq!(all, r.seeds(None), "shards partition the seeds");
+    }
+
+    #[test]
+    fn slurm_array_tasks() {
         fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
             move |k: &str| vars.iter().find(|(n, _)| *n == k).map(|(_, v)| (*v).to_owned())
         }
+        let shard = |k, n| Some(Shard::new(k, n).unwrap());
         assert_eq!(slurm_shard(env(&[])).unwrap(), None);
         let one_based = [
             ("SLURM_ARRAY_TASK_ID", "3"),
@@ -62,12 +74,12 @@ mod tests {
             ("SLURM_ARRAY_TASK_MAX", "4"),
             ("SLURM_ARRAY_TASK_COUNT", "4"),
         ];
-        assert_eq!(slurm_shard(env(&one_based)).unwrap(), Some((3, 4)));
+        assert_eq!(slurm_shard(env(&one_based)).unwrap(), shard(3, 4));
         let zero_based = [("SLURM_ARRAY_TASK_ID", "0"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "3")];
-        assert_eq!(slurm_shard(env(&zero_based)).unwrap(), Some((1, 4)));
+        assert_eq!(slurm_shard(env(&zero_based)).unwrap(), shard(1, 4));
         assert_eq!(
             slurm_shard(env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "5")])).unwrap(),
-            Some((3, 5))
+            shard(3, 5)
         );
         let stepped = [
             ("SLURM_ARRAY_TASK_ID", "2"),
@@ -78,22 +90,73 @@ mod tests {
         assert!(slurm_shard(env(&stepped)).unwrap_err().to_string().contains("step or gaps"));
         assert!(slurm_shard(env(&[("SLURM_ARRAY_TASK_ID", "x"), ("SLURM_ARRAY_TASK_COUNT", "5")])).is_err());
         assert!(slurm_shard(env(&[("SLURM_ARRAY_TASK_ID", "1")])).is_err());
-        assert!(parse_shard("0/4").is_err() && parse_shard("5/4").is_err() && parse_shard("1/0").is_err());
-        assert_eq!(shard_seeds(10..20, Some((2, 3))), vec![11, 14, 17]);
-        let mut all: Vec<u64> = (1..=3).flat_map(|k| shard_seeds(10..20, Some((k, 3)))).collect();
-        all.sort_unstable();
-        assert_eq!(all, (10..20).collect::<Vec<_>>(), "shards partition the seeds");
+    }
+
+    #[test]
+    fn the_preset_file() {
+        let all = presets().unwrap();
+        assert_eq!(all.len(), 19);
+        let inf = preset("informative").unwrap();
+        assert_eq!((inf.size, inf.replan_every, inf.variants.len()), (48, 10, 5));
+        assert_eq!(
+            inf.variants[1],
+            Variant { honest_prior: true, kappa: 0.5, ..Variant::faithful("ours-honest-k0.5") }
+        );
+        assert_eq!(preset("real-informative").unwrap().variants.len(), 7);
+        assert_eq!(preset("ablation-segmentation-uninformative").unwrap().variants.len(), 9);
+        assert_eq!((preset("scale").unwrap().size, preset("scale").unwrap().variants.len()), (500, 0));
+        let fleet = &preset("fleet").unwrap().variants[1];
+        assert_eq!(fleet.fleet, Some(Fleet { robots: 3, sharing: crate::Sharing::EachOwn }));
+        let err = preset("informatve").unwrap_err().to_string();
+        assert!(err.contains("informatve") && err.contains("uninformative"), "{err}");
+
+        let file = |sets: &str, presets: &str| {
+            format!(
+                "#![enable(implicit_some)]\n(defaults: (size: 48, replan_every: 10), variant_sets: [{sets}], presets: [{presets}])"
+            )
+        };
+        let ok = file(
+            "(name: \"a\", variants: [(name: \"ours-x\", kappa: 1.0)])",
+            "(name: \"p\", family: Farm, prior: Informative, size: 20, variants: [\"a\"])",
+        );
+        let parsed = parse_presets(&ok, "t.ron").unwrap();
+        assert_eq!((parsed[0].size, parsed[0].variants[0].kappa), (20, 1.0));
+        for (bad, says) in [
+            (file("", "(name: \"p\", family: Farm, prior: Informative, variants: [\"b\"])"), "no variant set \"b\""),
+            (file("(name: \"a\", variants: [(name: \"ours\")])", ""), "not a method's"),
+            (file("(name: \"a\", variants: [(name: \"x\", fleet: (robots: 0, sharing: EachOwn))])", ""), "robots >= 1"),
+            (file("(name: \"a\", variants: [(name: \"x\", kapa: 1.0)])", ""), "kapa"),
+            (file("(name: \"a\", variants: []), (name: \"a\", variants: [])", ""), "defined twice"),
+            (
+                file(
+                    "(name: \"a\", variants: [(name: \"x\")])",
+                    "(name: \"p\", family: Farm, prior: Informative, variants: [\"a\", \"a\"])",
+                ),
+                "twice",
+            ),
+            (
+                file(
+                    "",
+                    "(name: \"p\", family: Farm, prior: Informative, variants: []), (name: \"p\", family: Farm, prior: Informative, variants: [])",
+                ),
+                "defined twice",
+            ),
+        ] {
+            let err = format!("{:#}", parse_presets(&bad, "t.ron").unwrap_err());
+            assert!(err.contains("t.ron") && err.contains(says), "{err} lacks {says}");
+        }
     }
 
     #[test]
     fn shards_merge_into_the_single_run() {
         let p = preset("informative").unwrap();
         let size = 20;
-        let seeds: Vec<u64> = (0..6).collect();
-        let whole = merge_rows(run_study(&p, &seeds, size, &|| {}).unwrap()).unwrap();
+        let range = SeedRange::new(0, 6).unwrap();
+        let seeds = range.seeds(None);
+        let whole = merge_rows(run_study(p, &seeds, size, &|| {}).unwrap()).unwrap();
         let mut parts = Vec::new();
         for k in 1..=3 {
-            parts.extend(run_study(&p, &shard_seeds(0..6, Some((k, 3))), size, &|| {}).unwrap());
+            parts.extend(run_study(p, &range.seeds(Some(Shard::new(k, 3).unwrap())), size, &|| {}).unwrap());
         }
         let merged = merge_rows(parts).unwrap();
         assert_eq!(whole, merged);
@@ -103,7 +166,7 @@ mod tests {
         assert!(merge_rows(dup).is_err());
         // Pools of different sizes give the same rows.
         let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let single = pool.install(|| merge_rows(run_study(&p, &seeds, size, &|| {}).unwrap()).unwrap());
+        let single = pool.install(|| merge_rows(run_study(p, &seeds, size, &|| {}).unwrap()).unwrap());
         assert_eq!(single, whole);
         assert!(summary_markdown(&whole).contains("| ours vs shortest |"));
     }

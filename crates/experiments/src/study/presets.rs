@@ -1,15 +1,36 @@
-//! The study presets: the variants of "ours" each runs beside the four methods, and the
-//! preset table `terrawatt study --preset` names.
+//! The study presets: the variants of "ours" each runs beside the four methods, and the preset
+//! table `terrawatt study --preset` names. The table is data, `presets/studies.ron` (shared
+//! defaults, named variant sets, one line a preset), embedded in the library and parsed once.
 
-use anyhow::Result;
+use std::sync::LazyLock;
 
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+
+use crate::Method;
 use crate::families::{Family, Prior};
+use crate::scenario::Sharing;
 
-/// A variant of "ours" that a study runs beside the four methods.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The preset file, embedded.
+const PRESETS_RON: &str = include_str!("../../presets/studies.ron");
+
+/// Several robots on one environment ([`crate::families::fleet_endpoints`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fleet {
+    /// How many robots (at least 1).
+    pub robots: usize,
+    /// One GP fed by every robot, or each robot its own.
+    pub sharing: Sharing,
+}
+
+/// A variant of "ours" that a study runs beside the four methods. Every field but the name
+/// defaults to the paper-faithful "ours".
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Variant {
     /// Name in `episodes.csv`.
-    pub name: &'static str,
+    pub name: String,
     /// Use the honest prior ([`crate::families::honest_config`]) instead of the admissible one.
     pub honest_prior: bool,
     /// Plan on `mean − κ·std`.
@@ -24,14 +45,38 @@ pub struct Variant {
     pub mislabel_fraction: Option<f64>,
     /// Fit each class's hyperparameters by maximum likelihood during the run.
     pub fit_hyperparameters: bool,
-    /// Run `k` robots ([`crate::families::fleet_endpoints`]), sharing one GP (`true`) or each
-    /// with its own (`false`); the row's energies are the fleet's sums.
-    pub fleet: Option<(usize, bool)>,
+    /// Run several robots; the row's energies are the fleet's sums.
+    pub fleet: Option<Fleet>,
     /// Measure through simulated telemetry instead of truth + Gaussian noise, with this turning
     /// energy in J/rad ([`telemetry_sensor`] gives the rest of the logger).
     pub telemetry_turn_j_per_rad: Option<f64>,
     /// Winsorise measurements at `median ± k·1.4826·MAD` of their class (robust update).
     pub outlier_clip_k: Option<f64>,
+}
+
+impl Default for Variant {
+    fn default() -> Self {
+        Self::faithful("")
+    }
+}
+
+impl Variant {
+    /// The paper-faithful "ours" under another name (change fields from there).
+    pub fn faithful(name: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            honest_prior: false,
+            kappa: 0.0,
+            replan_every: None,
+            high_init_j_per_m: None,
+            noise_std: None,
+            mislabel_fraction: None,
+            fit_hyperparameters: false,
+            fleet: None,
+            telemetry_turn_j_per_rad: None,
+            outlier_clip_k: None,
+        }
+    }
 }
 
 /// The logger of the telemetry ablation: a 25 kg robot with η = 0.6 whose flat-ground power
@@ -53,119 +98,11 @@ pub fn telemetry_sensor(turn_j_per_rad: f64, seed: u64) -> Result<terrawatt_nav:
     Ok(terrawatt_nav::TelemetrySensor::new(sim, 1.0, 0.1)?.with_truth_costs())
 }
 
-impl Variant {
-    /// The paper-faithful "ours" under another name (fields are then overridden).
-    pub const fn faithful(name: &'static str) -> Self {
-        Self {
-            name,
-            honest_prior: false,
-            kappa: 0.0,
-            replan_every: None,
-            high_init_j_per_m: None,
-            noise_std: None,
-            mislabel_fraction: None,
-            fit_hyperparameters: false,
-            fleet: None,
-            telemetry_turn_j_per_rad: None,
-            outlier_clip_k: None,
-        }
-    }
-}
-
-/// The extended-method variants the default presets run.
-pub const EXTENDED: [Variant; 5] = [
-    Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
-    Variant { honest_prior: true, kappa: 0.5, ..Variant::faithful("ours-honest-k0.5") },
-    Variant { honest_prior: true, kappa: 1.0, ..Variant::faithful("ours-honest-k1") },
-    Variant { fit_hyperparameters: true, ..Variant::faithful("ours-fit") },
-    Variant { honest_prior: true, fit_hyperparameters: true, ..Variant::faithful("ours-honest-fit") },
-];
-
-/// The real-measurement worlds' variants: the extended ones, and the robust update (measurements
-/// winsorised at 3 robust stds of their class) with the paper's prior and with the honest one.
-pub const REAL: [Variant; 7] = [
-    EXTENDED[0],
-    EXTENDED[1],
-    EXTENDED[2],
-    EXTENDED[3],
-    EXTENDED[4],
-    Variant { outlier_clip_k: Some(3.0), ..Variant::faithful("ours-robust") },
-    Variant { honest_prior: true, outlier_clip_k: Some(3.0), ..Variant::faithful("ours-honest-robust") },
-];
-
-/// Ablation of the replanning interval `m` (the paper's is 10, the plain `ours`).
-pub const ABLATION_M: [Variant; 4] = [
-    Variant { replan_every: Some(1), ..Variant::faithful("ours-m1") },
-    Variant { replan_every: Some(5), ..Variant::faithful("ours-m5") },
-    Variant { replan_every: Some(20), ..Variant::faithful("ours-m20") },
-    Variant { replan_every: Some(50), ..Variant::faithful("ours-m50") },
-];
-
-/// Ablation of the initialisation: a high initial cost (200 J/m, above every true level).
-pub const ABLATION_INIT: [Variant; 1] =
-    [Variant { high_init_j_per_m: Some(200.0), ..Variant::faithful("ours-high-init") }];
-
-/// Ablation of segmentation errors: the robot plans with a class map of which 5–30% of the cells
-/// are wrong, the truth keeps the right labels.
-pub const ABLATION_SEGMENTATION: [Variant; 4] = [
-    Variant { mislabel_fraction: Some(0.05), ..Variant::faithful("ours-seg5") },
-    Variant { mislabel_fraction: Some(0.10), ..Variant::faithful("ours-seg10") },
-    Variant { mislabel_fraction: Some(0.20), ..Variant::faithful("ours-seg20") },
-    Variant { mislabel_fraction: Some(0.30), ..Variant::faithful("ours-seg30") },
-];
-
-/// Several robots: 3 and 6 robots sharing one GP, against the same robots each with its own.
-pub const FLEET: [Variant; 4] = [
-    Variant { fleet: Some((3, true)), ..Variant::faithful("ours-fleet3-shared") },
-    Variant { fleet: Some((3, false)), ..Variant::faithful("ours-fleet3-independent") },
-    Variant { fleet: Some((6, true)), ..Variant::faithful("ours-fleet6-shared") },
-    Variant { fleet: Some((6, false)), ..Variant::faithful("ours-fleet6-independent") },
-];
-
-/// Several robots with the extended method (honest class-offset prior), sharing one GP or not.
-pub const FLEET_EXTENDED: [Variant; 5] = [
-    Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
-    Variant { honest_prior: true, fleet: Some((3, true)), ..Variant::faithful("ours-honest-fleet3-shared") },
-    Variant { honest_prior: true, fleet: Some((3, false)), ..Variant::faithful("ours-honest-fleet3-independent") },
-    Variant { honest_prior: true, fleet: Some((6, true)), ..Variant::faithful("ours-honest-fleet6-shared") },
-    Variant { honest_prior: true, fleet: Some((6, false)), ..Variant::faithful("ours-honest-fleet6-independent") },
-];
-
-/// Segmentation errors for the paper-faithful and the extended method side by side (for the
-/// uninformative prior, where only the extended method beats shortest distance).
-pub const ABLATION_SEGMENTATION_BOTH: [Variant; 9] = [
-    Variant { mislabel_fraction: Some(0.05), ..Variant::faithful("ours-seg5") },
-    Variant { mislabel_fraction: Some(0.10), ..Variant::faithful("ours-seg10") },
-    Variant { mislabel_fraction: Some(0.20), ..Variant::faithful("ours-seg20") },
-    Variant { mislabel_fraction: Some(0.30), ..Variant::faithful("ours-seg30") },
-    Variant { honest_prior: true, ..Variant::faithful("ours-honest") },
-    Variant { honest_prior: true, mislabel_fraction: Some(0.05), ..Variant::faithful("ours-honest-seg5") },
-    Variant { honest_prior: true, mislabel_fraction: Some(0.10), ..Variant::faithful("ours-honest-seg10") },
-    Variant { honest_prior: true, mislabel_fraction: Some(0.20), ..Variant::faithful("ours-honest-seg20") },
-    Variant { honest_prior: true, mislabel_fraction: Some(0.30), ..Variant::faithful("ours-honest-seg30") },
-];
-
-/// Ablation of the measurement noise (the plain `ours` has 1 J/m).
-pub const ABLATION_NOISE: [Variant; 4] = [
-    Variant { noise_std: Some(0.0), ..Variant::faithful("ours-noise0") },
-    Variant { noise_std: Some(3.0), ..Variant::faithful("ours-noise3") },
-    Variant { noise_std: Some(10.0), ..Variant::faithful("ours-noise10") },
-    Variant { noise_std: Some(30.0), ..Variant::faithful("ours-noise30") },
-];
-
-/// Ablation of the sensor: measurements from simulated telemetry (turning peaks, border
-/// smearing, sensor noise) with 0, 12 and 40 J/rad of turning energy.
-pub const ABLATION_TELEMETRY: [Variant; 3] = [
-    Variant { telemetry_turn_j_per_rad: Some(0.0), ..Variant::faithful("ours-telemetry-turn0") },
-    Variant { telemetry_turn_j_per_rad: Some(12.0), ..Variant::faithful("ours-telemetry-turn12") },
-    Variant { telemetry_turn_j_per_rad: Some(40.0), ..Variant::faithful("ours-telemetry-turn40") },
-];
-
 /// A named study configuration.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Preset {
     /// Name on the command line.
-    pub name: &'static str,
+    pub name: String,
     /// Layout family.
     pub family: Family,
     /// Prior knowledge.
@@ -174,177 +111,129 @@ pub struct Preset {
     pub size: usize,
     /// Replan interval `m`.
     pub replan_every: usize,
-    /// Variants of "ours" run beside the four methods.
-    pub variants: &'static [Variant],
+    /// Variants of "ours" run beside the four methods, in row order.
+    pub variants: Vec<Variant>,
 }
 
-/// Every preset: `informative` and `uninformative` on the default (Voronoi) family, the same two
-/// on the farm and blob families (all with the extended-method variants), and the ablations of
-/// `m`, the initialisation, segmentation errors and the measurement noise (informative Voronoi),
-/// `fleet` (several robots sharing one GP, uninformative Voronoi), `fleet-extended` (the same
-/// with the extended method), `ablation-telemetry` (measurements from simulated telemetry,
-/// informative Voronoi), and segmentation errors on the farm and blob families and with the
-/// uninformative prior (`ablation-segmentation-farm`, `-blobs`, `-uninformative`), and the
-/// worlds of real BorealTC measurements with either prior (`real-informative`,
-/// `real-uninformative`; they need the data, `terrawatt study --data-dir`), and `scale`: the
-/// paper's four methods on big informative Voronoi maps (500 × 500 by default; docs/scale.md
-/// runs it at 500 and 1000).
-pub const PRESETS: [Preset; 19] = [
-    Preset {
-        name: "informative",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &EXTENDED,
-    },
-    Preset {
-        name: "uninformative",
-        family: Family::Voronoi,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &EXTENDED,
-    },
-    Preset {
-        name: "informative-farm",
-        family: Family::Farm,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &EXTENDED,
-    },
-    Preset {
-        name: "uninformative-farm",
-        family: Family::Farm,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &EXTENDED,
-    },
-    Preset {
-        name: "informative-blobs",
-        family: Family::Blobs,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &EXTENDED,
-    },
-    Preset {
-        name: "uninformative-blobs",
-        family: Family::Blobs,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &EXTENDED,
-    },
-    Preset {
-        name: "ablation-m",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_M,
-    },
-    Preset {
-        name: "ablation-init",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_INIT,
-    },
-    Preset {
-        name: "ablation-segmentation",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_SEGMENTATION,
-    },
-    Preset {
-        name: "fleet",
-        family: Family::Voronoi,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &FLEET,
-    },
-    Preset {
-        name: "ablation-noise",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_NOISE,
-    },
-    Preset {
-        name: "fleet-extended",
-        family: Family::Voronoi,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &FLEET_EXTENDED,
-    },
-    Preset {
-        name: "ablation-segmentation-farm",
-        family: Family::Farm,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_SEGMENTATION,
-    },
-    Preset {
-        name: "ablation-segmentation-blobs",
-        family: Family::Blobs,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_SEGMENTATION,
-    },
-    Preset {
-        name: "ablation-segmentation-uninformative",
-        family: Family::Voronoi,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_SEGMENTATION_BOTH,
-    },
-    Preset {
-        name: "ablation-telemetry",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &ABLATION_TELEMETRY,
-    },
-    Preset {
-        name: "real-informative",
-        family: Family::Borealtc,
-        prior: Prior::Informative,
-        size: 48,
-        replan_every: 10,
-        variants: &REAL,
-    },
-    Preset {
-        name: "real-uninformative",
-        family: Family::Borealtc,
-        prior: Prior::Uninformative,
-        size: 48,
-        replan_every: 10,
-        variants: &REAL,
-    },
-    Preset {
-        name: "scale",
-        family: Family::Voronoi,
-        prior: Prior::Informative,
-        size: 500,
-        replan_every: 10,
-        variants: &[],
-    },
-];
+/// The file's shape (`presets/studies.ron`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PresetFile {
+    defaults: Defaults,
+    variant_sets: Vec<VariantSet>,
+    presets: Vec<PresetEntry>,
+}
 
-/// The preset called `name`.
-pub fn preset(name: &str) -> Option<Preset> {
-    PRESETS.iter().copied().find(|p| p.name == name)
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Defaults {
+    size: usize,
+    replan_every: usize,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VariantSet {
+    name: String,
+    variants: Vec<Variant>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PresetEntry {
+    name: String,
+    family: Family,
+    prior: Prior,
+    #[serde(default)]
+    size: Option<usize>,
+    #[serde(default)]
+    replan_every: Option<usize>,
+    variants: Vec<String>,
+}
+
+/// Parses and checks a preset file (the text of `presets/studies.ron`); `origin` names it in
+/// errors.
+pub fn parse_presets(text: &str, origin: &str) -> Result<Vec<Preset>> {
+    let file: PresetFile = ron::from_str(text).with_context(|| format!("{origin}: not a preset file"))?;
+    if file.defaults.size < 8 || file.defaults.replan_every == 0 {
+        bail!("{origin}: defaults need size >= 8 and replan_every >= 1");
+    }
+    let mut sets: Vec<&VariantSet> = Vec::new();
+    for set in &file.variant_sets {
+        if sets.iter().any(|s| s.name == set.name) {
+            bail!("{origin}: the variant set {:?} is defined twice", set.name);
+        }
+        for v in &set.variants {
+            if v.name.is_empty() || Method::parse(&v.name).is_some() {
+                bail!(
+                    "{origin}: variant set {:?}: a variant needs a name that is not a method's, got {:?}",
+                    set.name,
+                    v.name
+                );
+            }
+            if v.fleet.is_some_and(|f| f.robots == 0) || v.replan_every == Some(0) {
+                bail!("{origin}: variant {:?}: a fleet needs robots >= 1 and replan_every >= 1", v.name);
+            }
+        }
+        sets.push(set);
+    }
+    let mut presets: Vec<Preset> = Vec::new();
+    for entry in file.presets {
+        if presets.iter().any(|p| p.name == entry.name) {
+            bail!("{origin}: the preset {:?} is defined twice", entry.name);
+        }
+        let mut variants: Vec<Variant> = Vec::new();
+        for set_name in &entry.variants {
+            let Some(set) = sets.iter().find(|s| s.name == *set_name) else {
+                let known: Vec<&str> = sets.iter().map(|s| s.name.as_str()).collect();
+                bail!("{origin}: preset {:?}: no variant set {set_name:?} (sets: {})", entry.name, known.join(", "));
+            };
+            for v in &set.variants {
+                if variants.iter().any(|w| w.name == v.name) {
+                    bail!("{origin}: preset {:?} runs the variant {:?} twice", entry.name, v.name);
+                }
+                variants.push(v.clone());
+            }
+        }
+        let size = entry.size.unwrap_or(file.defaults.size);
+        let replan_every = entry.replan_every.unwrap_or(file.defaults.replan_every);
+        if size < 8 || replan_every == 0 {
+            bail!("{origin}: preset {:?} needs size >= 8 and replan_every >= 1", entry.name);
+        }
+        presets.push(Preset {
+            name: entry.name,
+            family: entry.family,
+            prior: entry.prior,
+            size,
+            replan_every,
+            variants,
+        });
+    }
+    Ok(presets)
+}
+
+static PRESETS: LazyLock<Result<Vec<Preset>, String>> =
+    LazyLock::new(|| parse_presets(PRESETS_RON, "presets/studies.ron").map_err(|e| format!("{e:#}")));
+
+/// Every preset of `presets/studies.ron`, in the file's order.
+///
+/// ```
+/// let names: Vec<&str> = terrawatt_experiments::study::presets()?.iter().map(|p| p.name.as_str()).collect();
+/// assert!(names.contains(&"informative") && names.contains(&"scale"));
+/// # Ok::<(), anyhow::Error>(())
+/// ```
+pub fn presets() -> Result<&'static [Preset]> {
+    match &*PRESETS {
+        Ok(p) => Ok(p),
+        Err(e) => bail!("the embedded preset file is broken: {e}"),
+    }
+}
+
+/// The preset called `name`, or an error listing the presets.
+pub fn preset(name: &str) -> Result<&'static Preset> {
+    let all = presets()?;
+    all.iter().find(|p| p.name == name).with_context(|| {
+        let names: Vec<&str> = all.iter().map(|p| p.name.as_str()).collect();
+        format!("no study preset {name:?}; presets: {}", names.join(", "))
+    })
 }

@@ -26,12 +26,31 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 replan_every: preset.replan_every,
             };
             let scenario = generate(&spec)?;
+            let row =
+                |method: String, energy_j: f64, optimal_j: f64, length_m: f64, replans, measured_cells| EpisodeRow {
+                    preset: preset.name.clone(),
+                    family: preset.family.name().to_owned(),
+                    seed,
+                    size,
+                    method,
+                    energy_j,
+                    optimal_j,
+                    ratio: energy_j / optimal_j,
+                    length_m,
+                    replans,
+                    measured_cells,
+                };
             let mut runs: Vec<(String, terrawatt_nav::Episode)> = Vec::new();
-            let mut fleet_rows: Vec<(String, f64, f64, f64, usize, usize)> = Vec::new();
             for m in Method::ALL {
                 runs.push((m.name().to_owned(), scenario.run(m, terrawatt_nav::Snapshots::Skip)?));
             }
-            for v in preset.variants {
+            let optimal_j = runs
+                .iter()
+                .find(|(name, _)| name == Method::Optimal.name())
+                .map(|(_, e)| e.energy_j)
+                .context("the optimum's episode is missing")?;
+            let mut fleet_rows: Vec<EpisodeRow> = Vec::new();
+            for v in &preset.variants {
                 let mut file = scenario.file.clone();
                 if v.honest_prior {
                     let classes: Vec<u16> = scenario.world.map.classes_present().iter().map(|c| c.0).collect();
@@ -56,18 +75,17 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                         .with_impassable(scenario.world.map.impassable_classes().iter().copied());
                     variant.robot_map = Some(robot);
                 }
-                if let Some((k, shared)) = v.fleet {
-                    let robots = crate::families::fleet_endpoints(&variant, k, seed)?;
-                    let sharing = if shared { crate::Sharing::OneEstimate } else { crate::Sharing::EachOwn };
-                    let eps = variant.run_robots(&robots, sharing)?;
+                if let Some(fleet) = v.fleet {
+                    let robots = crate::families::fleet_endpoints(&variant, fleet.robots, seed)?;
+                    let eps = variant.run_robots(&robots, fleet.sharing)?;
                     let graph = scenario.world.truth_graph()?;
                     let mut optimal = 0.0;
                     for &(s, g) in &robots {
                         optimal += terrawatt_planners::dijkstra(&graph, s, g)?.cost_j;
                     }
                     let sum = |f: fn(&terrawatt_nav::Episode) -> f64| eps.iter().map(f).sum::<f64>();
-                    fleet_rows.push((
-                        v.name.to_owned(),
+                    fleet_rows.push(row(
+                        v.name.clone(),
                         sum(|e| e.energy_j),
                         optimal,
                         sum(|e| e.length_m),
@@ -78,44 +96,16 @@ pub fn run_study(preset: &Preset, seeds: &[u64], size: usize, on_done: &(dyn Fn(
                 }
                 if let Some(turn) = v.telemetry_turn_j_per_rad {
                     let mut sensor = telemetry_sensor(turn, seed ^ 0x7E1E)?;
-                    runs.push((v.name.to_owned(), variant.run_with_sensor(Method::Ours, &mut sensor)?));
+                    runs.push((v.name.clone(), variant.run_with_sensor(Method::Ours, &mut sensor)?));
                     continue;
                 }
-                runs.push((v.name.to_owned(), variant.run(Method::Ours, terrawatt_nav::Snapshots::Skip)?));
+                runs.push((v.name.clone(), variant.run(Method::Ours, terrawatt_nav::Snapshots::Skip)?));
             }
-            let optimal_j = runs[3].1.energy_j;
             on_done();
-            let fleet = fleet_rows.into_iter().map(|(name, energy_j, optimal_j, length_m, replans, measured_cells)| {
-                EpisodeRow {
-                    preset: preset.name.to_owned(),
-                    family: preset.family.name().to_owned(),
-                    seed,
-                    size,
-                    method: name,
-                    energy_j,
-                    optimal_j,
-                    ratio: energy_j / optimal_j,
-                    length_m,
-                    replans,
-                    measured_cells,
-                }
-            });
             Ok(runs
                 .into_iter()
-                .map(|(name, e)| EpisodeRow {
-                    preset: preset.name.to_owned(),
-                    family: preset.family.name().to_owned(),
-                    seed,
-                    size,
-                    method: name,
-                    energy_j: e.energy_j,
-                    optimal_j,
-                    ratio: e.energy_j / optimal_j,
-                    length_m: e.length_m,
-                    replans: e.replans,
-                    measured_cells: e.measured_cells,
-                })
-                .chain(fleet)
+                .map(|(name, e)| row(name, e.energy_j, optimal_j, e.length_m, e.replans, e.measured_cells))
+                .chain(fleet_rows)
                 .collect())
         })
         .collect();
@@ -137,8 +127,8 @@ pub fn merge_rows(mut rows: Vec<EpisodeRow>) -> Result<Vec<EpisodeRow>> {
     // Table methods first, then the preset's variants in the preset's order.
     let variants: Vec<&str> = rows
         .first()
-        .and_then(|r| preset(&r.preset))
-        .map(|p| p.variants.iter().map(|v| v.name).collect())
+        .and_then(|r| preset(&r.preset).ok())
+        .map(|p| p.variants.iter().map(|v| v.name.as_str()).collect())
         .unwrap_or_default();
     let order = |m: &str| match Method::parse(m) {
         Some(m) => Method::ALL.iter().position(|x| *x == m).unwrap_or(0),

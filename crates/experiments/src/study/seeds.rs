@@ -1,40 +1,117 @@
-//! Seed ranges and shards: `--seeds A..B`, `--shard K/N` and a Slurm array task's shard.
+//! Seed ranges and shards: what `--seeds A..B` and `--shard K/N` stand for, checked when they
+//! are made, and a Slurm array task's shard. The text forms are parsed by the command line
+//! (`terrawatt study`), not here.
 
 use anyhow::{Context, Result, bail};
 
-/// Parses `A..B` (half-open).
-pub fn parse_seeds(text: &str) -> Result<std::ops::Range<u64>> {
-    let (a, b) = text.split_once("..").with_context(|| format!("--seeds must be A..B (half-open), got {text:?}"))?;
-    let (a, b): (u64, u64) = (
-        a.trim().parse().with_context(|| format!("--seeds: {a:?} is not a whole number"))?,
-        b.trim().parse().with_context(|| format!("--seeds: {b:?} is not a whole number"))?,
-    );
-    if a >= b {
-        bail!("--seeds {text}: the range is empty (A must be < B)");
-    }
-    Ok(a..b)
+/// A non-empty half-open range of environment seeds `[start, end)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SeedRange {
+    start: u64,
+    end: u64,
 }
 
-/// Parses `K/N` (1-based shard `K` of `N`).
-pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
-    let (k, n) = text.split_once('/').with_context(|| format!("--shard must be K/N, got {text:?}"))?;
-    let (k, n): (u64, u64) = (
-        k.trim().parse().with_context(|| format!("--shard: {k:?} is not a whole number"))?,
-        n.trim().parse().with_context(|| format!("--shard: {n:?} is not a whole number"))?,
-    );
-    if n == 0 || k == 0 || k > n {
-        bail!("--shard {text}: need 1 <= K <= N");
+impl SeedRange {
+    /// The seeds `start..end`; refused if empty.
+    pub fn new(start: u64, end: u64) -> Result<Self> {
+        if start >= end {
+            bail!("the seed range {start}..{end} is empty (A must be < B)");
+        }
+        Ok(Self { start, end })
     }
-    Ok((k, n))
+
+    /// The seeds `start..end` of a constant, checked when it is compiled: in a `const` item an
+    /// empty range fails the build; called at run time it panics (use [`SeedRange::new`] there).
+    pub const fn constant(start: u64, end: u64) -> Self {
+        assert!(start < end, "a seed range must not be empty");
+        Self { start, end }
+    }
+
+    /// The first seed.
+    pub fn start(&self) -> u64 {
+        self.start
+    }
+
+    /// One past the last seed.
+    pub fn end(&self) -> u64 {
+        self.end
+    }
+
+    /// How many seeds (at least 1).
+    pub fn len(&self) -> u64 {
+        self.end - self.start
+    }
+
+    /// Never: a seed range is not empty (here for the `len` convention).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// As a `Range`.
+    pub fn range(&self) -> std::ops::Range<u64> {
+        self.start..self.end
+    }
+
+    /// The seeds of `shard` (all of them for `None`): every `N`-th seed starting at the `K`-th.
+    pub fn seeds(&self, shard: Option<Shard>) -> Vec<u64> {
+        match shard {
+            None => self.range().collect(),
+            Some(s) => self.range().filter(|x| (x - self.start) % s.n == s.k - 1).collect(),
+        }
+    }
+
+    /// The most seeds one shard of this range holds (all of them for `None`).
+    pub fn per_shard(&self, shard: Option<Shard>) -> u64 {
+        shard.map_or(self.len(), |s| self.len().div_ceil(s.n))
+    }
 }
 
-/// The shard `K/N` of a Slurm job array task, from its environment: `K = SLURM_ARRAY_TASK_ID −
+impl std::fmt::Display for SeedRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}..{}", self.start, self.end)
+    }
+}
+
+/// Shard `K` of `N` (1-based, `1 ≤ K ≤ N`): every `N`-th seed from the `K`-th.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Shard {
+    k: u64,
+    n: u64,
+}
+
+impl Shard {
+    /// Shard `k` of `n`; refused unless `1 ≤ k ≤ n`.
+    pub fn new(k: u64, n: u64) -> Result<Self> {
+        if n == 0 || k == 0 || k > n {
+            bail!("shard {k}/{n}: need 1 <= K <= N");
+        }
+        Ok(Self { k, n })
+    }
+
+    /// `K`, from 1.
+    pub fn k(&self) -> u64 {
+        self.k
+    }
+
+    /// `N`, the number of shards.
+    pub fn n(&self) -> u64 {
+        self.n
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.k, self.n)
+    }
+}
+
+/// The shard of a Slurm job array task, from its environment: `K = SLURM_ARRAY_TASK_ID −
 /// SLURM_ARRAY_TASK_MIN + 1` and `N = SLURM_ARRAY_TASK_MAX − SLURM_ARRAY_TASK_MIN + 1` (so
 /// `--array=0-3` and `--array=1-4` both give shards 1/4 … 4/4), or with only
 /// `SLURM_ARRAY_TASK_ID` and `SLURM_ARRAY_TASK_COUNT`, `K = ID + 1` of `N = COUNT` (IDs from 0).
 /// `None` outside an array task. An array with a step or gaps (`COUNT ≠ MAX − MIN + 1`) is
 /// refused: its tasks would not cover the shards. `get` reads a variable (`std::env::var`).
-pub fn slurm_shard(get: impl Fn(&str) -> Option<String>) -> Result<Option<(u64, u64)>> {
+pub fn slurm_shard(get: impl Fn(&str) -> Option<String>) -> Result<Option<Shard>> {
     let Some(id) = get("SLURM_ARRAY_TASK_ID") else { return Ok(None) };
     let num = |name: &str, text: &str| -> Result<u64> {
         text.trim().parse().with_context(|| format!("{name}={text:?} is not a whole number"))
@@ -69,13 +146,5 @@ pub fn slurm_shard(get: impl Fn(&str) -> Option<String>) -> Result<Option<(u64, 
             (id + 1, c)
         }
     };
-    Ok(Some((k, n)))
-}
-
-/// The seeds of shard `K/N` of `seeds`: every `N`-th seed starting at the `K`-th.
-pub fn shard_seeds(seeds: std::ops::Range<u64>, shard: Option<(u64, u64)>) -> Vec<u64> {
-    match shard {
-        None => seeds.collect(),
-        Some((k, n)) => seeds.clone().filter(|s| (s - seeds.start) % n == k - 1).collect(),
-    }
+    Shard::new(k, n).map(Some)
 }
