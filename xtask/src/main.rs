@@ -30,6 +30,9 @@
 //!   the walkthrough of docs/field.md a DEM (`elevation.csv`) and a simulated robot log
 //!   (`robot-log.csv`).
 //!
+//! - `test [-- PYTEST_ARGS]`: every test, the README's test command: `cargo test --workspace`,
+//!   then the Python package built by maturin and its pytest suite ([`mod@test`]).
+//!
 //! - `scale-episode --size N [--seed S]`: one "ours" episode corner to corner on the studies'
 //!   Voronoi world of side N (`terrawatt_experiments::scale`), printed as a table row: replans,
 //!   measurements, the time in the planning maps, in the appends and in the rest, peak memory.
@@ -48,6 +51,7 @@ use terrawatt_experiments::bless_or_check;
 use terrawatt_experiments::output::write_atomically;
 
 mod real;
+mod test;
 
 /// `cargo xtask <task>`.
 #[derive(Debug, Parser)]
@@ -86,6 +90,8 @@ enum Task {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Every test: the Rust workspace's, then the Python package's (built by maturin, pytest).
+    Test(test::TestArgs),
     /// One "ours" episode on a generated Voronoi world, with where its time went.
     ScaleEpisode {
         /// Side of the square map, cells.
@@ -140,6 +146,7 @@ fn main() -> std::process::ExitCode {
         Task::GpCompare { dir } => gp_compare(&dir),
         Task::FieldLayout { out } => field_layout(&out),
         Task::ScaleEpisode { size, seed } => scale_episode(size, seed),
+        Task::Test(args) => test::test(&root(), &args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -71,6 +71,14 @@ pub enum EnergyError {
         /// What is wrong.
         message: String,
     },
+    /// A sample of a robot log given as rows (an array) is malformed.
+    #[error("robot log sample {index}: {message}")]
+    BadSample {
+        /// 0-based row.
+        index: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// The model has no rolling resistance for a class that occurs in the map.
     #[error("robot model has no rolling resistance for class {0}, which occurs in the map")]
     UnknownClass(ClassId),

@@ -87,8 +87,44 @@ pub struct TelemetryMeasurements {
 /// `current_a`): 1e15 s, 1e9 m, 1e9 m, 1e4 V, 1e5 A — far beyond any robot, and small enough
 /// that every product and sum the integration makes stays finite.
 pub const SAMPLE_LIMITS: [f64; 5] = [1e15, 1e9, 1e9, 1e4, 1e5];
-#[cfg(feature = "io")]
 const SAMPLE_UNITS: [&str; 5] = ["seconds", "metres", "metres", "volts", "amperes"];
+/// The columns of a robot log, in [`SAMPLE_LIMITS`]' order.
+pub const SAMPLE_COLUMNS: [&str; 5] = ["t_s", "x_m", "y_m", "voltage_v", "current_a"];
+
+/// What is wrong with value `v` (shown as `text`) of column `k` of a robot log, if anything: it
+/// must be finite and within [`SAMPLE_LIMITS`]. One rule for the CSV reader and for arrays.
+fn sample_value_problem(k: usize, v: f64, text: &str) -> Option<String> {
+    let name = SAMPLE_COLUMNS[k];
+    (!(v.is_finite() && v.abs() <= SAMPLE_LIMITS[k])).then(|| {
+        format!(
+            "{name} = {text} is out of range: |{name}| must be at most {:e} ({})",
+            SAMPLE_LIMITS[k], SAMPLE_UNITS[k]
+        )
+    })
+}
+
+/// Samples from rows of `[t_s, x_m, y_m, voltage_v, current_a]` (e.g. an `(n, 5)` array), by the
+/// rules of [`read_telemetry_csv`]: finite values within [`SAMPLE_LIMITS`], time strictly
+/// increasing. An error names the row (from 0) and the column.
+pub fn samples_from_rows(rows: impl IntoIterator<Item = [f64; 5]>) -> Result<Vec<Sample>, EnergyError> {
+    let mut out: Vec<Sample> = Vec::new();
+    for (i, v) in rows.into_iter().enumerate() {
+        let bad = |message: String| EnergyError::BadSample { index: i, message };
+        for (k, &value) in v.iter().enumerate() {
+            if let Some(problem) = sample_value_problem(k, value, &value.to_string()) {
+                return Err(bad(problem));
+            }
+        }
+        let s = Sample { t_s: v[0], x_m: v[1], y_m: v[2], voltage_v: v[3], current_a: v[4] };
+        if let Some(prev) = out.last()
+            && s.t_s <= prev.t_s
+        {
+            return Err(bad(format!("t_s = {} does not increase (previous sample at {})", s.t_s, prev.t_s)));
+        }
+        out.push(s);
+    }
+    Ok(out)
+}
 
 #[cfg(feature = "io")]
 /// Reads a robot log CSV: a header with at least `t_s,x_m,y_m,voltage_v,current_a` (other
@@ -96,28 +132,19 @@ const SAMPLE_UNITS: [&str; 5] = ["seconds", "metres", "metres", "volts", "ampere
 /// increasing.
 pub fn read_telemetry_csv(path: &Path) -> Result<Vec<Sample>, EnergyError> {
     let bad = |line: u64, message: String| EnergyError::BadTelemetry { path: path.to_owned(), line, message };
-    const COLUMNS: [&str; 5] = ["t_s", "x_m", "y_m", "voltage_v", "current_a"];
-    let (mut rdr, cols) = crate::measurements::open_headed_csv(path, COLUMNS, bad)?;
+    let (mut rdr, cols) = crate::measurements::open_headed_csv(path, SAMPLE_COLUMNS, bad)?;
     let mut out: Vec<Sample> = Vec::new();
     for record in rdr.records() {
         let record = record.map_err(|e| bad(e.position().map_or(0, csv::Position::line), e.to_string()))?;
         let line = record.position().map_or(0, csv::Position::line);
         let mut v = [0.0f64; 5];
-        for (k, name) in COLUMNS.iter().enumerate() {
+        for (k, name) in SAMPLE_COLUMNS.iter().enumerate() {
             let text = record.get(cols[k]).unwrap_or("");
             v[k] = text.parse().map_err(|_| {
                 bad(line, format!("{name} = {:?} is not a number", terrawatt_terrain::cut_for_message(text)))
             })?;
-            if !(v[k].is_finite() && v[k].abs() <= SAMPLE_LIMITS[k]) {
-                return Err(bad(
-                    line,
-                    format!(
-                        "{name} = {} is out of range: |{name}| must be at most {:e} ({})",
-                        terrawatt_terrain::cut_for_message(text),
-                        SAMPLE_LIMITS[k],
-                        SAMPLE_UNITS[k]
-                    ),
-                ));
+            if let Some(problem) = sample_value_problem(k, v[k], &terrawatt_terrain::cut_for_message(text)) {
+                return Err(bad(line, problem));
             }
         }
         let s = Sample { t_s: v[0], x_m: v[1], y_m: v[2], voltage_v: v[3], current_a: v[4] };
@@ -312,6 +339,37 @@ mod tests {
 
     fn sample(t: f64, x: f64, y: f64, p: f64) -> Sample {
         Sample { t_s: t, x_m: x, y_m: y, voltage_v: 20.0, current_a: p / 20.0 }
+    }
+
+    #[cfg(feature = "io")]
+    #[test]
+    fn rows_and_the_csv_reader_apply_one_rule() {
+        let rows = [[0.0, 0.5, 0.5, 24.0, 1.5], [0.1, 0.6, 0.5, 24.1, 1.4], [0.25, 0.7, 0.55, 23.9, 1.6]];
+        let samples = samples_from_rows(rows).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.csv");
+        let mut text = Vec::new();
+        write_telemetry_csv(&mut text, &samples).unwrap();
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(read_telemetry_csv(&path).unwrap(), samples);
+        // The same bad values are refused by both, with the same words.
+        for (k, bad) in [(3, f64::NAN), (0, 1e16), (4, -2e5)] {
+            let mut r = rows;
+            r[1][k] = bad;
+            let from_rows = samples_from_rows(r).unwrap_err().to_string();
+            assert!(from_rows.starts_with("robot log sample 1: "), "{from_rows}");
+            let line = format!("{},{},{},{},{}", r[1][0], r[1][1], r[1][2], r[1][3], r[1][4]);
+            let csv = format!("t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,24,1.5\n{line}\n");
+            std::fs::write(&path, csv).unwrap();
+            let from_csv = read_telemetry_csv(&path).unwrap_err().to_string();
+            let tail = |m: &str| m.split_once(": ").map(|(_, t)| t.to_owned()).unwrap_or_default();
+            assert!(from_csv.contains(" line 3: "), "{from_csv}");
+            assert_eq!(tail(&from_rows), tail(&from_csv), "{from_csv}");
+        }
+        let mut r = rows;
+        r[2][0] = 0.1;
+        assert!(samples_from_rows(r).unwrap_err().to_string().contains("sample 2: t_s = 0.1 does not increase"));
+        assert!(samples_from_rows([]).unwrap().is_empty());
     }
 
     #[test]

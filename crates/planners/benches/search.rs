@@ -108,5 +108,22 @@ fn special_cases(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_field, single_pair, special_cases);
+/// What `terrawatt.plan` does in Rust, for the Python overhead (scripts/bench_python.py): the
+/// graph from a C-order `Array2` of costs (one copy), then Dijkstra corner to corner.
+fn from_array_then_plan(c: &mut Criterion) {
+    let mut group = c.benchmark_group("from_array_then");
+    group.sample_size(20);
+    let n = 1000;
+    let costs = EnergyGrid::random_uniform(n, n, 1.0, 100.0, 1).expect("valid range").grid().clone().into_array();
+    let (s, t) = (Cell::new(0, 0), Cell::new(n - 1, n - 1));
+    group.bench_function("dijkstra_1000", |b| {
+        b.iter(|| {
+            let g = GridGraph::from_array(black_box(costs.view()), 1.0).expect("valid graph");
+            dijkstra(&g, s, t).expect("reachable")
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, full_field, single_pair, special_cases, from_array_then_plan);
 criterion_main!(benches);
