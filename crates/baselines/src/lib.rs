@@ -79,14 +79,21 @@ impl CostEstimator for StaticCosts {
 
 /// The local planner's GP config derived from "ours": `kernel: DistanceOnly`, the default
 /// kernel, and as prior mean the smallest prior mean of the classes present in the map (its
-/// admissible bound when it cannot tell classes apart).
+/// admissible bound when it cannot tell classes apart); computed as "ours" is (exact or
+/// reduced-rank).
 pub fn local_planner_config(ours: &GpConfig, map: &TerrainMap) -> GpConfig {
     let mean = map.classes_present().iter().map(|c| ours.prior(c.0).mean).fold(f64::INFINITY, f64::min);
     let mut default = ours.default;
     if mean.is_finite() {
         default.mean = mean;
     }
-    GpConfig { kernel: KernelKind::DistanceOnly, noise_std: ours.noise_std, default, classes: Default::default() }
+    GpConfig {
+        kernel: KernelKind::DistanceOnly,
+        noise_std: ours.noise_std,
+        default,
+        classes: Default::default(),
+        approximation: ours.approximation,
+    }
 }
 
 /// The local planner: a distance-only GP through the same loop.

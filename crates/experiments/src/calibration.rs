@@ -116,7 +116,7 @@ fn predict(est: &MapEstimator, cells: &[Cell], measured: &BTreeMap<Cell, f64>) -
         weights.into_iter().partition(|(c, _)| measured.contains_key(c));
     let rest = est.weighted_energy(&unknown)?;
     let known_j: f64 = known.iter().map(|(c, w)| w * measured[c]).sum();
-    let noise = est.model().noise_std() * unknown.values().map(|w| w * w).sum::<f64>().sqrt();
+    let noise = est.noise_std() * unknown.values().map(|w| w * w).sum::<f64>().sqrt();
     Ok((latent, PathEnergy { mean_j: known_j + rest.mean_j, std_j: rest.std_j.hypot(noise) }))
 }
 

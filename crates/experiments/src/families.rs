@@ -274,7 +274,7 @@ pub fn honest_config(family: Family, prior: Prior, classes: &[u16], noise_std: f
         })
         .collect();
     let default = per_class.values().next().copied().unwrap_or(p(60.0, 60.0 / 12f64.sqrt()));
-    GpConfig { kernel: KernelKind::PerClass, noise_std, default, classes: per_class }
+    GpConfig { kernel: KernelKind::PerClass, noise_std, default, classes: per_class, approximation: Default::default() }
 }
 
 /// The GP noise of the real-measurement worlds, J/m: the σ_ε the marginal likelihood fitted on
@@ -318,7 +318,13 @@ fn honest_real_config(prior: Prior, classes: &[u16], series: &[crate::borealtc::
         length_scale_m: REAL_SIGNAL.1,
         offset_std: spread,
     });
-    GpConfig { kernel: KernelKind::PerClass, noise_std: REAL_NOISE_STD_J_PER_M, default, classes: per_class }
+    GpConfig {
+        kernel: KernelKind::PerClass,
+        noise_std: REAL_NOISE_STD_J_PER_M,
+        default,
+        classes: per_class,
+        approximation: Default::default(),
+    }
 }
 
 /// The truth of a real-measurement world: the map's cells in serpentine order (row by row,
@@ -417,6 +423,7 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
                     .iter()
                     .map(|&c| (c, prior(if spec.prior == Prior::Informative { bound(c) } else { global })))
                     .collect(),
+                approximation: Default::default(),
             };
             // The robot measures the real value of a cell: real noise, nothing added.
             let truth_source = TruthSource::File(PathBuf::from("<BorealTC metres>"));
@@ -457,6 +464,7 @@ pub fn generate(spec: &EnvironmentSpec) -> Result<Scenario> {
             noise_std: 1.0,
             default: prior(priors.values().copied().fold(f64::INFINITY, f64::min)),
             classes: priors.iter().map(|(&c, &m)| (c, prior(m))).collect(),
+            approximation: Default::default(),
         };
         let file = generated_file(spec, (start, goal), gp, impassable, TruthSource::Generated(truth_spec), 1.0);
         let world = World::new(map, truth)?;

@@ -13,7 +13,7 @@ use std::hint::black_box;
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use terrawatt_gp::{Gp, Hyperparameters, Point};
+use terrawatt_gp::{Basis, Gp, Hyperparameters, Point, ReducedRankGp};
 
 const HYPER: Hyperparameters = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0 };
 
@@ -139,5 +139,49 @@ fn path_energy(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, append, mean, path_energy);
+/// The reduced-rank GP on issue 15's field scale: a 500 m × 500 m map of 1000 × 1000 cells
+/// (0.5 m), the field test's kernel (`σ_f = 15`, `σ_d = 30 m`), `σ_ε = 3`, the default basis
+/// (`Basis::for_kernel`: 37 × 37 = 1369 functions); measurements at random positions.
+fn reduced_rank(c: &mut Criterion) {
+    let hyper = Hyperparameters { mean: 30.0, signal_std: 15.0, length_scale_m: 30.0, offset_std: 0.0 };
+    let basis = Basis::for_kernel(&hyper, [[0.0, 500.0], [0.0, 500.0]]);
+    let field = |n: usize, seed: u64| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let pts: Vec<Point> =
+            (0..n).map(|_| Point::new(rng.random_range(0.0..500.0), rng.random_range(0.0..500.0))).collect();
+        let ys: Vec<f64> = (0..n).map(|_| 45.0 + rng.random_range(-8.0..8.0)).collect();
+        (pts, ys)
+    };
+    let fitted = |n: usize| {
+        let mut gp = ReducedRankGp::new(hyper, 3.0, basis).expect("valid basis");
+        let (pts, ys) = field(n, 7);
+        gp.add(&pts, &ys).expect("finite data");
+        gp
+    };
+    let mut group = c.benchmark_group("reduced_rank");
+    group.sample_size(10);
+    let (new_pts, new_ys) = field(10, 8);
+    for n in [1000usize, 50_000] {
+        let gp = fitted(n);
+        group.bench_function(BenchmarkId::new("append_10_onto", n), |b| {
+            b.iter_batched(
+                || gp.clone(),
+                |mut g| g.add(black_box(&new_pts), black_box(&new_ys)).expect("finite data"),
+                BatchSize::LargeInput,
+            );
+        });
+    }
+    let gp = fitted(5000);
+    let centres: Vec<f64> = (0..1000).map(|i| (f64::from(i) + 0.5) * 0.5).collect();
+    group.throughput(Throughput::Elements(1_000_000));
+    group.bench_function("lattice_mean_1000x1000_n5000", |b| {
+        b.iter(|| gp.predict_lattice(black_box(&centres), &centres, false).expect("inside"));
+    });
+    group.bench_function("lattice_mean_and_std_1000x1000_n5000", |b| {
+        b.iter(|| gp.predict_lattice(black_box(&centres), &centres, true).expect("inside"));
+    });
+    group.finish();
+}
+
+criterion_group!(benches, append, mean, path_energy, reduced_rank);
 criterion_main!(benches);

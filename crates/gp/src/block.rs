@@ -7,6 +7,26 @@ use rayon::prelude::*;
 
 use crate::{Gp, GpError, Hyperparameters, Point, Posterior};
 
+/// `(points, values)` grouped by their labels (in label order, each group in input order), or a
+/// length mismatch named `what`.
+pub(crate) fn by_label(
+    points: &[Point],
+    labels: &[u32],
+    values: &[f64],
+    what: &'static str,
+) -> Result<BTreeMap<u32, (Vec<Point>, Vec<f64>)>, GpError> {
+    if points.len() != labels.len() || points.len() != values.len() {
+        return Err(GpError::LengthMismatch { what, left: points.len(), right: labels.len().min(values.len()) });
+    }
+    let mut groups: BTreeMap<u32, (Vec<Point>, Vec<f64>)> = BTreeMap::new();
+    for ((p, &l), &v) in points.iter().zip(labels).zip(values) {
+        let e = groups.entry(l).or_default();
+        e.0.push(*p);
+        e.1.push(v);
+    }
+    Ok(groups)
+}
+
 /// One independent GP per class label (the kernel is zero across classes), each with its own
 /// hyperparameters (a default, overridden per class) and one shared noise std.
 #[derive(Debug, Clone)]
@@ -55,19 +75,7 @@ impl ClassBlockGp {
     /// Adds a batch of measurements with their class labels; each class's factor is extended
     /// (classes in parallel).
     pub fn add(&mut self, points: &[Point], labels: &[u32], values: &[f64]) -> Result<(), GpError> {
-        if points.len() != labels.len() || points.len() != values.len() {
-            return Err(GpError::LengthMismatch {
-                what: "points, labels and values",
-                left: points.len(),
-                right: labels.len().min(values.len()),
-            });
-        }
-        let mut batches: BTreeMap<u32, (Vec<Point>, Vec<f64>)> = BTreeMap::new();
-        for ((p, &l), &v) in points.iter().zip(labels).zip(values) {
-            let e = batches.entry(l).or_default();
-            e.0.push(*p);
-            e.1.push(v);
-        }
+        let batches = by_label(points, labels, values, "points, labels and values")?;
         for &label in batches.keys() {
             if !self.classes.contains_key(&label) {
                 let gp = Gp::new(self.hyperparameters(label), self.noise_std)?;
@@ -131,19 +139,7 @@ impl ClassBlockGp {
         weights: &[f64],
         lattice: Option<f64>,
     ) -> Result<(f64, f64), GpError> {
-        if queries.len() != labels.len() || queries.len() != weights.len() {
-            return Err(GpError::LengthMismatch {
-                what: "queries, labels and weights",
-                left: queries.len(),
-                right: labels.len().min(weights.len()),
-            });
-        }
-        let mut groups: BTreeMap<u32, (Vec<Point>, Vec<f64>)> = BTreeMap::new();
-        for ((q, &l), &w) in queries.iter().zip(labels).zip(weights) {
-            let g = groups.entry(l).or_default();
-            g.0.push(*q);
-            g.1.push(w);
-        }
+        let groups = by_label(queries, labels, weights, "queries, labels and weights")?;
         let parts: Vec<Result<(f64, f64), GpError>> = groups
             .par_iter()
             .map(|(label, (q, w))| match self.classes.get(label) {

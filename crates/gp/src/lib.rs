@@ -56,6 +56,7 @@ mod block;
 mod error;
 mod fit;
 mod kernel;
+mod reduced_rank;
 mod single;
 mod upper_state;
 
@@ -63,6 +64,7 @@ pub use block::ClassBlockGp;
 pub use error::GpError;
 pub use fit::{FitGrid, fit_hyperparameters};
 pub use kernel::{Hyperparameters, MAX_LENGTH_SCALE_M, MAX_STD, MIN_LENGTH_SCALE_M};
+pub use reduced_rank::{Basis, MAX_BASIS_FUNCTIONS, ReducedRankBlockGp, ReducedRankGp};
 pub use single::{Gp, MAX_MEASUREMENTS, Posterior};
 
 /// A position in metres (`p.x`, `p.y`): nalgebra's point, the same type as

@@ -493,7 +493,7 @@ fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
 /// faer's `Mat::llt` takes the global parallelism, whose rayon workers would be left with dirty
 /// vector registers, `upper_state`), strict upper triangle zero; `None` if a pivot is not
 /// positive.
-fn cholesky_seq(a: &Mat<f64>) -> Option<Mat<f64>> {
+pub(crate) fn cholesky_seq(a: &Mat<f64>) -> Option<Mat<f64>> {
     use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
     let n = a.nrows();
     let mut l = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { 0.0 });

@@ -130,6 +130,7 @@ mod tests {
             noise_std: 1.0,
             default: p(50.0, 5.0),
             classes: [(0u16, p(50.0, 5.0)), (1u16, p(40.0, 30.0))].into_iter().collect(),
+            approximation: Default::default(),
         };
         let mut est = MapEstimator::new(&map, &config).unwrap();
         let m: Vec<Measurement> =

@@ -15,6 +15,25 @@ pub enum KernelKind {
     DistanceOnly,
 }
 
+/// How the GP is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Approximation {
+    /// The exact GP (the reference; O(n²) memory per class, O(n²) per cell for the variance).
+    #[default]
+    Exact,
+    /// The reduced-rank GP of Laplacian eigenfunctions over the map's rectangle
+    /// ([`terrawatt_gp::ReducedRankGp`]): memory and update cost independent of the number of
+    /// measurements, the variance over a million cells in a fraction of a second; `basis_per_axis`
+    /// eigenfunctions along x and y (default: chosen from each class's length scale,
+    /// [`terrawatt_gp::Basis::for_kernel`]). No hyperparameter fitting.
+    ReducedRank {
+        /// Eigenfunctions along x and along y.
+        #[serde(default)]
+        basis_per_axis: Option<(usize, usize)>,
+    },
+}
+
 /// Prior hyperparameters of one class (or of every class, as `default`).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,6 +68,7 @@ impl From<ClassPrior> for terrawatt_gp::Hyperparameters {
 ///     noise_std: 1.0,
 ///     default: (mean: 40.0, signal_std: 5.0, length_scale_m: 10.0, offset_std: 0.0),
 ///     classes: { 2: (mean: 45.0, signal_std: 3.0, length_scale_m: 8.0, offset_std: 0.0) },
+///     approximation: Exact, // or ReducedRank(basis_per_axis: Some((40, 40))), or ReducedRank()
 /// )
 /// ```
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -63,6 +83,9 @@ pub struct GpConfig {
     /// Per-class overrides (PerClass only).
     #[serde(default)]
     pub classes: BTreeMap<u16, ClassPrior>,
+    /// Exact (default) or reduced-rank.
+    #[serde(default)]
+    pub approximation: Approximation,
 }
 
 impl GpConfig {
@@ -151,5 +174,22 @@ mod tests {
         );
         check_rejected(&EXAMPLE.replace("signal_std: 5.0", "signal_sd: 5.0"), "signal_sd");
         check_rejected("(kernel: PerClass, noise_std: 1.0,\n default: (mean: 40.0 signal_std: 5.0))", "2:");
+    }
+
+    #[test]
+    fn the_approximation_is_exact_unless_said() {
+        let base = "kernel: PerClass, noise_std: 1.0, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 10.0)";
+        let parse = |extra: &str| GpConfig::from_ron_str(&format!("({base}{extra})"));
+        assert_eq!(parse("").unwrap().approximation, Approximation::Exact);
+        assert_eq!(
+            parse(", approximation: ReducedRank()").unwrap().approximation,
+            Approximation::ReducedRank { basis_per_axis: None }
+        );
+        assert_eq!(
+            parse(", approximation: ReducedRank(basis_per_axis: Some((40, 30)))").unwrap().approximation,
+            Approximation::ReducedRank { basis_per_axis: Some((40, 30)) }
+        );
+        assert!(parse(", approximation: LowRank").is_err());
+        assert!(parse(", approximation: ReducedRank(basis: 3)").is_err());
     }
 }

@@ -2,10 +2,10 @@
 
 use crate::NavError;
 use terrawatt_energy::Measurement;
-use terrawatt_gp::{ClassBlockGp, Point};
+use terrawatt_gp::{ClassBlockGp, Point, ReducedRankBlockGp};
 use terrawatt_terrain::{Cell, Grid, TerrainMap, cell_centre_m};
 
-use crate::{GpConfig, KernelKind};
+use crate::{Approximation, GpConfig, KernelKind};
 
 /// The posterior over every cell: mean (J/m) and latent variance ((J/m)²).
 #[derive(Debug, Clone, PartialEq)]
@@ -25,7 +25,14 @@ pub struct MapEstimator {
     cell_size_m: f64,
     /// GP label of every cell, row-major: the class id (PerClass) or 0 (DistanceOnly).
     labels: Vec<u32>,
-    model: ClassBlockGp,
+    model: Model,
+}
+
+/// The GP behind an estimator: exact, or reduced-rank ([`Approximation`]).
+#[derive(Debug, Clone)]
+enum Model {
+    Exact(ClassBlockGp),
+    ReducedRank(ReducedRankBlockGp),
 }
 
 /// A path's energy under the estimate: Gaussian with this mean and standard deviation (J).
@@ -107,7 +114,24 @@ impl MapEstimator {
             KernelKind::PerClass => config.classes.iter().map(|(c, p)| (u32::from(*c), (*p).into())).collect(),
             KernelKind::DistanceOnly => Default::default(),
         };
-        let model = ClassBlockGp::new(config.default.into(), overrides, config.noise_std)?;
+        let model = match config.approximation {
+            Approximation::Exact => {
+                Model::Exact(ClassBlockGp::new(config.default.into(), overrides, config.noise_std)?)
+            }
+            Approximation::ReducedRank { basis_per_axis } => {
+                #[allow(clippy::cast_precision_loss, reason = "map sides are far below 2^52")]
+                let extent =
+                    [[0.0, map.width() as f64 * map.cell_size_m()], [0.0, map.height() as f64 * map.cell_size_m()]];
+                let per_axis = basis_per_axis.map(|(x, y)| [x, y]);
+                Model::ReducedRank(ReducedRankBlockGp::new(
+                    config.default.into(),
+                    overrides,
+                    config.noise_std,
+                    extent,
+                    per_axis,
+                )?)
+            }
+        };
         Ok(Self { width: map.width(), height: map.height(), cell_size_m: map.cell_size_m(), labels, model })
     }
 
@@ -116,9 +140,41 @@ impl MapEstimator {
         self.width
     }
 
-    /// The underlying GP.
-    pub fn model(&self) -> &ClassBlockGp {
-        &self.model
+    /// The underlying exact GP (`None` for a reduced-rank estimator).
+    pub fn model(&self) -> Option<&ClassBlockGp> {
+        match &self.model {
+            Model::Exact(m) => Some(m),
+            Model::ReducedRank(_) => None,
+        }
+    }
+
+    /// The measurement noise std, J/m.
+    pub fn noise_std(&self) -> f64 {
+        match &self.model {
+            Model::Exact(m) => m.noise_std(),
+            Model::ReducedRank(m) => m.noise_std(),
+        }
+    }
+
+    /// The log marginal likelihood of the measurements (summed over the classes' GPs).
+    pub fn log_marginal_likelihood(&self) -> f64 {
+        match &self.model {
+            Model::Exact(m) => m.log_marginal_likelihood(),
+            Model::ReducedRank(m) => m.log_marginal_likelihood(),
+        }
+    }
+
+    /// Measurements taken in.
+    pub fn len(&self) -> usize {
+        match &self.model {
+            Model::Exact(m) => m.len(),
+            Model::ReducedRank(m) => m.len(),
+        }
+    }
+
+    /// Whether no measurement was taken in.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 
     /// Adds a batch of measurements (each at its cell's centre).
@@ -135,7 +191,10 @@ impl MapEstimator {
             labels.push(self.labels[y * self.width + x]);
             values.push(m.energy_j_per_m);
         }
-        self.model.add(&points, &labels, &values)?;
+        match &mut self.model {
+            Model::Exact(m) => m.add(&points, &labels, &values)?,
+            Model::ReducedRank(m) => m.add(&points, &labels, &values)?,
+        }
         Ok(())
     }
 
@@ -149,9 +208,16 @@ impl MapEstimator {
         min_points: usize,
         fitted_at: &mut std::collections::BTreeMap<u32, usize>,
     ) -> Result<(), NavError> {
-        let labels: Vec<u32> = self.model.labels().collect();
+        let Model::Exact(model) = &mut self.model else {
+            return Err(NavError::BadParameter {
+                parameter: "fit_hyperparameters",
+                what: "used with the exact GP (approximation: Exact); the reduced-rank GP keeps its hyperparameters",
+                value: 1.0,
+            });
+        };
+        let labels: Vec<u32> = model.labels().collect();
         for label in labels {
-            let Some(class) = self.model.class(label) else { continue };
+            let Some(class) = model.class(label) else { continue };
             let n = class.len();
             let last = fitted_at.get(&label).copied().unwrap_or(0);
             if n < min_points || n < 2 * last {
@@ -161,11 +227,11 @@ impl MapEstimator {
                 class.points(),
                 class.values(),
                 *class.hyperparameters(),
-                self.model.noise_std(),
+                model.noise_std(),
                 grid,
                 3,
             )?;
-            self.model.set_hyperparameters(label, hyper)?;
+            model.set_hyperparameters(label, hyper)?;
             fitted_at.insert(label, n);
         }
         Ok(())
@@ -219,7 +285,10 @@ impl MapEstimator {
             labels.push(self.labels[c.y * self.width + c.x]);
             w.push(wc);
         }
-        let (mean_j, var) = self.model.linear_functional(&points, &labels, &w, Some(self.cell_size_m))?;
+        let (mean_j, var) = match &self.model {
+            Model::Exact(m) => m.linear_functional(&points, &labels, &w, Some(self.cell_size_m))?,
+            Model::ReducedRank(m) => m.linear_functional(&points, &labels, &w)?,
+        };
         Ok(PathEnergy { mean_j, std_j: var.max(0.0).sqrt() })
     }
 
@@ -227,11 +296,21 @@ impl MapEstimator {
         cell_centre_m(cell, self.cell_size_m)
     }
 
-    /// Mean and latent variance at every cell (dense: O(n²) per cell for the variance).
+    /// Mean and latent variance at every cell (exact: dense, O(n²) per cell for the variance;
+    /// reduced-rank: the lattice formula, independent of n).
     pub fn posterior(&self) -> Result<MapEstimate, NavError> {
+        let model = match &self.model {
+            Model::Exact(m) => m,
+            Model::ReducedRank(m) => {
+                let (xs, ys) = self.centres();
+                let (mean, var) = m.predict_lattice(&xs, &ys, &self.labels, true)?;
+                let variance = var.unwrap_or_else(|| unreachable!("asked for the variance"));
+                return Ok(MapEstimate { mean: Grid::from_array(mean)?, variance: Grid::from_array(variance)? });
+            }
+        };
         let points: Vec<Point> =
             (0..self.labels.len()).map(|i| self.centre(Cell::new(i % self.width, i / self.width))).collect();
-        let p = self.model.predict(&points, &self.labels)?;
+        let p = model.predict(&points, &self.labels)?;
         Ok(MapEstimate {
             mean: Grid::from_vec(self.width, self.height, p.mean)?,
             variance: Grid::from_vec(self.width, self.height, p.variance)?,
@@ -240,10 +319,19 @@ impl MapEstimator {
 
     /// The posterior mean at every cell by the lattice fast path (one matrix product per class).
     pub fn mean(&self) -> Result<Grid<f64>, NavError> {
-        let xs: Vec<f64> = (0..self.width).map(|x| self.centre(Cell::new(x, 0))[0]).collect();
-        let ys: Vec<f64> = (0..self.height).map(|y| self.centre(Cell::new(0, y))[1]).collect();
-        let mean = self.model.predict_mean_lattice(&xs, &ys, &self.labels)?;
+        let (xs, ys) = self.centres();
+        let mean = match &self.model {
+            Model::Exact(m) => m.predict_mean_lattice(&xs, &ys, &self.labels)?,
+            Model::ReducedRank(m) => m.predict_lattice(&xs, &ys, &self.labels, false)?.0,
+        };
         Ok(Grid::from_array(mean)?)
+    }
+
+    /// The cell centres along x and along y, metres.
+    fn centres(&self) -> (Vec<f64>, Vec<f64>) {
+        let xs: Vec<f64> = (0..self.width).map(|x| self.centre(Cell::new(x, 0)).x).collect();
+        let ys: Vec<f64> = (0..self.height).map(|y| self.centre(Cell::new(0, y)).y).collect();
+        (xs, ys)
     }
 }
 
@@ -318,6 +406,56 @@ mod tests {
         for (a, b) in ours.mean().unwrap().as_slice().iter().zip(po.mean.as_slice()) {
             assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()));
         }
+    }
+
+    #[test]
+    fn the_reduced_rank_estimator_agrees_with_the_exact_one() {
+        // 40 × 30 cells of 1 m, three classes in bands, length scale 6 m, an offset std.
+        let classes: Vec<ClassId> = (0..1200).map(|i| ClassId(u16::try_from((i % 40) / 14).unwrap())).collect();
+        let map = TerrainMap::new(Grid::from_vec(40, 30, classes).unwrap(), 1.0).unwrap();
+        let text = |approx: &str| {
+            format!(
+                "(kernel: PerClass, noise_std: 1.0, default: (mean: 40.0, signal_std: 6.0, length_scale_m: 6.0, offset_std: 2.0), \
+                 classes: {{ 1: (mean: 60.0, signal_std: 9.0, length_scale_m: 9.0, offset_std: 0.0) }}, approximation: {approx})"
+            )
+        };
+        let mut exact = MapEstimator::new(&map, &GpConfig::from_ron_str(&text("Exact")).unwrap()).unwrap();
+        let mut rr = MapEstimator::new(&map, &GpConfig::from_ron_str(&text("ReducedRank()")).unwrap()).unwrap();
+        // Class 2 gets no measurement: both give its prior.
+        let ms: Vec<Measurement> = (0..120u32)
+            .map(|i| Measurement {
+                cell: Cell::new((i as usize * 7) % 28, (i as usize * 11) % 30),
+                energy_j_per_m: 45.0 + f64::from(i % 9),
+            })
+            .collect();
+        for batch in ms.chunks(10) {
+            exact.add(batch).unwrap();
+            rr.add(batch).unwrap();
+        }
+        assert_eq!((exact.len(), rr.len()), (120, 120));
+        let (a, b) = (exact.posterior().unwrap(), rr.posterior().unwrap());
+        let tol = 1e-4 * 9.0;
+        for ((ma, va), (mb, vb)) in
+            a.mean.as_slice().iter().zip(a.variance.as_slice()).zip(b.mean.as_slice().iter().zip(b.variance.as_slice()))
+        {
+            assert!((ma - mb).abs() < tol && (va.sqrt() - vb.sqrt()).abs() < tol, "{ma} {mb} / {va} {vb}");
+        }
+        for (x, y) in rr.mean().unwrap().as_slice().iter().zip(b.mean.as_slice()) {
+            assert!((x - y).abs() < 1e-9 * y.abs());
+        }
+        let path: Vec<Cell> = (0..35).map(|x| Cell::new(x, 10 + x / 5)).collect();
+        let (pa, pb) = (exact.path_energy(&path).unwrap(), rr.path_energy(&path).unwrap());
+        assert!(
+            (pa.mean_j - pb.mean_j).abs() < 1e-4 * pa.mean_j && (pa.std_j - pb.std_j).abs() < 1e-3 * pa.std_j,
+            "{pa:?} {pb:?}"
+        );
+        assert!(
+            (exact.log_marginal_likelihood() - rr.log_marginal_likelihood()).abs()
+                < 1e-3 * exact.log_marginal_likelihood().abs()
+        );
+        assert!(rr.model().is_none() && exact.model().is_some());
+        let err = rr.refit(&terrawatt_gp::FitGrid::default_for(10.0), 1, &mut Default::default()).unwrap_err();
+        assert!(err.to_string().contains("exact GP"), "{err}");
     }
 
     #[test]

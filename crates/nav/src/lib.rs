@@ -48,7 +48,7 @@ mod sensor;
 mod telemetry_sensor;
 mod world;
 
-pub use config::{ClassPrior, GpConfig, KernelKind};
+pub use config::{Approximation, ClassPrior, GpConfig, KernelKind};
 pub use cost_estimator::{CostEstimator, DEFAULT_COST_FLOOR_J_PER_M, GpCostEstimator};
 pub use episode::{Episode, LoopParams, Snapshot, Snapshots, run_episode, run_fleet};
 pub use error::NavError;

@@ -77,6 +77,7 @@ fn budgets_are_calibrated_on_worlds_from_the_prior() {
         noise_std: NOISE,
         default: PRIORS[0],
         classes: [(0u16, PRIORS[0]), (1u16, PRIORS[1])].into_iter().collect(),
+        approximation: Default::default(),
     };
     let (start, goal) = (Cell::new(0, 0), Cell::new(SIDE - 1, SIDE - 1));
     // A fixed path: along the bottom row, then up the right column.

@@ -50,6 +50,7 @@ fn config() -> GpConfig {
         noise_std: 1.0,
         default: ClassPrior { mean: 30.0, signal_std: 10.0, length_scale_m: 20.0, offset_std: 0.0 },
         classes: BTreeMap::new(),
+        approximation: Default::default(),
     }
 }
 

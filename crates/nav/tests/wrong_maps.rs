@@ -28,6 +28,7 @@ fn run(truth_rows: &[&str], robot_rows: &[&str], start: Cell, goal: Cell) -> (te
         noise_std: 1.0,
         default: ClassPrior { mean: 40.0, signal_std: 10.0, length_scale_m: 20.0, offset_std: 0.0 },
         classes: BTreeMap::new(),
+        approximation: Default::default(),
     };
     let mut est = GpCostEstimator::new(&map(robot_rows), &config, 1e-3).unwrap();
     let mut sensor = NoisyTruth::new(0.0, 1).unwrap();

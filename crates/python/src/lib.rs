@@ -343,7 +343,7 @@ impl EnergyGP {
 
     /// The log marginal likelihood of the measurements (summed over the classes' GPs).
     fn log_marginal_likelihood(&self) -> f64 {
-        self.estimator.model().log_marginal_likelihood()
+        self.estimator.log_marginal_likelihood()
     }
 
     /// The mean and std (J) of a path's energy through the posterior covariance.

@@ -119,3 +119,29 @@ def test_equal_to_terrawatt_estimate(root, tmp_path):
     np.testing.assert_array_equal(rows["mean"], mean.ravel())
     m, s = gp.path_energy(np.array([[20, 20], [21, 20], [22, 21], [23, 22]]))
     assert (m, s) == (cli_path["energy_mean_j"], cli_path["energy_std_j"])
+
+
+@pytest.mark.parametrize("approximation", [{"ReducedRank": {}}, {"ReducedRank": {"basis_per_axis": [30, 24]}}])
+def test_the_reduced_rank_gp_agrees_with_the_exact_one(approximation):
+    rng = np.random.default_rng(11)
+    classes = np.zeros((24, 30), dtype=np.uint8)
+    classes[:, 15:] = 1
+    base = {"kernel": "PerClass", "noise_std": 1.0, "default": {"mean": 40.0, "signal_std": 6.0, "length_scale_m": 5.0},
+            "classes": {1: {"mean": 60.0, "signal_std": 8.0, "length_scale_m": 7.0, "offset_std": 2.0}}}
+    exact = tw.EnergyGP(classes, base)
+    rr = tw.EnergyGP(classes, dict(base, approximation=approximation))
+    x, y, e = rng.integers(0, 30, 80), rng.integers(0, 24, 80), rng.normal(50, 6, 80)
+    exact.add(x, y, e)
+    rr.add(x, y, e)
+    (m1, s1), (m2, s2) = exact.predict(return_std=True), rr.predict(return_std=True)
+    np.testing.assert_allclose(m2, m1, atol=1e-4 * 8.0)
+    np.testing.assert_allclose(s2, s1, atol=1e-4 * 8.0)
+    np.testing.assert_allclose(rr.predict(), m2, rtol=1e-12)
+    assert rr.log_marginal_likelihood() == pytest.approx(exact.log_marginal_likelihood(), rel=1e-3)
+
+
+def test_a_reduced_rank_basis_too_small_for_the_kernel_is_refused():
+    cfg = {"kernel": "PerClass", "noise_std": 1.0, "default": {"mean": 40.0, "signal_std": 6.0, "length_scale_m": 0.05},
+           "approximation": {"ReducedRank": {}}}
+    with pytest.raises(ValueError, match="exact GP"):
+        tw.EnergyGP(np.zeros((200, 200), dtype=np.uint8), cfg)
