@@ -63,7 +63,11 @@ impl GpInputs {
             let key = if per_class { map.classes()[m.cell].0 } else { 0 };
             *counts.entry(key).or_insert(0usize) += 1;
         }
-        self.gp_limit.check(&counts, per_class).context("--measurements")?;
+        // The limit is the exact GP's (O(n²) memory); the reduced-rank GP's memory does not grow
+        // with n.
+        if config.approximation == terrawatt_nav::Approximation::Exact {
+            self.gp_limit.check(&counts, per_class).context("--measurements")?;
+        }
         let mut estimator =
             MapEstimator::new(&map, &config).with_context(|| format!("in --gp {}", self.gp.display()))?;
         estimator.add(&measurements).context("fitting the GP to the measurements")?;

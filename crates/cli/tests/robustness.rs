@@ -204,6 +204,28 @@ fn estimate_writes_all_its_outputs_or_none_and_draws_constant_maps() {
     ];
     assert_clean_failure(&terrawatt(&args), "class 0 has 50 measurements, more than --max-gp-measurements 20", &args);
     assert!(!Path::new(&out2).exists());
+    // The limit is the exact GP's: a reduced-rank GP's memory does not grow with n.
+    let rr_gp = write(
+        d,
+        "rr.ron",
+        "(kernel: PerClass, noise_std: 1.0, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 3.0), approximation: ReducedRank())",
+    );
+    let args = [
+        "estimate",
+        "--classes",
+        &classes,
+        "--measurements",
+        &many,
+        "--gp",
+        &rr_gp,
+        "--out",
+        &out2,
+        "--max-gp-measurements",
+        "20",
+    ];
+    let out = terrawatt(&args);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    assert!(Path::new(&out2).exists());
 }
 
 #[test]

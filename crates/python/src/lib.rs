@@ -295,7 +295,8 @@ impl EnergyGP {
         // `max_measurements_per_class` (the CLI's --max-gp-measurements, default 10 000).
         let mut counts = self.counts.clone();
         let per_class = self.config.kernel == KernelKind::PerClass;
-        for m in &batch {
+        let exact = self.config.approximation == terrawatt_nav::Approximation::Exact;
+        for m in batch.iter().filter(|_| exact) {
             let key = if per_class { self.map.classes()[m.cell].0 } else { 0 };
             let n = counts.entry(key).or_insert(0);
             *n += 1;

@@ -125,3 +125,10 @@ def test_the_limits_of_the_command_line_hold(tmp_path):
     finally:
         tw.set_max_cells(old)
     assert tw.read_energy(tmp_path / "big.npy").shape == (20, 30)
+
+
+def test_the_per_gp_limit_is_the_exact_gps():
+    cfg = dict(CONFIG, approximation={"ReducedRank": {}})
+    gp = tw.EnergyGP(np.zeros((4, 4), dtype=np.uint8), cfg, max_measurements_per_class=3)
+    gp.add([0, 1, 2, 3], [0, 0, 0, 0], [40.0, 41.0, 42.0, 43.0])
+    assert gp.n_measurements == 4

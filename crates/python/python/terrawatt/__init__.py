@@ -228,7 +228,8 @@ class EnergyGP:
     max_measurements_per_class : int
         The most measurements one GP (one class, or all for DistanceOnly) takes: the exact GP's
         memory grows with the square and its updates with the cube (the command line's
-        ``--max-gp-measurements``); an ``add`` past it raises ``ValueError``.
+        ``--max-gp-measurements``); an ``add`` past it raises ``ValueError``. Only the exact GP
+        has it: a reduced-rank GP's memory and updates do not grow with the measurements.
     """
 
     def __init__(
