@@ -7,6 +7,9 @@ use rayon::prelude::*;
 
 use crate::{Gp, GpError, Hyperparameters, Point, Posterior};
 
+/// Points with their values (or weights), per class label.
+pub(crate) type ByLabel = BTreeMap<u32, (Vec<Point>, Vec<f64>)>;
+
 /// `(points, values)` grouped by their labels (in label order, each group in input order), or a
 /// length mismatch named `what`.
 pub(crate) fn by_label(
@@ -14,11 +17,11 @@ pub(crate) fn by_label(
     labels: &[u32],
     values: &[f64],
     what: &'static str,
-) -> Result<BTreeMap<u32, (Vec<Point>, Vec<f64>)>, GpError> {
+) -> Result<ByLabel, GpError> {
     if points.len() != labels.len() || points.len() != values.len() {
         return Err(GpError::LengthMismatch { what, left: points.len(), right: labels.len().min(values.len()) });
     }
-    let mut groups: BTreeMap<u32, (Vec<Point>, Vec<f64>)> = BTreeMap::new();
+    let mut groups = ByLabel::new();
     for ((p, &l), &v) in points.iter().zip(labels).zip(values) {
         let e = groups.entry(l).or_default();
         e.0.push(*p);
