@@ -31,7 +31,8 @@
 //!   (`robot-log.csv`).
 //!
 //! - `test [-- PYTEST_ARGS]`: every test, the README's test command: `cargo test --workspace`,
-//!   then the Python package built by maturin and its pytest suite ([`mod@test`]).
+//!   then the Python package built by maturin and its pytest suite ([`mod@test`]); it ends
+//!   with one line counting both runners' tests, `tests: N passed, N failed, N skipped`.
 //!
 //! - `scale-episode --size N [--seed S]`: one "ours" episode corner to corner on the studies'
 //!   Voronoi world of side N (`terrawatt_experiments::scale`), printed as a table row: replans,

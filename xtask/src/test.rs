@@ -8,8 +8,9 @@
 //! installed), else `target/python-test`, created on the first run with `python3 -m venv` and
 //! the test-only packages: maturin, numpy, pytest, scipy, scikit-learn.
 
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 use anyhow::{Context, Result, bail};
 
@@ -27,6 +28,66 @@ pub struct TestArgs {
 fn run(what: &str, cmd: &mut Command) -> Result<()> {
     eprintln!("== {what}");
     let status = cmd.status().with_context(|| format!("{what}: cannot start {:?}", cmd.get_program()))?;
+    if !status.success() {
+        bail!("{what} failed ({status})");
+    }
+    Ok(())
+}
+
+/// Which runner's summary lines to count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Runner {
+    Cargo,
+    Pytest,
+}
+
+/// Tests counted from the runners' own summary lines.
+#[derive(Debug, Default, Clone, Copy)]
+struct Counts {
+    passed: u64,
+    failed: u64,
+    skipped: u64,
+}
+
+impl Counts {
+    /// Adds what one summary line says: cargo's `test result: ok. 5 passed; 0 failed; 1 ignored;
+    /// …` or pytest's `84 passed, 2 skipped in 1.80s`.
+    fn read(&mut self, line: &str, runner: Runner) {
+        let summary = match runner {
+            Runner::Cargo => line.starts_with("test result:"),
+            Runner::Pytest => (line.contains(" passed") || line.contains(" failed")) && line.contains(" in "),
+        };
+        if !summary {
+            return;
+        }
+        let words: Vec<&str> =
+            line.split(|c: char| c.is_whitespace() || c == ';' || c == ',').filter(|w| !w.is_empty()).collect();
+        for pair in words.windows(2) {
+            let Ok(n) = pair[0].parse::<u64>() else { continue };
+            match pair[1] {
+                "passed" => self.passed += n,
+                "failed" => self.failed += n,
+                "ignored" | "skipped" => self.skipped += n,
+                _ => {}
+            }
+        }
+    }
+}
+
+/// Runs a test runner, its standard output passed through line by line and counted.
+fn run_counted(what: &str, runner: Runner, cmd: &mut Command, counts: &mut Counts) -> Result<()> {
+    eprintln!("== {what}");
+    let mut child =
+        cmd.stdout(Stdio::piped()).spawn().with_context(|| format!("{what}: cannot start {:?}", cmd.get_program()))?;
+    let stdout = child.stdout.take().context("the runner's standard output")?;
+    let mut out = std::io::stdout().lock();
+    for line in BufReader::new(stdout).lines() {
+        let line = line.context("reading the runner's output")?;
+        counts.read(&line, runner);
+        writeln!(out, "{line}")?;
+    }
+    drop(out);
+    let status = child.wait()?;
     if !status.success() {
         bail!("{what} failed ({status})");
     }
@@ -56,9 +117,12 @@ fn python(root: &Path) -> Result<PathBuf> {
 /// Runs every test.
 pub fn test(root: &Path, args: &TestArgs) -> Result<()> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    run(
+    let mut counts = Counts::default();
+    run_counted(
         "the Rust tests (cargo test --workspace)",
+        Runner::Cargo,
         Command::new(&cargo).current_dir(root).args(["test", "--workspace"]),
+        &mut counts,
     )?;
     run(
         "the terrawatt binary the Python tests compare with (release)",
@@ -78,12 +142,45 @@ pub fn test(root: &Path, args: &TestArgs) -> Result<()> {
             .env("VIRTUAL_ENV", &prefix)
             .env("CARGO", &cargo),
     )?;
-    run(
+    run_counted(
         "the Python tests (pytest crates/python/tests)",
+        Runner::Pytest,
         Command::new(&py)
             .current_dir(root)
             .args(["-m", "pytest", "crates/python/tests", "-q"])
             .args(&args.pytest)
             .env("TERRAWATT_BIN", root.join("target/release/terrawatt")),
-    )
+        &mut counts,
+    )?;
+    // One closing line for both runners (a failure ended the run above, after its own summary).
+    println!("tests: {} passed, {} failed, {} skipped", counts.passed, counts.failed, counts.skipped);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_lines_are_counted() {
+        let mut c = Counts::default();
+        for (line, runner) in [
+            (
+                "test result: ok. 27 passed; 0 failed; 2 ignored; 0 measured; 0 filtered out; finished in 6.82s",
+                Runner::Cargo,
+            ),
+            (
+                "test result: FAILED. 2 passed; 1 failed; 0 ignored; 0 measured; 0 filtered out; finished in 0.1s",
+                Runner::Cargo,
+            ),
+            ("82 passed, 2 skipped in 1.80s", Runner::Pytest),
+            ("=== 3 failed, 5 passed in 0.2s ===", Runner::Pytest),
+            ("test check::tests::within ... ok", Runner::Cargo),
+            ("running 4 tests", Runner::Cargo),
+            ("7 passed in 0.1s (not cargo's summary)", Runner::Cargo),
+        ] {
+            c.read(line, runner);
+        }
+        assert_eq!((c.passed, c.failed, c.skipped), (27 + 2 + 82 + 5, 1 + 3, 2 + 2));
+    }
 }

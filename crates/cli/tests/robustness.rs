@@ -189,19 +189,15 @@ fn estimate_writes_all_its_outputs_or_none_and_draws_constant_maps() {
     let many: String =
         std::iter::once("x,y,energy\n".to_owned()).chain((0..50).map(|_| "0,0,40\n".to_owned())).collect();
     let many = write(d, "many.csv", many);
-    let args = [
-        "estimate",
-        "--classes",
-        &classes,
-        "--measurements",
-        &many,
-        "--gp",
-        &gp,
-        "--out",
-        &out2,
-        "--max-gp-measurements",
-        "20",
-    ];
+    let with_gp = |gp: &str| -> Vec<String> {
+        ["estimate", "--classes", &classes, "--measurements", &many, "--gp", gp, "--out", &out2]
+            .into_iter()
+            .chain(["--max-gp-measurements", "20"])
+            .map(String::from)
+            .collect()
+    };
+    let exact = with_gp(&gp);
+    let args: Vec<&str> = exact.iter().map(String::as_str).collect();
     assert_clean_failure(&terrawatt(&args), "class 0 has 50 measurements, more than --max-gp-measurements 20", &args);
     assert!(!Path::new(&out2).exists());
     // The limit is the exact GP's: a reduced-rank GP's memory does not grow with n.
@@ -210,20 +206,8 @@ fn estimate_writes_all_its_outputs_or_none_and_draws_constant_maps() {
         "rr.ron",
         "(kernel: PerClass, noise_std: 1.0, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 3.0), approximation: ReducedRank())",
     );
-    let args = [
-        "estimate",
-        "--classes",
-        &classes,
-        "--measurements",
-        &many,
-        "--gp",
-        &rr_gp,
-        "--out",
-        &out2,
-        "--max-gp-measurements",
-        "20",
-    ];
-    let out = terrawatt(&args);
+    let reduced = with_gp(&rr_gp);
+    let out = terrawatt(&reduced.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(out.status.success(), "{}", common::stderr(&out));
     assert!(Path::new(&out2).exists());
 }

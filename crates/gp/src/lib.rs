@@ -16,6 +16,12 @@
 //!   one shared noise; classes are updated and predicted in parallel with rayon, with results
 //!   bit-identical at any thread count.
 //!
+//! - [`ReducedRankGp`] and [`ReducedRankBlockGp`]: the same kernel approximated by the Laplacian
+//!   eigenfunctions of a rectangle (Solin & Särkkä 2020): memory and the cost of a batch
+//!   independent of the number of measurements, the lattice mean and variance as matrix
+//!   products; [`Basis::for_kernel`] picks the basis from the length scale. Tested against the
+//!   exact [`Gp`], which stays the reference.
+//!
 //! - [`fit_hyperparameters`]: coordinate ascent of the log marginal likelihood over a grid of
 //!   signal std, length scale and offset std (prior mean and noise fixed).
 //!

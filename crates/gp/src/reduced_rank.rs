@@ -111,6 +111,22 @@ impl Axis {
         Self { centre: 0.5 * (a + b), half: 0.5 * (b - a) + margin, m, lo: a, hi: b }
     }
 
+    /// Refuses a coordinate (of query or measurement `index`) that is not finite or lies outside
+    /// the extent.
+    fn check(&self, index: usize, what: &'static str, v: f64) -> Result<(), GpError> {
+        if !v.is_finite() {
+            return Err(GpError::NonFinite { index, what, value: v });
+        }
+        if v < self.lo || v > self.hi {
+            return Err(GpError::BadHyperparameter {
+                field: "point (outside the basis' extent)",
+                what: "inside the extent the reduced-rank basis was made for",
+                value: v,
+            });
+        }
+        Ok(())
+    }
+
     /// `ω_j = π j / (2L)`, j from 1.
     #[allow(clippy::cast_precision_loss, reason = "j is a small count")]
     fn frequency(&self, j: usize) -> f64 {
@@ -235,18 +251,8 @@ impl ReducedRankGp {
         let mut f = Mat::zeros(m, points.len());
         let (mut px, mut py) = (vec![0.0; mx], vec![0.0; my]);
         for (i, p) in points.iter().enumerate() {
-            for (what, v, axis) in [("x_m", p.x, &self.ax), ("y_m", p.y, &self.ay)] {
-                if !v.is_finite() {
-                    return Err(GpError::NonFinite { index: i, what, value: v });
-                }
-                if v < axis.lo || v > axis.hi {
-                    return Err(GpError::BadHyperparameter {
-                        field: "point (outside the basis' extent)",
-                        what: "inside the extent the reduced-rank basis was made for",
-                        value: v,
-                    });
-                }
-            }
+            self.ax.check(i, "x_m", p.x)?;
+            self.ay.check(i, "y_m", p.y)?;
             self.ax.eigenfunctions(p.x, &mut px);
             self.ay.eigenfunctions(p.y, &mut py);
             for j in 0..mx {
@@ -368,12 +374,12 @@ impl ReducedRankGp {
         ys: &[f64],
         with_variance: bool,
     ) -> Result<(Array2<f64>, Option<Array2<f64>>), GpError> {
-        let pts: Vec<Point> = xs
-            .iter()
-            .map(|&x| Point::new(x, self.ay.lo))
-            .chain(ys.iter().map(|&y| Point::new(self.ax.lo, y)))
-            .collect();
-        self.features(&pts)?; // checks every coordinate
+        for (i, &x) in xs.iter().enumerate() {
+            self.ax.check(i, "x_m", x)?;
+        }
+        for (i, &y) in ys.iter().enumerate() {
+            self.ay.check(i, "y_m", y)?;
+        }
         let (mx, my) = (self.ax.m, self.ay.m);
         let (nx, ny) = (xs.len(), ys.len());
         let m = self.rhs.len();

@@ -308,22 +308,14 @@ impl EnergyGP {
                 )));
             }
         }
-        // On a failed batch the GP is rebuilt from what it had, so a failed add changes nothing.
-        let before = self.estimator.clone();
+        // Every value was checked above, and the estimator's models update on copies of the
+        // classes they change, so a failed add leaves the GP as it was.
         let n = batch.len();
         let estimator = &mut self.estimator;
-        let result = detached(py, move || Ok(estimator.add(&batch)?));
-        match result {
-            Ok(()) => {
-                self.n += n;
-                self.counts = counts;
-                Ok(())
-            }
-            Err(e) => {
-                self.estimator = before;
-                Err(e)
-            }
-        }
+        detached(py, move || Ok(estimator.add(&batch)?))?;
+        self.n += n;
+        self.counts = counts;
+        Ok(())
     }
 
     /// The posterior mean (and, with `return_std`, the standard deviation of the latent energy)

@@ -92,30 +92,29 @@ def _cell(name: str, c: Any) -> Tuple[int, int]:
     return (out[0], out[1])
 
 
-def _int_vector(name: str, a: Any) -> np.ndarray:
+def _vector(name: str, a: Any, integer: bool) -> np.ndarray:
+    """A 1-D int64 (cell indices; whole floats accepted) or float64 array; may be empty."""
     arr = np.asarray(a)
+    dtype = np.int64 if integer else np.float64
     if arr.ndim != 1:
         raise ValueError(f"{name} must be a 1-D array, got shape {arr.shape}")
     if arr.size == 0:
-        return np.zeros(0, dtype=np.int64)
-    if arr.dtype.kind == "f":
+        return np.zeros(0, dtype=dtype)
+    if integer and arr.dtype.kind == "f":
         if not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
             raise ValueError(f"{name} must hold whole cell indices")
-        return arr.astype(np.int64)
-    if arr.dtype.kind not in "iub":
-        raise TypeError(f"{name} must be an integer array of cell indices, got dtype {arr.dtype}")
-    return arr.astype(np.int64, copy=False)
+    elif arr.dtype.kind not in ("iub" if integer else "fiub"):
+        what = "an integer array of cell indices" if integer else "an array of real numbers"
+        raise TypeError(f"{name} must be {what}, got dtype {arr.dtype}")
+    return arr.astype(dtype, copy=False)
+
+
+def _int_vector(name: str, a: Any) -> np.ndarray:
+    return _vector(name, a, integer=True)
 
 
 def _float_vector(name: str, a: Any) -> np.ndarray:
-    arr = np.asarray(a)
-    if arr.ndim != 1:
-        raise ValueError(f"{name} must be a 1-D array, got shape {arr.shape}")
-    if arr.size == 0:
-        return np.zeros(0, dtype=np.float64)
-    if arr.dtype.kind not in "fiub":
-        raise TypeError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
-    return arr.astype(np.float64, copy=False)
+    return _vector(name, a, integer=False)
 
 
 def _number(name: str, v: Any) -> float:
