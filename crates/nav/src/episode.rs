@@ -211,6 +211,12 @@ pub fn run_fleet(
             snapshots: Vec::new(),
         })
         .collect();
+    // One replanner per robot (its goal is fixed): each plan is exactly Dijkstra's, found from
+    // far fewer cells on a map that changed a little (terrawatt_planners::Replanner). The rest
+    // of each robot's last plan bounds its next search.
+    let mut replanners: Vec<terrawatt_planners::Replanner> =
+        robots.iter().map(|&(_, g)| terrawatt_planners::Replanner::new(g)).collect();
+    let mut rest: Vec<Vec<Cell>> = vec![Vec::new(); robots.len()];
     loop {
         let active: Vec<usize> =
             (0..robots.len()).filter(|&i| episodes[i].cells.last() != Some(&robots[i].1)).collect();
@@ -224,7 +230,8 @@ pub fn run_fleet(
         for i in active {
             let ep = &mut episodes[i];
             let current = *ep.cells.last().unwrap_or(&robots[i].0);
-            let plan = match terrawatt_planners::dijkstra(&graph, current, robots[i].1) {
+            let hint: &[Cell] = rest[i].iter().position(|&c| c == current).map_or(&[], |k| &rest[i][k..]);
+            let plan = match replanners[i].plan(&graph, current, hint) {
                 // The robot's map shows no way, and maps can be wrong: try, at ten times the
                 // dearest cost, the cells it believes impassable but has not found so.
                 Err(PlanError::Unreachable { .. }) => {
@@ -234,6 +241,7 @@ pub fn run_fleet(
                 other => other?,
             };
             ep.replans += 1;
+            rest[i].clone_from(&plan.cells);
             if params.snapshots == Snapshots::Record {
                 ep.snapshots.push(Snapshot {
                     at_step: ep.cells.len() - 1,

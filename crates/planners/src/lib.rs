@@ -35,10 +35,12 @@ mod frontier;
 mod graph;
 pub mod petgraph_visit;
 mod radix_heap;
+mod replan;
 mod search;
 
 pub use error::PlanError;
 pub use graph::GridGraph;
+pub use replan::{ReplanStats, Replanner};
 pub use search::{CostToGo, Endpoint, FrontierKind, Path, astar, cost_to_go, cost_to_go_with, dijkstra, dijkstra_with};
 pub use terrawatt_energy::EnergyGrid;
 pub use terrawatt_terrain::{Cell, Grid, ndarray};

@@ -89,45 +89,87 @@ impl CostToGo {
     }
 }
 
-/// A search's result over the padded storage: tentative costs and the predecessor (forward)
-/// or successor (reverse) of every reached cell.
-struct Field {
-    cost_j: Vec<f64>,
-    link: Vec<u32>,
+/// A search's state over the padded storage: tentative costs, the predecessor (forward) or
+/// successor (reverse) of every reached cell, which cells are settled, and (when a search
+/// reuses the field) which cells it touched, so the next search resets only those.
+pub(crate) struct Field {
+    pub(crate) cost_j: Vec<f64>,
+    pub(crate) link: Vec<u32>,
+    pub(crate) closed: Vec<bool>,
+    touched: Vec<u32>,
 }
 
-/// Best-first search from padded index `source` over the padded storage. `REVERSE` relaxes
-/// edges backwards (the cost *to* `source`); `ASTAR` adds the lower bound to `target` to the
-/// key. Stops when `target` is settled. `weight(a, b, d)` is the energy of the move `a → b`.
-fn search<const REVERSE: bool, const ASTAR: bool, F: Frontier>(
+impl Field {
+    /// A field of `n` padded cells, nothing reached.
+    pub(crate) fn new(n: usize) -> Self {
+        Self { cost_j: vec![f64::INFINITY; n], link: vec![NONE; n], closed: vec![false; n], touched: Vec::new() }
+    }
+
+    /// Back to "nothing reached" over `n` padded cells, resetting only the cells the last
+    /// tracked search touched (or everything, if the size changed).
+    pub(crate) fn reset(&mut self, n: usize) {
+        if self.cost_j.len() == n {
+            for &i in &self.touched {
+                let i = i as usize;
+                self.cost_j[i] = f64::INFINITY;
+                self.link[i] = NONE;
+                self.closed[i] = false;
+            }
+        } else {
+            *self = Self::new(n);
+        }
+        self.touched.clear();
+    }
+}
+
+/// Best-first search from padded index `source` over the padded storage, into `field` (which
+/// must be fresh or [`Field::reset`]). `REVERSE` relaxes edges backwards (the cost *to*
+/// `source`); `ASTAR` adds the lower bound to `target` to the key; `TRACK` records the touched
+/// cells for [`Field::reset`]. Stops when `target` is settled. `weight(a, b, d)` is the energy
+/// of the move `a → b`; a cell reached at cost `g` enters the frontier only if `keep(cell, g)`
+/// (the replanner's pruning, see `replan.rs`; `|_, _| true` for a plain search), and the search
+/// also stops after expanding a cell `u` settled at `g` for which `stop(u, g)`. Returns the
+/// number of cells expanded.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the hot loop's inputs, each monomorphised; a struct of closures would only rename them"
+)]
+fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier>(
     graph: &GridGraph,
     source: usize,
     target: Option<usize>,
     mut heap: F,
     weight: impl Fn(usize, usize, f64) -> f64,
-) -> Field {
+    keep: impl Fn(usize, f64) -> bool,
+    mut stop: impl FnMut(usize, f64) -> bool,
+    field: &mut Field,
+) -> usize {
     let costs = graph.padded_costs();
-    let n = costs.len();
     let stride = graph.stride();
     let straight_m = graph.cell_size_m();
     let diagonal_m = straight_m * std::f64::consts::SQRT_2;
-    let mut cost_j = vec![f64::INFINITY; n];
-    let mut link = vec![NONE; n];
-    let mut closed = vec![false; n];
+    let Field { cost_j, link, closed, touched } = field;
+    debug_assert_eq!(cost_j.len(), costs.len());
     let goal = target.unwrap_or(source);
     cost_j[source] = 0.0;
     #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
+    if TRACK {
+        touched.push(source as u32);
+    }
+    #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
     heap.push(0.0, source as u32);
+    let mut expanded = 0usize;
     while let Some(u) = heap.pop() {
         let u = u as usize;
         if closed[u] {
             continue;
         }
         closed[u] = true;
-        if Some(u) == target {
+        expanded += 1;
+        let g_u = cost_j[u];
+        if Some(u) == target || stop(u, g_u) {
             break;
         }
-        let g_u = cost_j[u];
         // A macro rather than a closure so the relaxation is always inlined.
         macro_rules! relax {
             ($v:expr, $length_m:expr) => {{
@@ -138,15 +180,20 @@ fn search<const REVERSE: bool, const ASTAR: bool, F: Frontier>(
                     let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
                     let g_v = g_u + w;
                     if g_v < cost_j[v] {
-                        cost_j[v] = g_v;
                         #[allow(
                             clippy::cast_possible_truncation,
                             reason = "GridGraph::new checks the padded size < u32::MAX"
                         )]
                         {
+                            if TRACK && cost_j[v] == f64::INFINITY {
+                                touched.push(v as u32);
+                            }
+                            cost_j[v] = g_v;
                             link[v] = u as u32;
-                            let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
-                            heap.push(f, v as u32);
+                            if keep(v, g_v) {
+                                let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
+                                heap.push(f, v as u32);
+                            }
                         }
                     }
                 }
@@ -181,7 +228,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, F: Frontier>(
             relax!(north - 1, diagonal_m);
         }
     }
-    Field { cost_j, link }
+    expanded
 }
 
 /// Which priority queue a search runs on. Every choice gives the same costs (the tests check
@@ -200,15 +247,57 @@ pub enum FrontierKind {
 }
 
 /// Runs [`search`] with the graph's move energy, monomorphised for flat and sloped graphs and
-/// for the frontier.
+/// for the frontier, into a fresh field.
 fn run<const REVERSE: bool, const ASTAR: bool>(
     graph: &GridGraph,
     source: usize,
     target: Option<usize>,
     kind: FrontierKind,
 ) -> Field {
+    let mut field = Field::new(graph.padded_costs().len());
+    run_into::<REVERSE, ASTAR, false>(graph, source, target, kind, |_, _| true, |_, _| false, &mut field);
+    field
+}
+
+/// What [`run_into`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Ran {
+    /// Cells expanded.
+    pub(crate) expanded: usize,
+    /// Whether `keep` was applied (the frontier's order among near-equal keys does not depend
+    /// on which other cells it holds); if not, every reached cell entered the frontier.
+    pub(crate) pruned: bool,
+}
+
+/// Whether a forward Dijkstra on `graph` runs on a frontier where [`run_into`] applies its
+/// pruning hook: the Dinitz/Dial buckets (a flat graph with a bounded cost ratio).
+pub(crate) fn prunable(graph: &GridGraph) -> bool {
+    let s = graph.cell_size_m();
+    !graph.has_gravity()
+        && Buckets::new(
+            graph.min_cost_j_per_m() * s,
+            graph.max_cost_j_per_m() * s * std::f64::consts::SQRT_2,
+            graph.cell_count(),
+        )
+        .is_some()
+}
+
+/// [`run`] into a given field, with the pruning hook `keep` and the stopping rule `stop`. `keep` is applied only where it
+/// cannot change which of several equal-cost paths the search returns (replan.rs): with the
+/// Dinitz/Dial buckets and the binary heap; the radix heap's order among equal keys depends on
+/// the other keys it has held, so there every reached cell enters the frontier.
+pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool>(
+    graph: &GridGraph,
+    source: usize,
+    target: Option<usize>,
+    kind: FrontierKind,
+    keep: impl Fn(usize, f64) -> bool,
+    stop: impl FnMut(usize, f64) -> bool,
+    field: &mut Field,
+) -> Ran {
     let c = graph.padded_costs();
-    match graph.padded_gravity() {
+    let all = |_: usize, _: f64| true;
+    let (expanded, pruned) = match graph.padded_gravity() {
         None => {
             let flat = |a: usize, b: usize, d: f64| flat_move_energy_j(c[a], c[b], d);
             let s = graph.cell_size_m();
@@ -222,27 +311,68 @@ fn run<const REVERSE: bool, const ASTAR: bool>(
                 })
                 .flatten();
             match (buckets, kind) {
-                (Some(b), _) => search::<REVERSE, ASTAR, _>(graph, source, target, b, flat),
-                (None, FrontierKind::Binary) => {
-                    search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), flat)
+                (Some(b), _) => {
+                    (search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, b, flat, keep, stop, field), true)
                 }
-                (None, _) if !ASTAR => search::<REVERSE, ASTAR, _>(graph, source, target, Radix::new(), flat),
-                (None, _) => search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), flat),
+                (None, FrontierKind::Binary) => (
+                    search::<REVERSE, ASTAR, TRACK, _>(
+                        graph,
+                        source,
+                        target,
+                        Binary::default(),
+                        flat,
+                        keep,
+                        stop,
+                        field,
+                    ),
+                    true,
+                ),
+                (None, _) if !ASTAR => (
+                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), flat, all, stop, field),
+                    false,
+                ),
+                (None, _) => (
+                    search::<REVERSE, ASTAR, TRACK, _>(
+                        graph,
+                        source,
+                        target,
+                        Binary::default(),
+                        flat,
+                        keep,
+                        stop,
+                        field,
+                    ),
+                    true,
+                ),
             }
         }
         Some((h, m)) => {
             let slope = |a: usize, b: usize, d: f64| slope_move_energy_j(c[a], c[b], d, h[b] - h[a], m);
             match kind {
-                FrontierKind::Radix if !ASTAR => {
-                    search::<REVERSE, ASTAR, _>(graph, source, target, Radix::new(), slope)
-                }
-                _ => search::<REVERSE, ASTAR, _>(graph, source, target, Binary::default(), slope),
+                FrontierKind::Radix if !ASTAR => (
+                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), slope, all, stop, field),
+                    false,
+                ),
+                _ => (
+                    search::<REVERSE, ASTAR, TRACK, _>(
+                        graph,
+                        source,
+                        target,
+                        Binary::default(),
+                        slope,
+                        keep,
+                        stop,
+                        field,
+                    ),
+                    true,
+                ),
             }
         }
-    }
+    };
+    Ran { expanded, pruned }
 }
 
-fn check_endpoint(graph: &GridGraph, cell: Cell, which: Endpoint) -> Result<usize, PlanError> {
+pub(crate) fn check_endpoint(graph: &GridGraph, cell: Cell, which: Endpoint) -> Result<usize, PlanError> {
     let i = graph.index_of(cell).ok_or(PlanError::OutOfBounds {
         which,
         cell,
@@ -260,7 +390,7 @@ fn finish_path(graph: &GridGraph, cells: Vec<Cell>) -> Result<Path, PlanError> {
     Ok(Path { cells, cost_j, length_m })
 }
 
-fn forward_path(
+pub(crate) fn forward_path(
     graph: &GridGraph,
     field: &Field,
     start: Cell,

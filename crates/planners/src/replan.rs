@@ -1,0 +1,325 @@
+//! Replanning to one goal on a map that changes a little between plans: the same path as
+//! [`dijkstra`](crate::dijkstra), bit for bit, from far fewer expanded cells.
+//!
+//! The online loop plans from the robot's cell to a fixed goal every few metres, on a cost map
+//! that the newest measurements have changed slightly. [`Replanner`] keeps a *reference*: the
+//! full cost-to-go field `D_ref` to the goal on some earlier map `c_ref` (one reverse
+//! Dijkstra). On the current map `c`, every path `P` from `v` to the goal costs at least
+//!
+//! - `ρ · D_ref(v)`, with `ρ = min c/c_ref` over the cells (a move's energy is linear in its two
+//!   cells' costs, so every move costs at least `ρ` times its reference energy), and
+//! - `D_ref(v) − B`, with `B = √2·s · Σ max(0, c_ref − c)` (a simple path enters each cell at
+//!   most once, and each cell's decrease enters at most two of its moves, each by half of at
+//!   most the diagonal length),
+//!
+//! so `LB(v) = max` of the two is a lower bound on the cost-to-go `D(v)`, valid as long as no
+//! cell impassable on `c_ref` has become passable. An upper bound `U ≥ C*` (the optimal cost
+//! from the start) is the cheaper of two legal paths priced on the current map: the caller's
+//! hint (the rest of the previous plan) and the reference field's own path.
+//!
+//! The forward Dijkstra then runs as usual, except that a cell reached at cost `g` with `g +
+//! LB(v) > U` (times `1 + 10⁻⁶`, far above the rounding of any sum of `f64` energies) never
+//! enters the frontier. No cell on an optimal path is dropped (`g* + D = C* ≤ U`), and nor is any
+//! cell the search's tie-breaking consults: which of several equal-cost predecessors becomes a
+//! cell's link depends on the order in which they are expanded, and that order is the same:
+//!
+//! - with the Dinitz/Dial buckets (the default for flat maps), a bucket receives no pushes while
+//!   it is emptied (every move costs more than a bucket's width), so it pops in the reverse order
+//!   of the pushes that gave its cells their final cost, each made while expanding the cell's
+//!   link: the order among the cells on optimal paths is decided by the order of their links,
+//!   which are on optimal paths too — by induction, unchanged when other cells are dropped;
+//! - with the binary heap ties are broken by cell index, whatever else the heap holds.
+//!
+//! The radix heap's order among equal keys depends on the other keys it has held, so where it
+//! is the frontier (gravity, zero or extreme cost ratios), nothing is dropped (the search still
+//! reuses its buffers). The tests compare every plan with [`dijkstra`](crate::dijkstra): same cells,
+//! same cost bits, on maps full of exact ties.
+//!
+//! The reference's reverse Dijkstra stops once every cell whose cost-to-go is below 1.25 times
+//! the start's is settled; the cells it did not settle get that level as their (lower-bound)
+//! cost-to-go. It is computed on the first plan, whenever a cell has become passable, and
+//! by ski rental: once the plans since the last reference have together expanded as many cells
+//! as computing it did, the next plan starts with a fresh one (at most twice the work of the best
+//! refresh schedule chosen in hindsight, in expanded cells).
+
+use terrawatt_terrain::Cell;
+
+use crate::search::{Field, FrontierKind, Path, check_endpoint, forward_path, prunable, run_into};
+use crate::{Endpoint, GridGraph, PlanError};
+
+const NONE: u32 = u32::MAX;
+
+/// Relative slack of the pruning test: far above the rounding of a sum of `f64` energies along
+/// any path (`≤ cells · 2⁻⁵³ ≈ 2·10⁻⁹` on 16 M cells), far below any energy difference that
+/// matters.
+const SLACK: f64 = 1e-6;
+
+/// The reference settles every cell whose cost-to-go is below this factor times the start's
+/// (the robot mostly approaches the goal, and the cells beyond cannot be on its path).
+const REACH: f64 = 1.25;
+
+/// Plans to one goal, again and again, on changing maps (see the module documentation):
+/// every [`Replanner::plan`] returns exactly what [`dijkstra`](crate::dijkstra) would.
+///
+/// ```
+/// use terrawatt_planners::ndarray::Array2;
+/// use terrawatt_planners::{Cell, GridGraph, Replanner, dijkstra};
+///
+/// let (start, goal) = (Cell::new(0, 0), Cell::new(59, 39));
+/// let mut replanner = Replanner::new(goal);
+/// let mut costs = Array2::from_elem((40, 60), 10.0);
+/// let mut hint = Vec::new();
+/// for step in 0..5 {
+///     costs[[20, 10 + 5 * step]] = 3.0; // the map changes a little between plans
+///     let graph = GridGraph::from_array(costs.view(), 0.5)?;
+///     let plan = replanner.plan(&graph, start, &hint)?;
+///     assert_eq!(plan, dijkstra(&graph, start, goal)?);
+///     hint = plan.cells;
+/// }
+/// assert_eq!(replanner.stats().plans, 5);
+/// # Ok::<(), terrawatt_planners::PlanError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Replanner {
+    goal: Cell,
+    reference: Option<Reference>,
+    field: Option<FieldBox>,
+    refresh: bool,
+    since: usize,
+    stats: ReplanStats,
+}
+
+/// The forward search's reusable state (boxed so `Replanner` stays cheap to move).
+struct FieldBox(Field);
+
+impl std::fmt::Debug for FieldBox {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Field")
+    }
+}
+
+impl Clone for FieldBox {
+    fn clone(&self) -> Self {
+        Self(Field::new(self.0.cost_j.len()))
+    }
+}
+
+/// What the replanner has done so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReplanStats {
+    /// Plans made.
+    pub plans: usize,
+    /// Reference fields computed (one full reverse Dijkstra each).
+    pub references: usize,
+    /// Cells expanded by the plans' forward searches, summed.
+    pub expanded: usize,
+    /// Plans whose search dropped cells by the bounds (the others ran on the radix heap or
+    /// without a reference, and expanded what Dijkstra does).
+    pub pruned: usize,
+}
+
+/// The full cost-to-go to the goal on an earlier map, in padded storage.
+#[derive(Debug, Clone)]
+struct Reference {
+    width: usize,
+    height: usize,
+    cell_size_m: f64,
+    goal: usize,
+    /// Cells its search expanded (what a fresh reference costs).
+    expanded: usize,
+    costs: Vec<f64>,
+    to_goal_j: Vec<f64>,
+    next: Vec<u32>,
+}
+
+/// The bounds of the module documentation on the current map.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    rho: f64,
+    decrease_j: f64,
+}
+
+impl Reference {
+    /// The reverse Dijkstra from `goal` on `graph`, run until every cell whose cost-to-go is
+    /// below `REACH` times the start's is settled. Every other cell gets that level as its
+    /// (lower-bound) cost-to-go: a Dijkstra settles cells in order of cost, so those it did not
+    /// settle cost at least that much.
+    fn compute(graph: &GridGraph, goal: usize, start: usize) -> Self {
+        let mut field = Field::new(graph.padded_costs().len());
+        // The buckets pop cells in order of cost up to one bucket's width, which is below the
+        // smallest move's energy: once a cell costing more than the level plus that energy is
+        // settled, every unsettled cell costs more than the level.
+        let width_j = graph.min_cost_j_per_m() * graph.cell_size_m();
+        let mut level_j = f64::INFINITY;
+        let stop = |u: usize, g: f64| {
+            if u == start {
+                level_j = g * REACH;
+            }
+            g > level_j + width_j
+        };
+        let ran = run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, &mut field);
+        let Field { mut cost_j, link, closed, .. } = field;
+        if level_j.is_finite() {
+            for (d, &settled) in cost_j.iter_mut().zip(&closed) {
+                if !settled {
+                    *d = level_j;
+                }
+            }
+        }
+        Self {
+            width: graph.width(),
+            height: graph.height(),
+            cell_size_m: graph.cell_size_m(),
+            goal,
+            expanded: ran.expanded,
+            costs: graph.padded_costs().to_vec(),
+            to_goal_j: cost_j,
+            next: link,
+        }
+    }
+
+    fn fits(&self, graph: &GridGraph) -> bool {
+        (self.width, self.height) == (graph.width(), graph.height())
+            && self.cell_size_m.to_bits() == graph.cell_size_m().to_bits()
+            && !graph.has_gravity()
+    }
+
+    /// `ρ` and `B` on `graph`'s costs, or `None` if a cell impassable on the reference map is
+    /// passable now (the reference's field no longer bounds anything there).
+    fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
+        let (mut rho, mut decrease, mut opened) = (1.0f64, 0.0f64, false);
+        for (&c, &r) in graph.padded_costs().iter().zip(&self.costs) {
+            opened |= c.is_finite() && !r.is_finite();
+            if c < r && r.is_finite() {
+                decrease += r - c;
+                rho = rho.min(c / r);
+            }
+        }
+        (!opened).then_some(Bounds { rho, decrease_j: decrease * graph.cell_size_m() * std::f64::consts::SQRT_2 })
+    }
+
+    /// The lower bound on the current cost-to-go from padded cell `v`.
+    #[inline]
+    fn lower_bound_j(&self, v: usize, b: Bounds) -> f64 {
+        let d = self.to_goal_j[v];
+        if d == f64::INFINITY {
+            return d;
+        }
+        (b.rho * d).max(d - b.decrease_j) * (1.0 - SLACK)
+    }
+
+    /// The reference field's path from padded `from` to the goal, as padded indices.
+    fn path(&self, from: usize) -> Option<Vec<usize>> {
+        if !self.to_goal_j[from].is_finite() {
+            return None;
+        }
+        let mut out = vec![from];
+        let mut i = from;
+        while self.next[i] != NONE {
+            i = self.next[i] as usize;
+            out.push(i);
+        }
+        // A cell the reverse search never reached has a level, not a path.
+        (i == self.goal).then_some(out)
+    }
+}
+
+/// Energy of a path of padded indices on `graph`, if every move is legal there.
+fn priced(graph: &GridGraph, cells: &[usize]) -> Option<f64> {
+    let c = graph.padded_costs();
+    let stride = graph.stride();
+    if !c[*cells.first()?].is_finite() {
+        return None;
+    }
+    let mut energy = 0.0;
+    for pair in cells.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let (ax, ay, bx, by) = (a % stride, a / stride, b % stride, b / stride);
+        let (dx, dy) = (ax.abs_diff(bx), ay.abs_diff(by));
+        if dx > 1 || dy > 1 || dx + dy == 0 || !c[b].is_finite() {
+            return None;
+        }
+        let length = if dx + dy == 2 {
+            // No corner cutting: both cells sharing the corner must be passable.
+            if !(c[ay * stride + bx].is_finite() && c[by * stride + ax].is_finite()) {
+                return None;
+            }
+            graph.cell_size_m() * std::f64::consts::SQRT_2
+        } else {
+            graph.cell_size_m()
+        };
+        energy += graph.energy_padded_j(a, b, length);
+    }
+    Some(energy)
+}
+
+impl Replanner {
+    /// A replanner to `goal`, with no reference yet.
+    pub fn new(goal: Cell) -> Self {
+        Self { goal, reference: None, field: None, refresh: false, since: 0, stats: ReplanStats::default() }
+    }
+
+    /// The goal.
+    pub fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    /// What it has done so far.
+    pub fn stats(&self) -> ReplanStats {
+        self.stats
+    }
+
+    /// The optimal path from `start` to the goal on `graph`: exactly
+    /// [`dijkstra(graph, start, goal)`](crate::dijkstra)'s, cells and cost bits, and the same
+    /// errors. `hint` is any path believed to lead from `start` to the goal (the rest of the
+    /// previous plan; empty for none): if it is legal on `graph` its cost bounds the search,
+    /// otherwise it is ignored. Only the speed depends on it.
+    pub fn plan(&mut self, graph: &GridGraph, start: Cell, hint: &[Cell]) -> Result<Path, PlanError> {
+        let s = graph.padded(check_endpoint(graph, start, Endpoint::Start)?);
+        let t = graph.padded(check_endpoint(graph, self.goal, Endpoint::Goal)?);
+        let n = graph.padded_costs().len();
+        let mut field = self.field.take().map_or_else(|| Field::new(n), |f| f.0);
+        field.reset(n);
+        self.stats.plans += 1;
+        let ran = if !prunable(graph) {
+            // Gravity (moves not linear in the costs) or the radix heap: plan as Dijkstra does,
+            // on the reused buffers. A reference kept from before stays valid for later plans.
+            run_into::<false, false, true>(graph, s, Some(t), FrontierKind::Auto, |_, _| true, |_, _| false, &mut field)
+        } else {
+            let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph));
+            if bounds.is_none() || self.refresh {
+                self.reference = Some(Reference::compute(graph, t, s));
+                self.stats.references += 1;
+                self.refresh = false;
+                self.since = 0;
+                bounds = Some(Bounds { rho: 1.0, decrease_j: 0.0 });
+            }
+            let (Some(reference), Some(b)) = (self.reference.as_ref(), bounds) else {
+                unreachable!("a reference and its bounds were just made");
+            };
+            let mut upper_j = reference.path(s).and_then(|p| priced(graph, &p)).unwrap_or(f64::INFINITY);
+            if hint.first() == Some(&start) && hint.last() == Some(&self.goal) {
+                let padded: Option<Vec<usize>> =
+                    hint.iter().map(|&c| graph.index_of(c).map(|i| graph.padded(i))).collect();
+                if let Some(p) = padded.and_then(|p| priced(graph, &p)) {
+                    upper_j = upper_j.min(p);
+                }
+            }
+            let threshold_j = upper_j * (1.0 + SLACK);
+            let keep = |v: usize, g: f64| g + reference.lower_bound_j(v, b) <= threshold_j;
+            let ran =
+                run_into::<false, false, true>(graph, s, Some(t), FrontierKind::Auto, keep, |_, _| false, &mut field);
+            debug_assert!(ran.pruned, "prunable() promised the buckets");
+            // Ski rental: once the plans since the reference have together expanded as many
+            // cells as computing it did, the next plan starts with a fresh one.
+            self.since += ran.expanded;
+            self.refresh = self.since > reference.expanded;
+            self.stats.pruned += 1;
+            ran
+        };
+        self.stats.expanded += ran.expanded;
+        let out = forward_path(graph, &field, start, self.goal, s, t);
+        self.field = Some(FieldBox(field));
+        out
+    }
+}
