@@ -174,6 +174,24 @@ impl ClassBlockGp {
     /// [`Gp::predict_mean_lattice`] per class with data (classes in parallel), the prior mean
     /// elsewhere.
     pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64], labels: &[u32]) -> Result<Array2<f64>, GpError> {
+        let mut out = vec![0.0; labels.len()];
+        self.predict_mean_lattice_into(xs, ys, labels, |_| true, &mut out)?;
+        Ok(crate::single::lattice_array(ys.len(), xs.len(), out))
+    }
+
+    /// [`Self::predict_mean_lattice`] for the cells whose label satisfies `which` only, written
+    /// into `out` (row-major, one value per cell; the other cells are left as they are). Each
+    /// class's values are exactly those [`Self::predict_mean_lattice`] gives: they depend on
+    /// that class's cells and measurements alone, so a caller can keep the mean of the classes
+    /// that did not change and recompute the others.
+    pub fn predict_mean_lattice_into(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        labels: &[u32],
+        which: impl Fn(u32) -> bool + Sync,
+        out: &mut [f64],
+    ) -> Result<(), GpError> {
         if labels.len() != xs.len() * ys.len() {
             return Err(GpError::LengthMismatch {
                 what: "lattice and labels",
@@ -181,10 +199,13 @@ impl ClassBlockGp {
                 right: labels.len(),
             });
         }
+        if out.len() != labels.len() {
+            return Err(GpError::LengthMismatch { what: "labels and output", left: labels.len(), right: out.len() });
+        }
         let w = xs.len();
         let block_rows = crate::single::LATTICE_BLOCK;
         if w == 0 || ys.is_empty() {
-            return Ok(Array2::zeros((ys.len(), w)));
+            return Ok(());
         }
         // Each class's mean is needed only on its own cells: per block of rows, the column
         // ranges its cells cover there (the runs along each row, merged where they overlap or
@@ -193,13 +214,14 @@ impl ClassBlockGp {
         const GAP: usize = 32;
         let blocks = ys.len().div_ceil(block_rows);
         let mut spans: BTreeMap<u32, Vec<Vec<(usize, usize)>>> = BTreeMap::new();
-        let mut out = vec![0.0; labels.len()];
         for (y, row) in labels.chunks(w).enumerate() {
             let mut x = 0;
             while x < row.len() {
                 let l = row[x];
                 let end = x + row[x..].iter().take_while(|&&v| v == l).count();
-                if self.classes.contains_key(&l) {
+                if !which(l) {
+                    // Not asked for: left as it is.
+                } else if self.classes.contains_key(&l) {
                     spans.entry(l).or_insert_with(|| vec![Vec::new(); blocks])[y / block_rows].push((x, end));
                 } else {
                     out[y * w + x..y * w + end].fill(self.hyperparameters(l).mean);
@@ -234,7 +256,7 @@ impl ClassBlockGp {
                 gp.lattice_rows(cols, block, &spans[b], rows, |i, j| labels[first + i * w + j] == *l);
             }
         });
-        Ok(crate::single::lattice_array(ys.len(), w, out))
+        Ok(())
     }
 
     /// Replaces a class's hyperparameters and refactorises its measurements with them (the

@@ -26,6 +26,51 @@ pub struct MapEstimator {
     /// GP label of every cell, row-major: the class id (PerClass) or 0 (DistanceOnly).
     labels: Vec<u32>,
     model: Model,
+    /// The exact GP's last lattice mean, and the labels measured since (see [`MeanCache`]).
+    mean_cache: MeanCache,
+}
+
+/// The last lattice mean of the exact GP and the labels whose GP changed since it was computed.
+/// A class's mean depends on its own cells and measurements alone
+/// ([`ClassBlockGp::predict_mean_lattice_into`]), so [`MapEstimator::mean`] recomputes only the
+/// classes measured since: bit for bit the full computation (tested), a fraction of its work
+/// when a batch falls in one or two classes of several.
+#[derive(Debug, Default)]
+struct MeanCache(std::sync::Mutex<Option<CachedMean>>);
+
+#[derive(Debug, Clone)]
+struct CachedMean {
+    values: Vec<f64>,
+    stale: std::collections::BTreeSet<u32>,
+}
+
+impl MeanCache {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Option<CachedMean>> {
+        // A panic while holding it leaves at worst a stale cache: drop it.
+        self.0.lock().unwrap_or_else(|poisoned| {
+            let mut guard = poisoned.into_inner();
+            *guard = None;
+            guard
+        })
+    }
+
+    /// The labels of a batch changed.
+    fn touch(&self, labels: &[u32]) {
+        if let Some(c) = self.lock().as_mut() {
+            c.stale.extend(labels.iter().copied());
+        }
+    }
+
+    /// Every label changed (hyperparameters refitted).
+    fn clear(&self) {
+        *self.lock() = None;
+    }
+}
+
+impl Clone for MeanCache {
+    fn clone(&self) -> Self {
+        Self(std::sync::Mutex::new(self.lock().clone()))
+    }
 }
 
 /// The GP behind an estimator: exact, or reduced-rank ([`Approximation`]).
@@ -132,7 +177,14 @@ impl MapEstimator {
                 )?)
             }
         };
-        Ok(Self { width: map.width(), height: map.height(), cell_size_m: map.cell_size_m(), labels, model })
+        Ok(Self {
+            width: map.width(),
+            height: map.height(),
+            cell_size_m: map.cell_size_m(),
+            labels,
+            model,
+            mean_cache: MeanCache::default(),
+        })
     }
 
     /// Columns of the map.
@@ -191,6 +243,9 @@ impl MapEstimator {
             labels.push(self.labels[y * self.width + x]);
             values.push(m.energy_j_per_m);
         }
+        // Marked before the update: a failed batch leaves the GP unchanged, and a stale mark
+        // only costs a recomputation.
+        self.mean_cache.touch(&labels);
         match &mut self.model {
             Model::Exact(m) => m.add(&points, &labels, &values)?,
             Model::ReducedRank(m) => m.add(&points, &labels, &values)?,
@@ -231,6 +286,7 @@ impl MapEstimator {
                 grid,
                 3,
             )?;
+            self.mean_cache.clear();
             model.set_hyperparameters(label, hyper)?;
             fitted_at.insert(label, n);
         }
@@ -321,7 +377,24 @@ impl MapEstimator {
     pub fn mean(&self) -> Result<Grid<f64>, NavError> {
         let (xs, ys) = self.centres();
         let mean = match &self.model {
-            Model::Exact(m) => m.predict_mean_lattice(&xs, &ys, &self.labels)?,
+            Model::Exact(m) => {
+                let mut cache = self.mean_cache.lock();
+                let cached = match cache.take() {
+                    Some(mut c) => {
+                        let stale = std::mem::take(&mut c.stale);
+                        m.predict_mean_lattice_into(&xs, &ys, &self.labels, |l| stale.contains(&l), &mut c.values)?;
+                        c
+                    }
+                    None => {
+                        let mut values = vec![0.0; self.labels.len()];
+                        m.predict_mean_lattice_into(&xs, &ys, &self.labels, |_| true, &mut values)?;
+                        CachedMean { values, stale: std::collections::BTreeSet::new() }
+                    }
+                };
+                let out = Grid::from_vec(self.width, self.height, cached.values.clone())?;
+                *cache = Some(cached);
+                return Ok(out);
+            }
             Model::ReducedRank(m) => m.predict_lattice(&xs, &ys, &self.labels, false)?.0,
         };
         Ok(Grid::from_array(mean)?)
@@ -463,5 +536,38 @@ mod tests {
         let mut e = MapEstimator::new(&map(), &config(KernelKind::PerClass)).unwrap();
         let err = e.add(&[Measurement { cell: Cell::new(6, 0), energy_j_per_m: 1.0 }]).unwrap_err();
         assert!(err.to_string().contains("outside the 6×5 map"), "{err}");
+    }
+
+    /// The cached mean (only the classes measured since are recomputed) equals the full
+    /// lattice mean bit for bit after every batch, for batches in one class, several classes,
+    /// none, a failed batch, a refit, and on a clone.
+    #[test]
+    fn the_cached_mean_is_the_full_mean_after_every_batch() {
+        let classes: Vec<ClassId> = (0..20 * 14).map(|i| ClassId(((i % 20) / 7 + 3 * ((i / 20) / 7)) as u16)).collect();
+        let map = TerrainMap::new(Grid::from_vec(20, 14, classes).unwrap(), 1.5).unwrap();
+        let mut e = MapEstimator::new(&map, &config(KernelKind::PerClass)).unwrap();
+        let full = |e: &MapEstimator| {
+            let (xs, ys) = e.centres();
+            let m = e.model().unwrap().predict_mean_lattice(&xs, &ys, &e.labels).unwrap();
+            m.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        };
+        let bits = |g: Grid<f64>| g.as_slice().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(e.mean().unwrap()), full(&e));
+        let batches: [&[(usize, usize)]; 5] =
+            [&[(1, 1), (2, 1)], &[(10, 2)], &[(1, 9), (15, 12), (3, 3)], &[], &[(19, 13), (0, 0)]];
+        for (k, batch) in batches.iter().enumerate() {
+            let batch: Vec<Measurement> = batch
+                .iter()
+                .map(|&(x, y)| Measurement { cell: Cell::new(x, y), energy_j_per_m: 30.0 + (x * 3 + y + k) as f64 })
+                .collect();
+            e.add(&batch).unwrap();
+            assert_eq!(bits(e.mean().unwrap()), full(&e), "after batch {k}");
+            let _ = e.add(&[Measurement { cell: Cell::new(2, 2), energy_j_per_m: f64::NAN }]);
+            assert_eq!(bits(e.mean().unwrap()), full(&e), "after a refused batch {k}");
+            assert_eq!(bits(e.clone().mean().unwrap()), full(&e), "a clone, batch {k}");
+        }
+        let grid = terrawatt_gp::FitGrid::default_for(20.0);
+        e.refit(&grid, 2, &mut std::collections::BTreeMap::new()).unwrap();
+        assert_eq!(bits(e.mean().unwrap()), full(&e), "after a refit");
     }
 }
