@@ -543,7 +543,7 @@ mod tests {
     /// none, a failed batch, a refit, and on a clone.
     #[test]
     fn the_cached_mean_is_the_full_mean_after_every_batch() {
-        let classes: Vec<ClassId> = (0..20 * 14).map(|i| ClassId(((i % 20) / 7 + 3 * ((i / 20) / 7)) as u16)).collect();
+        let classes: Vec<ClassId> = (0..20u16 * 14).map(|i| ClassId((i % 20) / 7 + 3 * ((i / 20) / 7))).collect();
         let map = TerrainMap::new(Grid::from_vec(20, 14, classes).unwrap(), 1.5).unwrap();
         let mut e = MapEstimator::new(&map, &config(KernelKind::PerClass)).unwrap();
         let full = |e: &MapEstimator| {
@@ -558,7 +558,10 @@ mod tests {
         for (k, batch) in batches.iter().enumerate() {
             let batch: Vec<Measurement> = batch
                 .iter()
-                .map(|&(x, y)| Measurement { cell: Cell::new(x, y), energy_j_per_m: 30.0 + (x * 3 + y + k) as f64 })
+                .map(|&(x, y)| Measurement {
+                    cell: Cell::new(x, y),
+                    energy_j_per_m: 30.0 + f64::from(u32::try_from(x * 3 + y + k).unwrap()),
+                })
                 .collect();
             e.add(&batch).unwrap();
             assert_eq!(bits(e.mean().unwrap()), full(&e), "after batch {k}");
