@@ -1,6 +1,7 @@
 //! One replan of the online loop on a million-cell map (docs/benchmarks.md has the numbers and
 //! the command): the planning map (the GP posterior mean over every cell, `plan_costs`) and the
-//! Dijkstra search on it, after the robot has measured a realistic number of cells.
+//! search on it (Dijkstra, and the loop's `Replanner` with the reference it would hold), after the
+//! robot has measured a realistic number of cells and then 10 more.
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
@@ -9,7 +10,7 @@
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use terrawatt_energy::Measurement;
@@ -34,11 +35,45 @@ fn replan(c: &mut Criterion) {
     eprintln!("{} measurements on {} cells", batch.len(), s.world.map.classes().len());
     let mut group = c.benchmark_group("replan_1000x1000");
     group.sample_size(10);
-    group.bench_function("plan_costs", |b| b.iter(|| black_box(est.plan_costs().expect("valid"))));
-    let costs = est.plan_costs().expect("valid");
+    let before = est.plan_costs().expect("valid");
+    // The next replan: 10 more measurements (the paper's m), beside the first ones, then the
+    // planning map — which recomputes only the classes they fall in.
+    let next: Vec<Measurement> = batch[..10]
+        .iter()
+        .map(|m| Measurement { cell: m.cell, energy_j_per_m: m.energy_j_per_m + noise.sample(&mut rng) })
+        .collect();
+    group.bench_function("plan_costs_after_10_more", |b| {
+        b.iter_batched(
+            || {
+                let mut e = est.clone();
+                e.observe(&next).expect("valid measurements");
+                e
+            },
+            |e| black_box(e.plan_costs().expect("valid")),
+            BatchSize::LargeInput,
+        )
+    });
+    let mut after_est = est.clone();
+    after_est.observe(&next).expect("valid measurements");
+    let costs = after_est.plan_costs().expect("valid");
     let g = s.world.graph(&costs, terrawatt_nav::Gravity::Include).expect("valid graph");
     group.bench_function("dijkstra", |b| {
         b.iter(|| black_box(terrawatt_planners::dijkstra(&g, s.start(), s.goal()).expect("reachable")))
+    });
+    // The replanner as the loop holds it: its reference from the map before the batch, the
+    // previous plan as the hint.
+    let g_before = s.world.graph(&before, terrawatt_nav::Gravity::Include).expect("valid graph");
+    let mut primed = terrawatt_planners::Replanner::new(s.goal());
+    let hint = primed.plan(&g_before, s.start(), &[]).expect("reachable").cells;
+    group.bench_function("replanner", |b| {
+        b.iter_batched(
+            || primed.clone(),
+            |mut r| black_box(r.plan(&g, s.start(), &hint).expect("reachable")),
+            BatchSize::LargeInput,
+        )
+    });
+    group.bench_function("replanner_fresh_reference", |b| {
+        b.iter(|| black_box(terrawatt_planners::Replanner::new(s.goal()).plan(&g, s.start(), &[]).expect("reachable")))
     });
     group.finish();
 }

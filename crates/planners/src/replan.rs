@@ -100,7 +100,7 @@ impl std::fmt::Debug for FieldBox {
 
 impl Clone for FieldBox {
     fn clone(&self) -> Self {
-        Self(Field::new(self.0.cost_j.len()))
+        Self(self.0.clone())
     }
 }
 

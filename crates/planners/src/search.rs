@@ -92,6 +92,7 @@ impl CostToGo {
 /// A search's state over the padded storage: tentative costs, the predecessor (forward) or
 /// successor (reverse) of every reached cell, which cells are settled, and (when a search
 /// reuses the field) which cells it touched, so the next search resets only those.
+#[derive(Clone)]
 pub(crate) struct Field {
     pub(crate) cost_j: Vec<f64>,
     pub(crate) link: Vec<u32>,
