@@ -1,9 +1,9 @@
 //! One "ours" episode on a big generated map, with where its time went (docs/benchmarks.md,
 //! "A whole episode at field scale"; `cargo xtask scale-episode --size N`): the studies'
 //! Voronoi world (informative prior, [`crate::families::generate`]), corner to corner, `m = 10`,
-//! and the time split between the estimate's planning map (the posterior mean over every cell),
-//! taking in the measurements (the Cholesky append), and the rest (searches, driving,
-//! bookkeeping).
+//! and the time split between the estimate's planning map (the posterior mean; the exact GP
+//! recomputes the classes measured since the last one), taking in the measurements (the
+//! Cholesky append), and the rest (searches, driving, bookkeeping).
 
 use std::cell::Cell as StdCell;
 use std::time::{Duration, Instant};
@@ -58,7 +58,7 @@ pub struct Breakdown {
     pub energy_j: f64,
     /// Whole episode, s (the world's generation excluded).
     pub episode_s: f64,
-    /// In the planning maps (posterior mean over every cell), s.
+    /// In the planning maps (the posterior mean), s.
     pub plan_costs_s: f64,
     /// Taking in the measurements, s.
     pub observe_s: f64,

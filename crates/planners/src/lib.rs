@@ -4,7 +4,9 @@
 //! term; no corner cutting; cells with a non-finite cost are never entered), [`Path`] and
 //! [`CostToGo`]. Searches: [`dijkstra`] (single pair, early exit), [`astar`] (admissible,
 //! consistent heuristic: floor cost × octile distance, plus the climb with gravity) and
-//! [`cost_to_go`] (the whole field to a goal). They are the fast path: flat `Vec` storage
+//! [`cost_to_go`] (the whole field to a goal); [`Replanner`] returns [`dijkstra`]'s path again and
+//! again on a map that changes between plans (the online loop), from far fewer cells. They are
+//! the fast path: flat `Vec` storage
 //! indexed by cell, a radix heap, no hashing, deterministic.
 //!
 //! The graph also implements petgraph's visit traits ([`petgraph_visit`]), so

@@ -144,8 +144,21 @@ impl Reference {
     /// below `REACH` times the start's is settled. Every other cell gets that level as its
     /// (lower-bound) cost-to-go: a Dijkstra settles cells in order of cost, so those it did not
     /// settle cost at least that much.
-    fn compute(graph: &GridGraph, goal: usize, start: usize) -> Self {
-        let mut field = Field::new(graph.padded_costs().len());
+    /// `old`, if given, lends its buffers (no second reference is ever held, and no fresh pages
+    /// are touched).
+    fn compute(graph: &GridGraph, goal: usize, start: usize, old: Option<Self>) -> Self {
+        let n = graph.padded_costs().len();
+        let (mut field, mut costs) = match old {
+            Some(old) if old.costs.len() == n => {
+                let (mut to_goal_j, mut next) = (old.to_goal_j, old.next);
+                to_goal_j.fill(f64::INFINITY);
+                next.fill(NONE);
+                (Field::from_parts(to_goal_j, next), old.costs)
+            }
+            _ => (Field::new(n), Vec::new()),
+        };
+        costs.clear();
+        costs.extend_from_slice(graph.padded_costs());
         // The buckets pop cells in order of cost up to one bucket's width, which is below the
         // smallest move's energy: once a cell costing more than the level plus that energy is
         // settled, every unsettled cell costs more than the level.
@@ -172,7 +185,7 @@ impl Reference {
             cell_size_m: graph.cell_size_m(),
             goal,
             expanded: ran.expanded,
-            costs: graph.padded_costs().to_vec(),
+            costs,
             to_goal_j: cost_j,
             next: link,
         }
@@ -288,7 +301,7 @@ impl Replanner {
         } else {
             let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph));
             if bounds.is_none() || self.refresh {
-                self.reference = Some(Reference::compute(graph, t, s));
+                self.reference = Some(Reference::compute(graph, t, s, self.reference.take()));
                 self.stats.references += 1;
                 self.refresh = false;
                 self.since = 0;

@@ -106,6 +106,14 @@ impl Field {
         Self { cost_j: vec![f64::INFINITY; n], link: vec![NONE; n], closed: vec![false; n], touched: Vec::new() }
     }
 
+    /// A field over the given cost and link buffers, which must read "nothing reached" (`inf`,
+    /// no link) everywhere.
+    pub(crate) fn from_parts(cost_j: Vec<f64>, link: Vec<u32>) -> Self {
+        debug_assert!(cost_j.iter().all(|c| *c == f64::INFINITY) && link.iter().all(|l| *l == NONE));
+        let closed = vec![false; cost_j.len()];
+        Self { cost_j, link, closed, touched: Vec::new() }
+    }
+
     /// Back to "nothing reached" over `n` padded cells, resetting only the cells the last
     /// tracked search touched (or everything, if the size changed).
     pub(crate) fn reset(&mut self, n: usize) {
