@@ -88,6 +88,9 @@ struct WhatDrivingShowed {
     found_blocked: Grid<bool>,
     known_passable: Grid<bool>,
     last_measured: Grid<f64>,
+    /// The cells set in `found_blocked` and in `known_passable` (row-major indices), so that
+    /// checking a planning map against them costs the cells driven, not the map.
+    marked: Vec<usize>,
 }
 
 impl WhatDrivingShowed {
@@ -96,17 +99,24 @@ impl WhatDrivingShowed {
             found_blocked: Grid::filled(width, height, false)?,
             known_passable: Grid::filled(width, height, false)?,
             last_measured: Grid::filled(width, height, f64::NAN)?,
+            marked: Vec::new(),
         })
     }
 
     /// Marks a cell blocked; whether it was news.
     fn block(&mut self, cell: Cell) -> bool {
-        self.found_blocked.get_mut(cell).is_some_and(|b| !std::mem::replace(b, true))
+        let news = self.found_blocked.get_mut(cell).is_some_and(|b| !std::mem::replace(b, true));
+        if news {
+            self.marked.push(cell.y * self.found_blocked.width() + cell.x);
+        }
+        news
     }
 
     fn passable(&mut self, cell: Cell) {
-        if let Some(p) = self.known_passable.get_mut(cell) {
-            *p = true;
+        if let Some(p) = self.known_passable.get_mut(cell)
+            && !std::mem::replace(p, true)
+        {
+            self.marked.push(cell.y * self.known_passable.width() + cell.x);
         }
     }
 
@@ -123,7 +133,8 @@ impl WhatDrivingShowed {
         let g = costs.as_slice();
         let contradicted =
             |k: usize| (found_blocked[k] && g[k].is_finite()) || (known_passable[k] && !g[k].is_finite());
-        if !(0..g.len()).any(contradicted) {
+        // Only a marked cell can contradict the map.
+        if !self.marked.iter().any(|&k| contradicted(k)) {
             return Ok(costs);
         }
         let dearest = g.iter().copied().filter(|v| v.is_finite()).fold(f64::NAN, f64::max);

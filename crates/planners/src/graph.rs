@@ -90,19 +90,15 @@ impl GridGraph {
         if padded_cells.is_none_or(|n| n >= u32::MAX as usize) {
             return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
-        let padded_costs = pad(costs, f64::INFINITY);
-        // One pass for both bounds (a graph is built at every replan of a million-cell map).
+        // One pass copies the costs into the padded storage and finds both bounds (a graph is
+        // built at every replan of a million-cell map).
         let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut bound = |c: f64| {
+        let padded_costs = pad_with(costs, f64::INFINITY, |c| {
             if c.is_finite() {
                 min_cost_j_per_m = min_cost_j_per_m.min(c);
                 max_cost_j_per_m = max_cost_j_per_m.max(c);
             }
-        };
-        match costs.as_slice() {
-            Some(cells) => cells.iter().for_each(|&c| bound(c)),
-            None => costs.iter().for_each(|&c| bound(c)),
-        }
+        });
         if !min_cost_j_per_m.is_finite() {
             max_cost_j_per_m = f64::INFINITY;
         }
@@ -317,14 +313,25 @@ impl GridGraph {
 
 /// `grid` with a one-cell border of `fill` around it, row-major.
 fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Vec<f64> {
+    pad_with(grid, fill, |_| {})
+}
+
+/// [`pad`], calling `each` on every value of `grid` as it is copied (row by row).
+fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each: impl FnMut(f64)) -> Vec<f64> {
     let (h, w) = grid.dim();
     let stride = w + 2;
     let mut out = vec![fill; stride * (h + 2)];
     for (y, row) in grid.rows().into_iter().enumerate() {
         let dst = &mut out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
         match row.as_slice() {
-            Some(src) => dst.copy_from_slice(src),
-            None => dst.iter_mut().zip(row.iter()).for_each(|(d, s)| *d = *s),
+            Some(src) => {
+                dst.copy_from_slice(src);
+                src.iter().for_each(|&v| each(v));
+            }
+            None => dst.iter_mut().zip(row.iter()).for_each(|(d, &s)| {
+                *d = s;
+                each(s);
+            }),
         }
     }
     out
