@@ -109,8 +109,10 @@ impl Clone for FieldBox {
 pub struct ReplanStats {
     /// Plans made.
     pub plans: usize,
-    /// Reference fields computed (one full reverse Dijkstra each).
+    /// Reference fields computed (one partial reverse Dijkstra each).
     pub references: usize,
+    /// Cells expanded by the references' reverse searches, summed.
+    pub reference_expanded: usize,
     /// Cells expanded by the plans' forward searches, summed.
     pub expanded: usize,
     /// Plans whose search dropped cells by the bounds (the others ran on the radix heap or
@@ -303,6 +305,7 @@ impl Replanner {
             if bounds.is_none() || self.refresh {
                 self.reference = Some(Reference::compute(graph, t, s, self.reference.take()));
                 self.stats.references += 1;
+                self.stats.reference_expanded += self.reference.as_ref().map_or(0, |r| r.expanded);
                 self.refresh = false;
                 self.since = 0;
                 bounds = Some(Bounds { rho: 1.0, decrease_j: 0.0 });
