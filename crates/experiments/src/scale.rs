@@ -62,6 +62,8 @@ pub struct Breakdown {
     pub plan_costs_s: f64,
     /// Taking in the measurements, s.
     pub observe_s: f64,
+    /// How the plans were searched: cells expanded by the plans and by their references.
+    pub search: terrawatt_planners::ReplanStats,
 }
 
 impl Breakdown {
@@ -96,5 +98,6 @@ pub fn ours_episode(size: usize, seed: u64) -> Result<Breakdown> {
         episode_s,
         plan_costs_s: timed.plan_costs.get().as_secs_f64(),
         observe_s: timed.observe.as_secs_f64(),
+        search: ep.search,
     })
 }

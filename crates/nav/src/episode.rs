@@ -62,6 +62,9 @@ pub struct Episode {
     pub measured_cells: usize,
     /// The planning maps at every replan and, last, the estimate at the goal, if recorded.
     pub snapshots: Vec<Snapshot>,
+    /// How its plans were searched ([`terrawatt_planners::Replanner`]): cells expanded, reference
+    /// fields computed (the fallback plans through believed-impassable cells are not counted).
+    pub search: terrawatt_planners::ReplanStats,
 }
 
 /// Runs the online loop: plan on the estimate from the current cell (Dijkstra), follow the plan
@@ -220,6 +223,7 @@ pub fn run_fleet(
             replans: 0,
             measured_cells: 0,
             snapshots: Vec::new(),
+            search: terrawatt_planners::ReplanStats::default(),
         })
         .collect();
     // One replanner per robot (its goal is fixed): each plan is exactly Dijkstra's, found from
@@ -310,6 +314,9 @@ pub fn run_fleet(
         for (ep, &(_, goal)) in episodes.iter_mut().zip(robots) {
             ep.snapshots.push(Snapshot { at_step: ep.cells.len() - 1, costs: costs.grid().clone(), plan: vec![goal] });
         }
+    }
+    for (ep, r) in episodes.iter_mut().zip(&replanners) {
+        ep.search = r.stats();
     }
     for ep in &mut episodes {
         (ep.energy_j, ep.length_m) = truth.path_energy_j(&ep.cells)?;
