@@ -5,7 +5,8 @@
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
-//! (every cell of it, truth + N(0, 1), about 1200 measurements in 4–5 classes).
+//! (every cell of it, truth + N(0, 1), 1227 measurements), or with `TERRAWATT_BENCH_N=5000`
+//! cells of more paths across the map added to 5000 measurements.
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;
@@ -25,15 +26,43 @@ fn replan(c: &mut Criterion) {
     let path = terrawatt_planners::dijkstra(&graph, s.start(), s.goal()).expect("reachable");
     let noise = Normal::new(0.0, 1.0).expect("valid");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let batch: Vec<Measurement> = path
+    let mut batch: Vec<Measurement> = path
         .cells
         .iter()
         .map(|&cell| Measurement { cell, energy_j_per_m: s.world.truth.grid()[cell] + noise.sample(&mut rng) })
         .collect();
+    // The optimal path's cells (the 1000² episode ends with 1226 measurements), or as many plus
+    // cells of more paths across the map (corner to corner the other way, the mid-lines, the
+    // quarter-lines), to n = 5000: issue 15's replan target.
+    if std::env::var("TERRAWATT_BENCH_N").is_ok_and(|v| v == "5000") {
+        let side = s.world.map.width();
+        let ends = [
+            (terrawatt_terrain::Cell::new(side - 1, 0), terrawatt_terrain::Cell::new(0, side - 1)),
+            (terrawatt_terrain::Cell::new(0, side / 2), terrawatt_terrain::Cell::new(side - 1, side / 2)),
+            (terrawatt_terrain::Cell::new(side / 2, 0), terrawatt_terrain::Cell::new(side / 2, side - 1)),
+            (terrawatt_terrain::Cell::new(0, side / 4), terrawatt_terrain::Cell::new(side - 1, side / 4)),
+            (terrawatt_terrain::Cell::new(side / 4, 0), terrawatt_terrain::Cell::new(side / 4, side - 1)),
+        ];
+        let mut seen: std::collections::BTreeSet<_> = batch.iter().map(|m| m.cell).collect();
+        'more: for (a, b) in ends {
+            let Ok(p) = terrawatt_planners::dijkstra(&graph, a, b) else { continue };
+            for cell in p.cells {
+                if batch.len() >= 5000 {
+                    break 'more;
+                }
+                if seen.insert(cell) {
+                    batch.push(Measurement {
+                        cell,
+                        energy_j_per_m: s.world.truth.grid()[cell] + noise.sample(&mut rng),
+                    });
+                }
+            }
+        }
+    }
     let mut est = GpCostEstimator::new(&s.world.map, &s.ours_config(), DEFAULT_COST_FLOOR_J_PER_M).expect("valid");
     est.observe(&batch).expect("valid measurements");
     eprintln!("{} measurements on {} cells", batch.len(), s.world.map.classes().len());
-    let mut group = c.benchmark_group("replan_1000x1000");
+    let mut group = c.benchmark_group(format!("replan_1000x1000_n{}", batch.len()));
     group.sample_size(10);
     let before = est.plan_costs().expect("valid");
     // The next replan: 10 more measurements (the paper's m), beside the first ones, then the
