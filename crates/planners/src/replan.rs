@@ -3,8 +3,8 @@
 //!
 //! The online loop plans from the robot's cell to a fixed goal every few metres, on a cost map
 //! that the newest measurements have changed slightly. [`Replanner`] keeps a *reference*: the
-//! full cost-to-go field `D_ref` to the goal on some earlier map `c_ref` (one reverse
-//! Dijkstra). On the current map `c`, every path `P` from `v` to the goal costs at least
+//! cost-to-go field `D_ref` to the goal on some earlier map `c_ref` (one reverse Dijkstra, run
+//! as far as the plans need, below). On the current map `c`, every path `P` from `v` to the goal costs at least
 //!
 //! - `ρ · D_ref(v)`, with `ρ = min c/c_ref` over the cells (a move's energy is linear in its two
 //!   cells' costs, so every move costs at least `ρ` times its reference energy), and
@@ -28,7 +28,8 @@
 //!   of the pushes that gave its cells their final cost, each made while expanding the cell's
 //!   link: the order among the cells on optimal paths is decided by the order of their links,
 //!   which are on optimal paths too — by induction, unchanged when other cells are dropped;
-//! - with the binary heap ties are broken by cell index, whatever else the heap holds.
+//! - with the binary heap (where the search applies the same pruning hook) ties are broken by
+//!   cell index, whatever else the heap holds.
 //!
 //! The radix heap's order among equal keys depends on the other keys it has held, so where it
 //! is the frontier (gravity, zero or extreme cost ratios), nothing is dropped (the search still
@@ -38,9 +39,9 @@
 //! The reference's reverse Dijkstra stops once every cell whose cost-to-go is below 1.25 times
 //! the start's is settled; the cells it did not settle get that level as their (lower-bound)
 //! cost-to-go. It is computed on the first plan, whenever a cell has become passable, and
-//! by ski rental: once the plans since the last reference have together expanded as many cells
-//! as computing it did, the next plan starts with a fresh one (at most twice the work of the best
-//! refresh schedule chosen in hindsight, in expanded cells).
+//! by the ski-rental rule: once the plans since the last reference have together expanded as many
+//! cells as computing it did, the next plan starts with a fresh one (on the 1000² study episode
+//! this costs about as much as the best fixed threshold tried, docs/scale.md).
 
 use terrawatt_terrain::Cell;
 
