@@ -82,6 +82,23 @@ fn replan(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // The same with the reduced-rank GP (`approximation: ReducedRank()`), whose planning map
+    // costs the same whatever n is.
+    let mut rr_config = s.ours_config();
+    rr_config.approximation = terrawatt_nav::Approximation::ReducedRank { basis_per_axis: None };
+    let mut rr = GpCostEstimator::new(&s.world.map, &rr_config, DEFAULT_COST_FLOOR_J_PER_M).expect("valid");
+    rr.observe(&batch).expect("valid measurements");
+    group.bench_function("plan_costs_after_10_more_reduced_rank", |b| {
+        b.iter_batched(
+            || {
+                let mut e = rr.clone();
+                e.observe(&next).expect("valid measurements");
+                e
+            },
+            |e| black_box(e.plan_costs().expect("valid")),
+            BatchSize::LargeInput,
+        )
+    });
     let mut after_est = est.clone();
     after_est.observe(&next).expect("valid measurements");
     let costs = after_est.plan_costs().expect("valid");

@@ -697,6 +697,52 @@ impl ReducedRankBlockGp {
         Ok((mean, var))
     }
 
+    /// The posterior mean of [`Self::predict_lattice`] for the cells whose label satisfies
+    /// `which` only, written into `out` (row-major; other cells left as they are). A class's
+    /// values depend on its own cells and measurements alone, so they are exactly
+    /// [`Self::predict_lattice`]'s, and a caller can keep those of the classes that did not change.
+    pub fn predict_mean_lattice_into(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        labels: &[u32],
+        which: impl Fn(u32) -> bool,
+        out: &mut [f64],
+    ) -> Result<(), GpError> {
+        let nx = xs.len();
+        if labels.len() != nx * ys.len() || out.len() != labels.len() {
+            return Err(GpError::LengthMismatch {
+                what: "lattice, labels and output",
+                left: nx * ys.len(),
+                right: labels.len().max(out.len()),
+            });
+        }
+        let mut boxes: std::collections::BTreeMap<u32, [usize; 4]> = Default::default();
+        for (i, &l) in labels.iter().enumerate() {
+            if !which(l) {
+                continue;
+            }
+            let (x, y) = (i % nx, i / nx);
+            let b = boxes.entry(l).or_insert([x, x + 1, y, y + 1]);
+            *b = [b[0].min(x), b[1].max(x + 1), b[2].min(y), b[3].max(y + 1)];
+        }
+        for (l, [x0, x1, y0, y1]) in boxes {
+            let part = match self.classes.get(&l) {
+                Some(gp) => Some(gp.predict_lattice(&xs[x0..x1], &ys[y0..y1], false)?.0),
+                None => None,
+            };
+            let prior = self.hyperparameters(l).mean;
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    if labels[y * nx + x] == l {
+                        out[y * nx + x] = part.as_ref().map_or(prior, |pm| pm[(y - y0, x - x0)]);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The posterior of `Σ wᵢ f(pᵢ)` over points of classes `labels`: classes are independent,
     /// so their means and variances add (a class without data adds its prior).
     pub fn linear_functional(&self, points: &[Point], labels: &[u32], weights: &[f64]) -> Result<(f64, f64), GpError> {

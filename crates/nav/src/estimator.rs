@@ -26,13 +26,14 @@ pub struct MapEstimator {
     /// GP label of every cell, row-major: the class id (PerClass) or 0 (DistanceOnly).
     labels: Vec<u32>,
     model: Model,
-    /// The exact GP's last lattice mean, and the labels measured since (see [`MeanCache`]).
+    /// The last lattice mean, and the labels measured since (see [`MeanCache`]).
     mean_cache: MeanCache,
 }
 
-/// The last lattice mean of the exact GP and the labels whose GP changed since it was computed.
+/// The last lattice mean and the labels whose GP changed since it was computed.
 /// A class's mean depends on its own cells and measurements alone
-/// ([`ClassBlockGp::predict_mean_lattice_into`]), so [`MapEstimator::mean`] recomputes only the
+/// ([`ClassBlockGp::predict_mean_lattice_into`], [`ReducedRankBlockGp::predict_mean_lattice_into`]),
+/// so [`MapEstimator::mean`] recomputes only the
 /// classes measured since: bit for bit the full computation (tested), a fraction of its work
 /// when a batch falls in one or two classes of several.
 #[derive(Debug, Default)]
@@ -376,28 +377,29 @@ impl MapEstimator {
     /// The posterior mean at every cell by the lattice fast path (one matrix product per class).
     pub fn mean(&self) -> Result<Grid<f64>, NavError> {
         let (xs, ys) = self.centres();
-        let mean = match &self.model {
-            Model::Exact(m) => {
-                let mut cache = self.mean_cache.lock();
-                let cached = match cache.take() {
-                    Some(mut c) => {
-                        let stale = std::mem::take(&mut c.stale);
-                        m.predict_mean_lattice_into(&xs, &ys, &self.labels, |l| stale.contains(&l), &mut c.values)?;
-                        c
-                    }
-                    None => {
-                        let mut values = vec![0.0; self.labels.len()];
-                        m.predict_mean_lattice_into(&xs, &ys, &self.labels, |_| true, &mut values)?;
-                        CachedMean { values, stale: std::collections::BTreeSet::new() }
-                    }
-                };
-                let out = Grid::from_vec(self.width, self.height, cached.values.clone())?;
-                *cache = Some(cached);
-                return Ok(out);
+        let compute = |which: &(dyn Fn(u32) -> bool + Sync), out: &mut [f64]| -> Result<(), NavError> {
+            match &self.model {
+                Model::Exact(m) => m.predict_mean_lattice_into(&xs, &ys, &self.labels, which, out)?,
+                Model::ReducedRank(m) => m.predict_mean_lattice_into(&xs, &ys, &self.labels, which, out)?,
             }
-            Model::ReducedRank(m) => m.predict_lattice(&xs, &ys, &self.labels, false)?.0,
+            Ok(())
         };
-        Ok(Grid::from_array(mean)?)
+        let mut cache = self.mean_cache.lock();
+        let cached = match cache.take() {
+            Some(mut c) => {
+                let stale = std::mem::take(&mut c.stale);
+                compute(&|l| stale.contains(&l), &mut c.values)?;
+                c
+            }
+            None => {
+                let mut values = vec![0.0; self.labels.len()];
+                compute(&|_| true, &mut values)?;
+                CachedMean { values, stale: std::collections::BTreeSet::new() }
+            }
+        };
+        let out = Grid::from_vec(self.width, self.height, cached.values.clone())?;
+        *cache = Some(cached);
+        Ok(out)
     }
 
     /// The cell centres along x and along y, metres.
@@ -545,32 +547,41 @@ mod tests {
     fn the_cached_mean_is_the_full_mean_after_every_batch() {
         let classes: Vec<ClassId> = (0..20u16 * 14).map(|i| ClassId((i % 20) / 7 + 3 * ((i / 20) / 7))).collect();
         let map = TerrainMap::new(Grid::from_vec(20, 14, classes).unwrap(), 1.5).unwrap();
-        let mut e = MapEstimator::new(&map, &config(KernelKind::PerClass)).unwrap();
-        let full = |e: &MapEstimator| {
-            let (xs, ys) = e.centres();
-            let m = e.model().unwrap().predict_mean_lattice(&xs, &ys, &e.labels).unwrap();
-            m.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        };
-        let bits = |g: Grid<f64>| g.as_slice().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(e.mean().unwrap()), full(&e));
-        let batches: [&[(usize, usize)]; 5] =
-            [&[(1, 1), (2, 1)], &[(10, 2)], &[(1, 9), (15, 12), (3, 3)], &[], &[(19, 13), (0, 0)]];
-        for (k, batch) in batches.iter().enumerate() {
-            let batch: Vec<Measurement> = batch
-                .iter()
-                .map(|&(x, y)| Measurement {
-                    cell: Cell::new(x, y),
-                    energy_j_per_m: 30.0 + f64::from(u32::try_from(x * 3 + y + k).unwrap()),
-                })
-                .collect();
-            e.add(&batch).unwrap();
-            assert_eq!(bits(e.mean().unwrap()), full(&e), "after batch {k}");
-            let _ = e.add(&[Measurement { cell: Cell::new(2, 2), energy_j_per_m: f64::NAN }]);
-            assert_eq!(bits(e.mean().unwrap()), full(&e), "after a refused batch {k}");
-            assert_eq!(bits(e.clone().mean().unwrap()), full(&e), "a clone, batch {k}");
+        for approximation in [Approximation::Exact, Approximation::ReducedRank { basis_per_axis: None }] {
+            let mut config = config(KernelKind::PerClass);
+            config.approximation = approximation;
+            let mut e = MapEstimator::new(&map, &config).unwrap();
+            let full = |e: &MapEstimator| {
+                let (xs, ys) = e.centres();
+                let m = match &e.model {
+                    Model::Exact(m) => m.predict_mean_lattice(&xs, &ys, &e.labels).unwrap(),
+                    Model::ReducedRank(m) => m.predict_lattice(&xs, &ys, &e.labels, false).unwrap().0,
+                };
+                m.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            };
+            let bits = |g: Grid<f64>| g.as_slice().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(e.mean().unwrap()), full(&e));
+            let batches: [&[(usize, usize)]; 5] =
+                [&[(1, 1), (2, 1)], &[(10, 2)], &[(1, 9), (15, 12), (3, 3)], &[], &[(19, 13), (0, 0)]];
+            for (k, batch) in batches.iter().enumerate() {
+                let batch: Vec<Measurement> = batch
+                    .iter()
+                    .map(|&(x, y)| Measurement {
+                        cell: Cell::new(x, y),
+                        energy_j_per_m: 30.0 + f64::from(u32::try_from(x * 3 + y + k).unwrap()),
+                    })
+                    .collect();
+                e.add(&batch).unwrap();
+                assert_eq!(bits(e.mean().unwrap()), full(&e), "{approximation:?}: after batch {k}");
+                let _ = e.add(&[Measurement { cell: Cell::new(2, 2), energy_j_per_m: f64::NAN }]);
+                assert_eq!(bits(e.mean().unwrap()), full(&e), "{approximation:?}: after a refused batch {k}");
+                assert_eq!(bits(e.clone().mean().unwrap()), full(&e), "{approximation:?}: a clone, batch {k}");
+            }
+            if approximation == Approximation::Exact {
+                let grid = terrawatt_gp::FitGrid::default_for(20.0);
+                e.refit(&grid, 2, &mut std::collections::BTreeMap::new()).unwrap();
+                assert_eq!(bits(e.mean().unwrap()), full(&e), "after a refit");
+            }
         }
-        let grid = terrawatt_gp::FitGrid::default_for(20.0);
-        e.refit(&grid, 2, &mut std::collections::BTreeMap::new()).unwrap();
-        assert_eq!(bits(e.mean().unwrap()), full(&e), "after a refit");
     }
 }
