@@ -71,38 +71,39 @@ fn replan(c: &mut Criterion) {
         .iter()
         .map(|m| Measurement { cell: m.cell, energy_j_per_m: m.energy_j_per_m + noise.sample(&mut rng) })
         .collect();
-    group.bench_function("plan_costs_after_10_more", |b| {
-        b.iter_batched(
-            || {
-                let mut e = est.clone();
-                e.observe(&next).expect("valid measurements");
-                e
-            },
-            |e| black_box(e.plan_costs().expect("valid")),
-            BatchSize::LargeInput,
-        )
-    });
-    // The same with the reduced-rank GP (`approximation: ReducedRank()`), whose planning map
-    // costs the same whatever n is.
+    // The planning map after `next`, from an estimator whose last planning map is cached (as in
+    // the loop, where every replan asks for one).
+    let after_next = |group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+                      name: &str,
+                      est: &GpCostEstimator| {
+        est.plan_costs().expect("valid");
+        group.bench_function(name, |b| {
+            b.iter_batched(
+                || {
+                    let mut e = est.clone();
+                    e.observe(&next).expect("valid measurements");
+                    e
+                },
+                |e| black_box(e.plan_costs().expect("valid")),
+                BatchSize::LargeInput,
+            )
+        });
+    };
+    after_next(&mut group, "plan_costs_after_10_more", &est);
+    // The same with the reduced-rank GP (`approximation: ReducedRank()`), whose update cost does
+    // not grow with n.
     let mut rr_config = s.ours_config();
     rr_config.approximation = terrawatt_nav::Approximation::ReducedRank { basis_per_axis: None };
     let mut rr = GpCostEstimator::new(&s.world.map, &rr_config, DEFAULT_COST_FLOOR_J_PER_M).expect("valid");
     rr.observe(&batch).expect("valid measurements");
-    group.bench_function("plan_costs_after_10_more_reduced_rank", |b| {
-        b.iter_batched(
-            || {
-                let mut e = rr.clone();
-                e.observe(&next).expect("valid measurements");
-                e
-            },
-            |e| black_box(e.plan_costs().expect("valid")),
-            BatchSize::LargeInput,
-        )
-    });
+    after_next(&mut group, "plan_costs_after_10_more_reduced_rank", &rr);
     let mut after_est = est.clone();
     after_est.observe(&next).expect("valid measurements");
     let costs = after_est.plan_costs().expect("valid");
     let g = s.world.graph(&costs, terrawatt_nav::Gravity::Include).expect("valid graph");
+    group.bench_function("graph", |b| {
+        b.iter(|| black_box(s.world.graph(&costs, terrawatt_nav::Gravity::Include).expect("valid graph")))
+    });
     group.bench_function("dijkstra", |b| {
         b.iter(|| black_box(terrawatt_planners::dijkstra(&g, s.start(), s.goal()).expect("reachable")))
     });

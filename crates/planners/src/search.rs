@@ -281,14 +281,18 @@ pub(crate) struct Ran {
 /// Whether a forward Dijkstra on `graph` runs on a frontier where [`run_into`] applies its
 /// pruning hook: the Dinitz/Dial buckets (a flat graph with a bounded cost ratio).
 pub(crate) fn prunable(graph: &GridGraph) -> bool {
+    !graph.has_gravity() && flat_buckets(graph).is_some()
+}
+
+/// The Dinitz/Dial buckets for `graph`'s flat edge weights (from a straight move on the
+/// cheapest cell to a diagonal on the dearest), if they apply.
+fn flat_buckets(graph: &GridGraph) -> Option<Buckets> {
     let s = graph.cell_size_m();
-    !graph.has_gravity()
-        && Buckets::new(
-            graph.min_cost_j_per_m() * s,
-            graph.max_cost_j_per_m() * s * std::f64::consts::SQRT_2,
-            graph.cell_count(),
-        )
-        .is_some()
+    Buckets::new(
+        graph.min_cost_j_per_m() * s,
+        graph.max_cost_j_per_m() * s * std::f64::consts::SQRT_2,
+        graph.cell_count(),
+    )
 }
 
 /// [`run`] into a given field, with the pruning hook `keep` and the stopping rule `stop`. `keep` is applied only where it
@@ -309,21 +313,13 @@ pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool
     let (expanded, pruned) = match graph.padded_gravity() {
         None => {
             let flat = |a: usize, b: usize, d: f64| flat_move_energy_j(c[a], c[b], d);
-            let s = graph.cell_size_m();
-            let buckets = (!ASTAR && kind == FrontierKind::Auto)
-                .then(|| {
-                    Buckets::new(
-                        graph.min_cost_j_per_m() * s,
-                        graph.max_cost_j_per_m() * s * std::f64::consts::SQRT_2,
-                        graph.cell_count(),
-                    )
-                })
-                .flatten();
+            let buckets = (!ASTAR && kind == FrontierKind::Auto).then(|| flat_buckets(graph)).flatten();
             match (buckets, kind) {
                 (Some(b), _) => {
                     (search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, b, flat, keep, stop, field), true)
                 }
-                (None, FrontierKind::Binary) => (
+                // A*'s keys are monotone only up to rounding: a binary heap, as when asked for.
+                (None, k) if ASTAR || k == FrontierKind::Binary => (
                     search::<REVERSE, ASTAR, TRACK, _>(
                         graph,
                         source,
@@ -335,23 +331,10 @@ pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool
                         field,
                     ),
                     true,
-                ),
-                (None, _) if !ASTAR => (
-                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), flat, all, stop, field),
-                    false,
                 ),
                 (None, _) => (
-                    search::<REVERSE, ASTAR, TRACK, _>(
-                        graph,
-                        source,
-                        target,
-                        Binary::default(),
-                        flat,
-                        keep,
-                        stop,
-                        field,
-                    ),
-                    true,
+                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), flat, all, stop, field),
+                    false,
                 ),
             }
         }
