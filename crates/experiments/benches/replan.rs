@@ -6,7 +6,7 @@
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
 //! (every cell of it, truth + N(0, 1), 1227 measurements), or with `TERRAWATT_BENCH_N=5000`
-//! cells of more paths across the map added to 5000 measurements.
+//! cells of more paths across the map added up to that many measurements.
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;
@@ -33,8 +33,12 @@ fn replan(c: &mut Criterion) {
         .collect();
     // The optimal path's cells (the 1000² episode ends with 1226 measurements), or as many plus
     // cells of more paths across the map (corner to corner the other way, the mid-lines, the
-    // quarter-lines), to n = 5000: issue 15's replan target.
-    if std::env::var("TERRAWATT_BENCH_N").is_ok_and(|v| v == "5000") {
+    // quarter-lines), to `TERRAWATT_BENCH_N` (5000: issue 15's replan target; at most what
+    // those paths hold).
+    let target_n: usize = std::env::var("TERRAWATT_BENCH_N")
+        .map(|v| v.parse().expect("TERRAWATT_BENCH_N must be a number of measurements, e.g. 5000"))
+        .unwrap_or(0);
+    if target_n > batch.len() {
         let side = s.world.map.width();
         let ends = [
             (terrawatt_terrain::Cell::new(side - 1, 0), terrawatt_terrain::Cell::new(0, side - 1)),
@@ -47,7 +51,7 @@ fn replan(c: &mut Criterion) {
         'more: for (a, b) in ends {
             let Ok(p) = terrawatt_planners::dijkstra(&graph, a, b) else { continue };
             for cell in p.cells {
-                if batch.len() >= 5000 {
+                if batch.len() >= target_n {
                     break 'more;
                 }
                 if seen.insert(cell) {

@@ -665,14 +665,7 @@ impl ReducedRankBlockGp {
         }
         let mut mean = Array2::zeros((ny, nx));
         let mut var = with_variance.then(|| Array2::zeros((ny, nx)));
-        // Bounding boxes [x0, x1) × [y0, y1) per label.
-        let mut boxes: std::collections::BTreeMap<u32, [usize; 4]> = Default::default();
-        for (i, &l) in labels.iter().enumerate() {
-            let (x, y) = (i % nx, i / nx);
-            let b = boxes.entry(l).or_insert([x, x + 1, y, y + 1]);
-            *b = [b[0].min(x), b[1].max(x + 1), b[2].min(y), b[3].max(y + 1)];
-        }
-        for (l, [x0, x1, y0, y1]) in boxes {
+        for (l, [x0, x1, y0, y1]) in label_boxes(labels, nx, |_| true) {
             let h = self.hyperparameters(l);
             let part = match self.classes.get(&l) {
                 Some(gp) => Some(gp.predict_lattice(&xs[x0..x1], &ys[y0..y1], with_variance)?),
@@ -717,16 +710,7 @@ impl ReducedRankBlockGp {
                 right: labels.len().max(out.len()),
             });
         }
-        let mut boxes: std::collections::BTreeMap<u32, [usize; 4]> = Default::default();
-        for (i, &l) in labels.iter().enumerate() {
-            if !which(l) {
-                continue;
-            }
-            let (x, y) = (i % nx, i / nx);
-            let b = boxes.entry(l).or_insert([x, x + 1, y, y + 1]);
-            *b = [b[0].min(x), b[1].max(x + 1), b[2].min(y), b[3].max(y + 1)];
-        }
-        for (l, [x0, x1, y0, y1]) in boxes {
+        for (l, [x0, x1, y0, y1]) in label_boxes(labels, nx, which) {
             let part = match self.classes.get(&l) {
                 Some(gp) => Some(gp.predict_lattice(&xs[x0..x1], &ys[y0..y1], false)?.0),
                 None => None,
@@ -773,4 +757,18 @@ impl ReducedRankBlockGp {
     pub fn log_marginal_likelihood(&self) -> f64 {
         self.classes.values().map(ReducedRankGp::log_marginal_likelihood).sum()
     }
+}
+
+/// The bounding box `[x0, x1, y0, y1]` (half-open) of each label of a row-major lattice `nx`
+/// wide, for the labels `which` accepts.
+fn label_boxes(labels: &[u32], nx: usize, which: impl Fn(u32) -> bool) -> std::collections::BTreeMap<u32, [usize; 4]> {
+    let mut boxes: std::collections::BTreeMap<u32, [usize; 4]> = Default::default();
+    for (i, &l) in labels.iter().enumerate() {
+        if which(l) {
+            let (x, y) = (i % nx, i / nx);
+            let b = boxes.entry(l).or_insert([x, x + 1, y, y + 1]);
+            *b = [b[0].min(x), b[1].max(x + 1), b[2].min(y), b[3].max(y + 1)];
+        }
+    }
+    boxes
 }

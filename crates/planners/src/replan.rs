@@ -84,25 +84,11 @@ const REACH: f64 = 1.25;
 pub struct Replanner {
     goal: Cell,
     reference: Option<Reference>,
-    field: Option<FieldBox>,
+    /// The forward search's state, reused from plan to plan.
+    field: Field,
     refresh: bool,
     since: usize,
     stats: ReplanStats,
-}
-
-/// The forward search's reusable state (boxed so `Replanner` stays cheap to move).
-struct FieldBox(Field);
-
-impl std::fmt::Debug for FieldBox {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("Field")
-    }
-}
-
-impl Clone for FieldBox {
-    fn clone(&self) -> Self {
-        Self(self.0.clone())
-    }
 }
 
 /// What the replanner has done so far.
@@ -173,7 +159,8 @@ impl Reference {
             }
             g > level_j + width_j
         };
-        let ran = run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, &mut field);
+        let expanded =
+            run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, &mut field);
         let Field { mut cost_j, link, closed, .. } = field;
         if level_j.is_finite() {
             for (d, &settled) in cost_j.iter_mut().zip(&closed) {
@@ -187,7 +174,7 @@ impl Reference {
             height: graph.height(),
             cell_size_m: graph.cell_size_m(),
             goal,
-            expanded: ran.expanded,
+            expanded,
             costs,
             to_goal_j: cost_j,
             next: link,
@@ -272,7 +259,7 @@ fn priced(graph: &GridGraph, cells: &[usize]) -> Option<f64> {
 impl Replanner {
     /// A replanner to `goal`, with no reference yet.
     pub fn new(goal: Cell) -> Self {
-        Self { goal, reference: None, field: None, refresh: false, since: 0, stats: ReplanStats::default() }
+        Self { goal, reference: None, field: Field::new(0), refresh: false, since: 0, stats: ReplanStats::default() }
     }
 
     /// The goal.
@@ -294,13 +281,20 @@ impl Replanner {
         let s = graph.padded(check_endpoint(graph, start, Endpoint::Start)?);
         let t = graph.padded(check_endpoint(graph, self.goal, Endpoint::Goal)?);
         let n = graph.padded_costs().len();
-        let mut field = self.field.take().map_or_else(|| Field::new(n), |f| f.0);
-        field.reset(n);
+        self.field.reset(n);
         self.stats.plans += 1;
         let ran = if !prunable(graph) {
             // Gravity (moves not linear in the costs) or the radix heap: plan as Dijkstra does,
             // on the reused buffers. A reference kept from before stays valid for later plans.
-            run_into::<false, false, true>(graph, s, Some(t), FrontierKind::Auto, |_, _| true, |_, _| false, &mut field)
+            run_into::<false, false, true>(
+                graph,
+                s,
+                Some(t),
+                FrontierKind::Auto,
+                |_, _| true,
+                |_, _| false,
+                &mut self.field,
+            )
         } else {
             let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph));
             if bounds.is_none() || self.refresh {
@@ -324,19 +318,23 @@ impl Replanner {
             }
             let threshold_j = upper_j * (1.0 + SLACK);
             let keep = |v: usize, g: f64| g + reference.lower_bound_j(v, b) <= threshold_j;
-            let ran =
-                run_into::<false, false, true>(graph, s, Some(t), FrontierKind::Auto, keep, |_, _| false, &mut field);
-            debug_assert!(ran.pruned, "prunable() promised the buckets");
+            let ran = run_into::<false, false, true>(
+                graph,
+                s,
+                Some(t),
+                FrontierKind::Auto,
+                keep,
+                |_, _| false,
+                &mut self.field,
+            );
             // Ski rental: once the plans since the reference have together expanded as many
             // cells as computing it did, the next plan starts with a fresh one.
-            self.since += ran.expanded;
+            self.since += ran;
             self.refresh = self.since > reference.expanded;
             self.stats.pruned += 1;
             ran
         };
-        self.stats.expanded += ran.expanded;
-        let out = forward_path(graph, &field, start, self.goal, s, t);
-        self.field = Some(FieldBox(field));
-        out
+        self.stats.expanded += ran;
+        forward_path(graph, &self.field, start, self.goal, s, t)
     }
 }

@@ -100,6 +100,13 @@ pub(crate) struct Field {
     touched: Vec<u32>,
 }
 
+impl std::fmt::Debug for Field {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Millions of entries: their count, not their values.
+        f.debug_struct("Field").field("cells", &self.cost_j.len()).field("touched", &self.touched.len()).finish()
+    }
+}
+
 impl Field {
     /// A field of `n` padded cells, nothing reached.
     pub(crate) fn new(n: usize) -> Self {
@@ -268,16 +275,6 @@ fn run<const REVERSE: bool, const ASTAR: bool>(
     field
 }
 
-/// What [`run_into`] did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Ran {
-    /// Cells expanded.
-    pub(crate) expanded: usize,
-    /// Whether `keep` was applied (the frontier's order among near-equal keys does not depend
-    /// on which other cells it holds); if not, every reached cell entered the frontier.
-    pub(crate) pruned: bool,
-}
-
 /// Whether a forward Dijkstra on `graph` runs on a frontier where [`run_into`] applies its
 /// pruning hook: the Dinitz/Dial buckets (a flat graph with a bounded cost ratio).
 pub(crate) fn prunable(graph: &GridGraph) -> bool {
@@ -298,7 +295,8 @@ fn flat_buckets(graph: &GridGraph) -> Option<Buckets> {
 /// [`run`] into a given field, with the pruning hook `keep` and the stopping rule `stop`. `keep` is applied only where it
 /// cannot change which of several equal-cost paths the search returns (replan.rs): with the
 /// Dinitz/Dial buckets and the binary heap; the radix heap's order among equal keys depends on
-/// the other keys it has held, so there every reached cell enters the frontier.
+/// the other keys it has held, so there every reached cell enters the frontier ([`prunable`]
+/// says which applies). Returns the number of cells expanded.
 pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool>(
     graph: &GridGraph,
     source: usize,
@@ -307,61 +305,50 @@ pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool
     keep: impl Fn(usize, f64) -> bool,
     stop: impl FnMut(usize, f64) -> bool,
     field: &mut Field,
-) -> Ran {
+) -> usize {
     let c = graph.padded_costs();
     let all = |_: usize, _: f64| true;
-    let (expanded, pruned) = match graph.padded_gravity() {
+    match graph.padded_gravity() {
         None => {
             let flat = |a: usize, b: usize, d: f64| flat_move_energy_j(c[a], c[b], d);
             let buckets = (!ASTAR && kind == FrontierKind::Auto).then(|| flat_buckets(graph)).flatten();
             match (buckets, kind) {
-                (Some(b), _) => {
-                    (search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, b, flat, keep, stop, field), true)
-                }
+                (Some(b), _) => search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, b, flat, keep, stop, field),
                 // A*'s keys are monotone only up to rounding: a binary heap, as when asked for.
-                (None, k) if ASTAR || k == FrontierKind::Binary => (
-                    search::<REVERSE, ASTAR, TRACK, _>(
-                        graph,
-                        source,
-                        target,
-                        Binary::default(),
-                        flat,
-                        keep,
-                        stop,
-                        field,
-                    ),
-                    true,
+                (None, k) if ASTAR || k == FrontierKind::Binary => search::<REVERSE, ASTAR, TRACK, _>(
+                    graph,
+                    source,
+                    target,
+                    Binary::default(),
+                    flat,
+                    keep,
+                    stop,
+                    field,
                 ),
-                (None, _) => (
-                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), flat, all, stop, field),
-                    false,
-                ),
+                (None, _) => {
+                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), flat, all, stop, field)
+                }
             }
         }
         Some((h, m)) => {
             let slope = |a: usize, b: usize, d: f64| slope_move_energy_j(c[a], c[b], d, h[b] - h[a], m);
             match kind {
-                FrontierKind::Radix if !ASTAR => (
-                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), slope, all, stop, field),
-                    false,
-                ),
-                _ => (
-                    search::<REVERSE, ASTAR, TRACK, _>(
-                        graph,
-                        source,
-                        target,
-                        Binary::default(),
-                        slope,
-                        keep,
-                        stop,
-                        field,
-                    ),
-                    true,
+                FrontierKind::Radix if !ASTAR => {
+                    search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), slope, all, stop, field)
+                }
+                _ => search::<REVERSE, ASTAR, TRACK, _>(
+                    graph,
+                    source,
+                    target,
+                    Binary::default(),
+                    slope,
+                    keep,
+                    stop,
+                    field,
                 ),
             }
         }
-    };
-    Ran { expanded, pruned }
+    }
 }
 
 pub(crate) fn check_endpoint(graph: &GridGraph, cell: Cell, which: Endpoint) -> Result<usize, PlanError> {
