@@ -72,6 +72,25 @@ impl EnergyGrid {
         Ok(Self { costs })
     }
 
+    /// An energy grid of `width × height` cells from their costs in row-major order, taken and
+    /// checked in one pass (the online loop makes one of a million cells at every replan); the
+    /// rules and errors of [`Self::new`], and the grid's error if the count is not
+    /// `width × height`.
+    pub fn from_values(width: usize, height: usize, costs: impl IntoIterator<Item = f64>) -> Result<Self, EnergyError> {
+        let ok = |v: f64| v >= 0.0 && (v <= MAX_ENERGY_J_PER_M || v == f64::INFINITY);
+        let mut all = true;
+        #[allow(clippy::manual_inspect, reason = "`map` keeps a slice iterator's exact length, so one allocation")]
+        let values: Vec<f64> = costs
+            .into_iter()
+            .map(|v| {
+                all &= ok(v);
+                v
+            })
+            .collect();
+        let costs = Grid::from_vec(width, height, values)?;
+        if all { Ok(Self { costs }) } else { Self::new(costs) }
+    }
+
     /// The same costs with `cells` made impassable (`inf`).
     #[must_use]
     pub fn with_impassable_cells(mut self, cells: impl IntoIterator<Item = Cell>) -> Self {
@@ -201,6 +220,28 @@ mod tests {
         check("-1", Err(ValueProblem::Negative));
         check("-inf", Err(ValueProblem::Negative));
         check("x", Err(ValueProblem::NotNumeric));
+    }
+
+    /// `from_values` is `new` over the same values: the same grid, or the same error for the
+    /// same cell, whichever value is bad and wherever.
+    #[test]
+    fn from_values_is_new_in_one_pass() {
+        let bad = [f64::NAN, -1.0, f64::NEG_INFINITY, 2e12, 0.0, f64::INFINITY, MAX_ENERGY_J_PER_M];
+        for (w, h) in [(1, 1), (3, 2), (7, 5)] {
+            for k in 0..w * h {
+                for &v in &bad {
+                    let values: Vec<f64> = (0..w * h).map(|i| if i == k { v } else { 3.0 }).collect();
+                    let a = EnergyGrid::from_values(w, h, values.iter().copied());
+                    let b = EnergyGrid::new(Grid::from_vec(w, h, values).unwrap());
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"), "{w}x{h}, {v} at {k}");
+                }
+            }
+        }
+        let empty = EnergyGrid::from_values(0, 3, []);
+        assert!(matches!(empty, Err(EnergyError::Terrain(TerrainError::EmptyGrid { .. }))), "{empty:?}");
+        let short = EnergyGrid::from_values(3, 3, [1.0; 8]);
+        assert!(matches!(short, Err(EnergyError::Terrain(TerrainError::CellCount { found: 8, .. }))), "{short:?}");
+        assert!(EnergyGrid::from_values(usize::MAX, 3, [1.0]).is_err(), "too many cells is an error, not a panic");
     }
 
     #[test]

@@ -101,20 +101,19 @@ impl GpCostEstimator {
 
 impl CostEstimator for GpCostEstimator {
     fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
-        let mut mean = if self.optimism_kappa > 0.0 {
+        let cost = |m: f64, &blocked: &bool| if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
+        let (w, h) = (self.estimator.width(), self.estimator.height());
+        if self.optimism_kappa > 0.0 {
             let p = self.estimator.posterior()?;
-            let mut m = p.mean;
-            for (v, var) in m.as_mut_slice().iter_mut().zip(p.variance.as_slice()) {
-                *v -= self.optimism_kappa * var.sqrt();
-            }
-            m
-        } else {
-            self.estimator.mean()?
-        };
-        for (m, &blocked) in mean.as_mut_slice().iter_mut().zip(&self.impassable) {
-            *m = if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
+            let lcb =
+                p.mean.as_slice().iter().zip(p.variance.as_slice()).map(|(m, v)| m - self.optimism_kappa * v.sqrt());
+            return Ok(EnergyGrid::from_values(w, h, lcb.zip(&self.impassable).map(|(m, b)| cost(m, b)))?);
         }
-        Ok(EnergyGrid::new(mean)?)
+        // One pass from the estimator's cached mean to the checked planning map (a replan of a
+        // million-cell map makes one).
+        let planning =
+            |mean: &[f64]| EnergyGrid::from_values(w, h, mean.iter().zip(&self.impassable).map(|(&m, b)| cost(m, b)));
+        Ok(self.estimator.with_mean(planning)??)
     }
 
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {

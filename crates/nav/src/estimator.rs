@@ -193,6 +193,11 @@ impl MapEstimator {
         self.width
     }
 
+    /// Rows of the map.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
     /// The underlying exact GP (`None` for a reduced-rank estimator).
     pub fn model(&self) -> Option<&ClassBlockGp> {
         match &self.model {
@@ -376,6 +381,13 @@ impl MapEstimator {
 
     /// The posterior mean at every cell by the lattice fast path (one matrix product per class).
     pub fn mean(&self) -> Result<Grid<f64>, NavError> {
+        let values = self.with_mean(<[f64]>::to_vec)?;
+        Ok(Grid::from_vec(self.width, self.height, values)?)
+    }
+
+    /// The posterior mean of every cell, row-major (what [`Self::mean`] returns), lent to `f`
+    /// without a copy of the map.
+    pub fn with_mean<T>(&self, f: impl FnOnce(&[f64]) -> T) -> Result<T, NavError> {
         let (xs, ys) = self.centres();
         let compute = |which: &(dyn Fn(u32) -> bool + Sync), out: &mut [f64]| -> Result<(), NavError> {
             match &self.model {
@@ -397,7 +409,7 @@ impl MapEstimator {
                 CachedMean { values, stale: std::collections::BTreeSet::new() }
             }
         };
-        let out = Grid::from_vec(self.width, self.height, cached.values.clone())?;
+        let out = f(&cached.values);
         *cache = Some(cached);
         Ok(out)
     }

@@ -93,11 +93,10 @@ impl GridGraph {
         // One pass copies the costs into the padded storage and finds both bounds (a graph is
         // built at every replan of a million-cell map).
         let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
-        let padded_costs = pad_with(costs, f64::INFINITY, |c| {
-            if c.is_finite() {
-                min_cost_j_per_m = min_cost_j_per_m.min(c);
-                max_cost_j_per_m = max_cost_j_per_m.max(c);
-            }
+        let padded_costs = pad_with(costs, f64::INFINITY, |row| {
+            let (lo, hi) = finite_bounds(row);
+            min_cost_j_per_m = min_cost_j_per_m.min(lo);
+            max_cost_j_per_m = max_cost_j_per_m.max(hi);
         });
         if !min_cost_j_per_m.is_finite() {
             max_cost_j_per_m = f64::INFINITY;
@@ -317,22 +316,44 @@ fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Vec<f64> {
 }
 
 /// [`pad`], calling `each` on every value of `grid` as it is copied (row by row).
-fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each: impl FnMut(f64)) -> Vec<f64> {
+fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64])) -> Vec<f64> {
     let (h, w) = grid.dim();
     let stride = w + 2;
-    let mut out = vec![fill; stride * (h + 2)];
-    for (y, row) in grid.rows().into_iter().enumerate() {
-        let dst = &mut out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
+    // Written once, in order (no fill of the whole storage first: a replan of a million-cell
+    // map builds one).
+    let mut out = Vec::with_capacity(stride * (h + 2));
+    out.resize(stride, fill);
+    for row in grid.rows() {
+        out.push(fill);
+        let start = out.len();
         match row.as_slice() {
-            Some(src) => {
-                dst.copy_from_slice(src);
-                src.iter().for_each(|&v| each(v));
-            }
-            None => dst.iter_mut().zip(row.iter()).for_each(|(d, &s)| {
-                *d = s;
-                each(s);
-            }),
+            Some(src) => out.extend_from_slice(src),
+            None => out.extend(row.iter().copied()),
+        }
+        each_row(&out[start..]);
+        out.push(fill);
+    }
+    out.resize(stride * (h + 2), fill);
+    out
+}
+
+/// The smallest and largest finite values of `row` (`inf` and `-inf` if none), computed in
+/// four independent lanes so that the compiler can use vector instructions (a minimum and a
+/// maximum are exact in any order).
+fn finite_bounds(row: &[f64]) -> (f64, f64) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+    let chunks = row.chunks_exact(4);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for k in 0..4 {
+            let c = chunk[k];
+            lo[k] = lo[k].min(c);
+            hi[k] = hi[k].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
         }
     }
-    out
+    for &c in tail {
+        lo[0] = lo[0].min(c);
+        hi[0] = hi[0].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
+    }
+    (lo[0].min(lo[1]).min(lo[2].min(lo[3])), hi[0].max(hi[1]).max(hi[2].max(hi[3])))
 }
