@@ -246,14 +246,14 @@ impl ClassBlockGp {
         type ClassParts<'a> = (u32, &'a Gp, crate::single::LatticeColumns, &'a Vec<Vec<(usize, usize)>>);
         let columns: Vec<ClassParts<'_>> = spans
             .par_iter()
-            .filter_map(|(&l, s)| self.classes.get(&l).map(|gp| (l, gp, gp.lattice_columns(xs), s)))
+            .filter_map(|(&l, s)| self.classes.get(&l).map(|gp| (l, gp, gp.lattice_columns(xs, ys), s)))
             .collect();
         // Blocks of rows in parallel, each class's products within a block one after another:
         // every cell is written once, by its class, so the result does not depend on threads.
         out.par_chunks_mut(block_rows * w).zip(ys.par_chunks(block_rows)).enumerate().for_each(|(b, (rows, block))| {
             for (l, gp, cols, spans) in &columns {
                 let first = b * block_rows * w;
-                gp.lattice_rows(cols, block, &spans[b], rows, |i, j| labels[first + i * w + j] == *l);
+                gp.lattice_rows(cols, b * block_rows, block, &spans[b], rows, |i, j| labels[first + i * w + j] == *l);
             }
         });
         Ok(())

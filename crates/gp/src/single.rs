@@ -1,5 +1,7 @@
 //! One Gaussian process with an incrementally extended Cholesky factor.
 
+use std::sync::{Arc, Mutex, PoisonError};
+
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::{Accum, Mat, Par};
@@ -15,6 +17,9 @@ use crate::{GpError, Hyperparameters, Point};
 const QUERY_BLOCK: usize = 256;
 /// Lattice rows per block in [`Gp::predict_mean_lattice`], for the same reason.
 pub(crate) const LATTICE_BLOCK: usize = 32;
+/// The most kernel factors (`(columns + rows) × measurements`, 8 bytes each: 32 MB) a GP keeps
+/// for the lattice it was last asked about; above it they are computed at every call.
+const LATTICE_FACTORS_MAX: usize = 1 << 22;
 
 /// Posterior mean and latent variance (without the measurement noise) at query points.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +50,8 @@ pub struct Gp {
     whitened: Vec<f64>,
     alpha: Vec<f64>,
     jitter_added: f64,
+    /// The kernel's factors on the last lattice asked about (see [`LatticeFactors`]).
+    lattice: Mutex<Option<Arc<LatticeFactors>>>,
 }
 
 impl Gp {
@@ -64,6 +71,7 @@ impl Gp {
             whitened: Vec::new(),
             alpha: Vec::new(),
             jitter_added: 0.0,
+            lattice: Mutex::new(None),
         })
     }
 
@@ -353,45 +361,101 @@ impl Gp {
         if self.is_empty() || w == 0 || ys.is_empty() {
             return Array2::from_elem((ys.len(), w), self.hyper.mean);
         }
-        let columns = self.lattice_columns(xs);
+        let keep = (w + ys.len()).saturating_mul(self.len()) <= LATTICE_FACTORS_MAX;
+        self.lattice_mean(xs, ys, keep)
+    }
+
+    /// [`Self::predict_mean_lattice`] on a GP with data, keeping the factors or not.
+    fn lattice_mean(&self, xs: &[f64], ys: &[f64], keep: bool) -> Array2<f64> {
+        let w = xs.len();
+        let columns = self.lattice_columns_kept(xs, ys, keep);
         let mut out = vec![0.0; w * ys.len()];
-        out.par_chunks_mut(LATTICE_BLOCK * w)
-            .zip(ys.par_chunks(LATTICE_BLOCK))
-            .for_each(|(rows, block)| self.lattice_rows(&columns, block, &[(0, w)], rows, |_, _| true));
+        out.par_chunks_mut(LATTICE_BLOCK * w).zip(ys.par_chunks(LATTICE_BLOCK)).enumerate().for_each(
+            |(b, (rows, block))| self.lattice_rows(&columns, b * LATTICE_BLOCK, block, &[(0, w)], rows, |_, _| true),
+        );
         lattice_array(ys.len(), w, out)
     }
 
     /// The part of the lattice mean shared by every block of rows: `B[k, j] = exp(−(xs_j −
     /// x_k)²/2σ²)` and the constant `μ + σ_b²·Σα`. Needs at least one measurement.
-    pub(crate) fn lattice_columns(&self, xs: &[f64]) -> LatticeColumns {
-        let h = self.hyper;
-        let c = h.inv_two_l2();
-        let b = Mat::from_fn(self.len(), xs.len(), |k, j| {
-            let d = xs[j] - self.points[k].x;
-            exp_neg(-d * d * c)
-        });
-        LatticeColumns { b, base: h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>() }
+    ///
+    /// A GP only ever gains measurements and its kernel never changes, so the factors of both
+    /// axes on the lattice last asked about are kept (up to [`LATTICE_FACTORS_MAX`]) and
+    /// extended by the new measurements only: the online loop asks for the same lattice at
+    /// every replan, with ten more measurements. The kept factors are the same numbers the
+    /// computation makes afresh, so results do not depend on them.
+    pub(crate) fn lattice_columns(&self, xs: &[f64], ys: &[f64]) -> LatticeColumns {
+        self.lattice_columns_kept(xs, ys, (xs.len() + ys.len()).saturating_mul(self.len()) <= LATTICE_FACTORS_MAX)
     }
 
-    /// The lattice mean on the rows at `block` (their `ys`, at most [`LATTICE_BLOCK`]) and the
-    /// column ranges `spans`, written into `out` (`block.len()` rows of `out.len() /
-    /// block.len()` columns) where `keep(row, column)`: `A·B[:, lo..hi]` with `A[i, k] =
-    /// σ_f²·α_k·exp(−(ys_i − y_k)²/2σ²)`, one matrix product per range.
+    /// [`Self::lattice_columns`], keeping the factors (extending those kept) or not.
+    fn lattice_columns_kept(&self, xs: &[f64], ys: &[f64], keep: bool) -> LatticeColumns {
+        let h = self.hyper;
+        let c = h.inv_two_l2();
+        let n = self.len();
+        let base = h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>();
+        let factor = |a: f64, b: f64| {
+            let d = a - b;
+            exp_neg(-d * d * c)
+        };
+        let mut slot = self.lattice.lock().unwrap_or_else(PoisonError::into_inner);
+        if !keep {
+            *slot = None;
+            let b = Mat::from_fn(n, xs.len(), |k, j| factor(xs[j], self.points[k].x));
+            let factors = LatticeFactors { xs: Vec::new(), ys: Vec::new(), b, e: None, capacity: n };
+            return LatticeColumns { factors: Arc::new(factors), base };
+        }
+        let mut factors = match slot.take() {
+            Some(f) if f.xs == xs && f.ys == ys && f.b.nrows() <= n && f.e.is_some() => f,
+            _ => Arc::new(LatticeFactors {
+                xs: xs.to_vec(),
+                ys: ys.to_vec(),
+                b: Mat::zeros(0, xs.len()),
+                e: Some(Mat::zeros(ys.len(), 0)),
+                capacity: 0,
+            }),
+        };
+        if factors.b.nrows() < n {
+            let f = Arc::make_mut(&mut factors);
+            let e = f.e.get_or_insert_with(|| Mat::zeros(ys.len(), 0));
+            if f.capacity < n {
+                // Grown by a quarter at a time, so that extending rarely copies.
+                f.capacity = n.max(f.capacity + f.capacity / 4);
+                f.b.reserve(f.capacity, xs.len());
+                e.reserve(ys.len(), f.capacity);
+            }
+            f.b.resize_with(n, xs.len(), |k, j| factor(xs[j], self.points[k].x));
+            e.resize_with(ys.len(), n, |i, k| factor(ys[i], self.points[k].y));
+        }
+        *slot = Some(Arc::clone(&factors));
+        LatticeColumns { factors, base }
+    }
+
+    /// The lattice mean on the rows at `block` (their `ys`, at most [`LATTICE_BLOCK`], starting
+    /// at lattice row `first_row`) and the column ranges `spans`, written into `out`
+    /// (`block.len()` rows of `out.len() / block.len()` columns) where `keep(row, column)`:
+    /// `A·B[:, lo..hi]` with `A[i, k] = σ_f²·α_k·exp(−(ys_i − y_k)²/2σ²)`, one matrix product
+    /// per range.
+    #[allow(clippy::too_many_arguments, reason = "one block of one class's lattice product")]
     pub(crate) fn lattice_rows(
         &self,
         columns: &LatticeColumns,
+        first_row: usize,
         block: &[f64],
         spans: &[(usize, usize)],
         out: &mut [f64],
         keep: impl Fn(usize, usize) -> bool,
     ) {
-        let (n, w) = (self.len(), columns.b.ncols());
+        let (n, w) = (self.len(), columns.factors.b.ncols());
         let h = self.hyper;
         let (c, s2) = (h.inv_two_l2(), h.signal_std * h.signal_std);
-        let a = Mat::from_fn(block.len(), n, |i, k| {
-            let d = block[i] - self.points[k].y;
-            s2 * self.alpha[k] * exp_neg(-d * d * c)
-        });
+        let a = match &columns.factors.e {
+            Some(e) => Mat::from_fn(block.len(), n, |i, k| s2 * self.alpha[k] * e[(first_row + i, k)]),
+            None => Mat::from_fn(block.len(), n, |i, k| {
+                let d = block[i] - self.points[k].y;
+                s2 * self.alpha[k] * exp_neg(-d * d * c)
+            }),
+        };
         for &(lo, hi) in spans {
             let (lo, hi) = (lo.min(w), hi.min(w));
             if lo >= hi {
@@ -402,7 +466,7 @@ impl Gp {
                 product.as_mut(),
                 Accum::Replace,
                 a.as_ref(),
-                columns.b.as_ref().subcols(lo, hi - lo),
+                columns.factors.b.as_ref().subcols(lo, hi - lo),
                 1.0,
                 Par::Seq,
             );
@@ -445,16 +509,46 @@ impl Clone for Gp {
             whitened: self.whitened.clone(),
             alpha: self.alpha.clone(),
             jitter_added: self.jitter_added,
+            lattice: Mutex::new(self.lattice.lock().unwrap_or_else(PoisonError::into_inner).clone()),
         }
     }
 }
 
 /// The row-independent part of a lattice mean ([`Gp::lattice_columns`]).
 pub(crate) struct LatticeColumns {
-    /// `exp(−(xs_j − x_k)²/2σ²)`, measurements × columns.
-    b: Mat<f64>,
+    factors: Arc<LatticeFactors>,
     /// `μ + σ_b²·Σα`.
     base: f64,
+}
+
+/// A GP's kernel factors on one lattice, for its first `b.nrows()` measurements.
+pub(crate) struct LatticeFactors {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    /// `exp(−(xs_j − x_k)²/2σ²)`, measurements × columns.
+    b: Mat<f64>,
+    /// `exp(−(ys_i − y_k)²/2σ²)`, rows × measurements (`None`: not kept, computed per block).
+    e: Option<Mat<f64>>,
+    /// Measurements reserved for in `b` and `e`.
+    capacity: usize,
+}
+
+impl Clone for LatticeFactors {
+    fn clone(&self) -> Self {
+        let capacity = self.b.nrows();
+        Self { xs: self.xs.clone(), ys: self.ys.clone(), b: self.b.clone(), e: self.e.clone(), capacity }
+    }
+}
+
+impl std::fmt::Debug for LatticeFactors {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Millions of numbers: their shape, not their values.
+        f.debug_struct("LatticeFactors")
+            .field("columns", &self.xs.len())
+            .field("rows", &self.ys.len())
+            .field("measurements", &self.b.nrows())
+            .finish()
+    }
 }
 
 /// The most measurements one exact GP accepts: 2¹⁸ = 262 144 (a factor of 550 GB; callers set
@@ -516,4 +610,51 @@ pub(crate) fn cholesky_seq(a: &Mat<f64>) -> Option<Mat<f64>> {
 pub(crate) fn lattice_array(rows: usize, columns: usize, values: Vec<f64>) -> Array2<f64> {
     Array2::from_shape_vec((rows, columns), values)
         .unwrap_or_else(|_| unreachable!("a lattice result holds rows × columns values"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Kept factors are the numbers computed afresh: after every batch, on two lattices asked
+    /// about in turn (so the kept factors are replaced and rebuilt), and in a clone (shared,
+    /// then copied on its next batch), the lattice mean has the same bits as without them.
+    #[test]
+    fn kept_lattice_factors_change_no_bit() {
+        let hyper = Hyperparameters { mean: 40.0, signal_std: 6.0, length_scale_m: 3.0, offset_std: 0.5 };
+        let mut gp = Gp::new(hyper, 0.7).unwrap();
+        let axis = |n: u32, step: f64, at: f64| (0..n).map(|i| at + step * f64::from(i)).collect::<Vec<f64>>();
+        let lattices = [(axis(37, 0.5, 0.25), axis(70, 0.5, 0.25)), (axis(20, 1.0, 0.5), axis(9, 1.5, 0.5))];
+        let bits = |a: &Array2<f64>| a.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+        let mut copy: Option<Gp> = None;
+        for batch in 0..12u32 {
+            let points: Vec<Point> = (0..5 + batch)
+                .map(|k| {
+                    let k = f64::from(k + 17 * batch);
+                    Point::new((k * 7.31) % 18.0, (k * 3.17) % 35.0)
+                })
+                .collect();
+            let values: Vec<f64> = points.iter().map(|p| 30.0 + p.x - 0.5 * p.y).collect();
+            gp.add(&points, &values).unwrap();
+            if batch == 5 {
+                copy = Some(gp.clone());
+            }
+            if let Some(c) = copy.as_mut().filter(|_| batch > 5) {
+                c.add(&points[..3], &values[..3]).unwrap();
+            }
+            for (xs, ys) in lattices.iter().chain(&lattices[..1]) {
+                for g in std::iter::once(&gp).chain(copy.as_ref()) {
+                    // Kept from the last call (extended by this batch's measurements), or rebuilt.
+                    let kept = g.lattice_mean(xs, ys, true);
+                    let plain = g.clone();
+                    *plain.lattice.lock().unwrap() = None;
+                    let fresh = plain.lattice_mean(xs, ys, false);
+                    assert!(plain.lattice.lock().unwrap().is_none(), "not kept");
+                    assert_eq!(bits(&kept), bits(&fresh), "batch {batch}, a {}-column lattice", xs.len());
+                }
+            }
+        }
+        let kept = gp.lattice.lock().unwrap().clone().unwrap();
+        assert_eq!((kept.b.nrows(), kept.xs.len()), (gp.len(), 37), "the factors cover every measurement");
+    }
 }
