@@ -89,13 +89,17 @@ impl ClassBlockGp {
         let updated: Vec<(u32, Result<Gp, GpError>)> = batches
             .par_iter()
             .map(|(label, (pts, vals))| {
-                let mut gp = self.classes[label].clone();
+                let mut gp = self.classes[label].clone_for_update();
                 (*label, gp.add(pts, vals).map(|()| gp))
             })
             .collect();
         let mut fresh = BTreeMap::new();
         for (label, r) in updated {
             fresh.insert(label, r?);
+        }
+        // The replaced GPs hand their kept lattice factors over (never copied).
+        for (label, gp) in &mut fresh {
+            gp.take_lattice_from(&self.classes[label]);
         }
         self.classes.extend(fresh);
         Ok(())

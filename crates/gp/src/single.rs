@@ -493,8 +493,39 @@ impl Gp {
 }
 
 impl Clone for Gp {
-    /// A copy with the same reserved capacity (so that a clone appends as cheaply as the original).
+    /// A copy with the same reserved capacity (so that a clone appends as cheaply as the
+    /// original) and its own copy of the kept lattice factors.
     fn clone(&self) -> Self {
+        let factors =
+            self.lattice.lock().unwrap_or_else(PoisonError::into_inner).as_ref().map(|f| Arc::new((**f).clone()));
+        self.copy(factors)
+    }
+}
+
+impl Gp {
+    /// A copy without the kept lattice factors, for an update on a copy that will replace this
+    /// GP and then take them over ([`Self::take_lattice_from`]), so that they are never copied.
+    pub(crate) fn clone_for_update(&self) -> Self {
+        self.copy(None)
+    }
+
+    /// Takes the lattice factors `old` kept, if this GP is `old` with measurements appended
+    /// (the factors are extended by those at the next lattice call).
+    pub(crate) fn take_lattice_from(&mut self, old: &Gp) {
+        let same_start = old.len() <= self.len()
+            && self.hyper == old.hyper
+            && old
+                .points
+                .iter()
+                .zip(&self.points)
+                .all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits());
+        if same_start {
+            let taken = old.lattice.lock().unwrap_or_else(PoisonError::into_inner).take();
+            *self.lattice.get_mut().unwrap_or_else(PoisonError::into_inner) = taken;
+        }
+    }
+
+    fn copy(&self, factors: Option<Arc<LatticeFactors>>) -> Self {
         let n = self.len();
         let mut factor = Mat::zeros(0, 0);
         factor.reserve(self.capacity, self.capacity);
@@ -509,7 +540,7 @@ impl Clone for Gp {
             whitened: self.whitened.clone(),
             alpha: self.alpha.clone(),
             jitter_added: self.jitter_added,
-            lattice: Mutex::new(self.lattice.lock().unwrap_or_else(PoisonError::into_inner).clone()),
+            lattice: Mutex::new(factors),
         }
     }
 }
@@ -616,9 +647,10 @@ pub(crate) fn lattice_array(rows: usize, columns: usize, values: Vec<f64>) -> Ar
 mod tests {
     use super::*;
 
-    /// Kept factors are the numbers computed afresh: after every batch, on two lattices asked
-    /// about in turn (so the kept factors are replaced and rebuilt), and in a clone (shared,
-    /// then copied on its next batch), the lattice mean has the same bits as without them.
+    /// Kept factors are the numbers computed afresh: after every batch (appended in place, or on
+    /// a copy that takes the factors over), on two lattices asked about in turn (so the kept
+    /// factors are replaced and rebuilt), and in a clone (its own copy, extended by its own
+    /// batches), the lattice mean has the same bits as without them.
     #[test]
     fn kept_lattice_factors_change_no_bit() {
         let hyper = Hyperparameters { mean: 40.0, signal_std: 6.0, length_scale_m: 3.0, offset_std: 0.5 };
@@ -635,7 +667,17 @@ mod tests {
                 })
                 .collect();
             let values: Vec<f64> = points.iter().map(|p| 30.0 + p.x - 0.5 * p.y).collect();
-            gp.add(&points, &values).unwrap();
+            if batch % 2 == 0 {
+                gp.add(&points, &values).unwrap();
+            } else {
+                // As the class-block model updates: on a copy, which takes the factors over.
+                let mut next = gp.clone_for_update();
+                next.add(&points, &values).unwrap();
+                next.take_lattice_from(&gp);
+                assert!(gp.lattice.lock().unwrap().is_none(), "handed over, not copied");
+                assert!(next.lattice.lock().unwrap().is_some(), "taken over");
+                gp = next;
+            }
             if batch == 5 {
                 copy = Some(gp.clone());
             }
