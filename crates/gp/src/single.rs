@@ -361,8 +361,12 @@ impl Gp {
         if self.is_empty() || w == 0 || ys.is_empty() {
             return Array2::from_elem((ys.len(), w), self.hyper.mean);
         }
-        let keep = (w + ys.len()).saturating_mul(self.len()) <= LATTICE_FACTORS_MAX;
-        self.lattice_mean(xs, ys, keep)
+        self.lattice_mean(xs, ys, self.keeps_lattice_factors(xs, ys))
+    }
+
+    /// Whether the factors on this lattice are small enough to keep ([`LATTICE_FACTORS_MAX`]).
+    fn keeps_lattice_factors(&self, xs: &[f64], ys: &[f64]) -> bool {
+        (xs.len() + ys.len()).saturating_mul(self.len()) <= LATTICE_FACTORS_MAX
     }
 
     /// [`Self::predict_mean_lattice`] on a GP with data, keeping the factors or not.
@@ -385,7 +389,7 @@ impl Gp {
     /// every replan, with ten more measurements. The kept factors are the same numbers the
     /// computation makes afresh, so results do not depend on them.
     pub(crate) fn lattice_columns(&self, xs: &[f64], ys: &[f64]) -> LatticeColumns {
-        self.lattice_columns_kept(xs, ys, (xs.len() + ys.len()).saturating_mul(self.len()) <= LATTICE_FACTORS_MAX)
+        self.lattice_columns_kept(xs, ys, self.keeps_lattice_factors(xs, ys))
     }
 
     /// [`Self::lattice_columns`], keeping the factors (extending those kept) or not.
@@ -406,7 +410,7 @@ impl Gp {
             return LatticeColumns { factors: Arc::new(factors), base };
         }
         let mut factors = match slot.take() {
-            Some(f) if f.xs == xs && f.ys == ys && f.b.nrows() <= n && f.e.is_some() => f,
+            Some(f) if f.xs == xs && f.ys == ys && f.b.nrows() <= n => f,
             _ => Arc::new(LatticeFactors {
                 xs: xs.to_vec(),
                 ys: ys.to_vec(),
@@ -698,5 +702,12 @@ mod tests {
         }
         let kept = gp.lattice.lock().unwrap().clone().unwrap();
         assert_eq!((kept.b.nrows(), kept.xs.len()), (gp.len(), 37), "the factors cover every measurement");
+        // Factors go only to a GP whose measurements start with the old one's.
+        let mut other = Gp::new(hyper, 0.7).unwrap();
+        let many: Vec<Point> =
+            (0..=u32::try_from(gp.len()).unwrap()).map(|k| Point::new(f64::from(k % 18), 0.5)).collect();
+        other.add(&many, &vec![35.0; many.len()]).unwrap();
+        other.take_lattice_from(&gp);
+        assert!(other.lattice.lock().unwrap().is_none() && gp.lattice.lock().unwrap().is_some(), "not taken");
     }
 }

@@ -315,7 +315,8 @@ fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Vec<f64> {
     pad_with(grid, fill, |_| {})
 }
 
-/// [`pad`], calling `each` on every value of `grid` as it is copied (row by row).
+/// [`pad`], calling `each_row` on every row of `grid` just after it is copied (while it is in
+/// cache).
 fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64])) -> Vec<f64> {
     let (h, w) = grid.dim();
     let stride = w + 2;
@@ -356,4 +357,23 @@ fn finite_bounds(row: &[f64]) -> (f64, f64) {
         hi[0] = hi[0].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
     }
     (lo[0].min(lo[1]).min(lo[2].min(lo[3])), hi[0].max(hi[1]).max(hi[2].max(hi[3])))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The four-lane bounds are the plain running minimum and maximum over the finite
+        /// values, at every row length (whole chunks, tails, empty) and with impassable cells.
+        #[test]
+        fn finite_bounds_are_the_running_ones(
+            row in proptest::collection::vec(prop_oneof![1 => Just(f64::INFINITY), 4 => 0.0f64..1e6], 0..23)
+        ) {
+            let finite = row.iter().copied().filter(|v| v.is_finite());
+            let plain = (finite.clone().fold(f64::INFINITY, f64::min), finite.fold(f64::NEG_INFINITY, f64::max));
+            prop_assert_eq!(finite_bounds(&row), plain);
+        }
+    }
 }
