@@ -12,6 +12,7 @@ use terrawatt_terrain::ndarray::ArrayView2;
 use terrawatt_terrain::{Cell, Grid};
 
 use crate::PlanError;
+use crate::pages::Pages;
 
 /// The eight moves `(dx, dy)`: the four straight ones first, then the diagonals.
 pub(crate) const MOVES: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
@@ -29,10 +30,11 @@ pub struct GridGraph {
     width: usize,
     height: usize,
     cell_size_m: f64,
-    /// Costs with an impassable border: `(width + 2) × (height + 2)`.
-    padded_costs: Vec<f64>,
+    /// Costs with an impassable border: `(width + 2) × (height + 2)` (huge pages where the
+    /// kernel gives them, as the search's arrays).
+    padded_costs: Pages<f64>,
     /// Elevations with a (never used) zero border, and the robot's mass.
-    gravity: Option<(Vec<f64>, f64)>,
+    gravity: Option<(Pages<f64>, f64)>,
     min_cost_j_per_m: f64,
     max_cost_j_per_m: f64,
 }
@@ -204,7 +206,7 @@ impl GridGraph {
     /// The padded elevation storage and the mass, if the graph has gravity.
     #[inline]
     pub(crate) fn padded_gravity(&self) -> Option<(&[f64], f64)> {
-        self.gravity.as_ref().map(|(h, m)| (h.as_slice(), *m))
+        self.gravity.as_ref().map(|(h, m)| (&h[..], *m))
     }
 
     #[inline]
@@ -311,31 +313,33 @@ impl GridGraph {
 }
 
 /// `grid` with a one-cell border of `fill` around it, row-major.
-fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Vec<f64> {
+fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Pages<f64> {
     pad_with(grid, fill, |_| {})
 }
 
 /// [`pad`], calling `each_row` on every row of `grid` just after it is copied (while it is in
 /// cache).
-fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64])) -> Vec<f64> {
+fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64])) -> Pages<f64> {
     let (h, w) = grid.dim();
     let stride = w + 2;
-    // Written once, in order (no fill of the whole storage first: a replan of a million-cell
-    // map builds one).
-    let mut out = Vec::with_capacity(stride * (h + 2));
-    out.resize(stride, fill);
-    for row in grid.rows() {
-        out.push(fill);
-        let start = out.len();
+    // Written once, in order, over storage that is not written before (zero pages: no fill of
+    // the whole storage first, as a replan of a million-cell map builds one).
+    let mut pages = Pages::zeroed(stride * (h + 2));
+    let out = &mut pages[..];
+    out[..stride].fill(fill);
+    for (y, row) in grid.rows().into_iter().enumerate() {
+        let start = (y + 1) * stride;
+        out[start] = fill;
+        let cells = &mut out[start + 1..start + 1 + w];
         match row.as_slice() {
-            Some(src) => out.extend_from_slice(src),
-            None => out.extend(row.iter().copied()),
+            Some(src) => cells.copy_from_slice(src),
+            None => cells.iter_mut().zip(row.iter()).for_each(|(c, &v)| *c = v),
         }
-        each_row(&out[start..]);
-        out.push(fill);
+        each_row(cells);
+        out[start + 1 + w] = fill;
     }
-    out.resize(stride * (h + 2), fill);
-    out
+    out[(h + 1) * stride..].fill(fill);
+    pages
 }
 
 /// The smallest and largest finite values of `row` (`inf` and `-inf` if none), computed in

@@ -35,6 +35,7 @@
 mod error;
 mod frontier;
 mod graph;
+mod pages;
 pub mod petgraph_visit;
 mod radix_heap;
 mod replan;

@@ -45,6 +45,7 @@
 
 use terrawatt_terrain::Cell;
 
+use crate::pages::Pages;
 use crate::search::{Field, FrontierKind, Path, check_endpoint, forward_path, prunable, run_into};
 use crate::{Endpoint, GridGraph, PlanError};
 
@@ -116,9 +117,9 @@ struct Reference {
     goal: usize,
     /// Cells its search expanded (what a fresh reference costs).
     expanded: usize,
-    costs: Vec<f64>,
-    to_goal_j: Vec<f64>,
-    next: Vec<u32>,
+    costs: Pages<f64>,
+    to_goal_j: Pages<f64>,
+    next: Pages<u32>,
 }
 
 /// The bounds of the module documentation on the current map.
@@ -137,17 +138,16 @@ impl Reference {
     /// are touched).
     fn compute(graph: &GridGraph, goal: usize, start: usize, old: Option<Self>) -> Self {
         let n = graph.padded_costs().len();
-        let (mut field, mut costs) = match old {
+        let (mut field, costs) = match old {
             Some(old) if old.costs.len() == n => {
-                let (mut to_goal_j, mut next) = (old.to_goal_j, old.next);
+                let (mut to_goal_j, mut next, mut costs) = (old.to_goal_j, old.next, old.costs);
                 to_goal_j.fill(f64::INFINITY);
                 next.fill(NONE);
-                (Field::from_parts(to_goal_j, next), old.costs)
+                costs.copy_from_slice(graph.padded_costs());
+                (Field::from_parts(to_goal_j, next), costs)
             }
-            _ => (Field::new(n), Vec::new()),
+            _ => (Field::new(n), Pages::from_slice(graph.padded_costs())),
         };
-        costs.clear();
-        costs.extend_from_slice(graph.padded_costs());
         // The buckets pop cells in order of cost up to one bucket's width, which is below the
         // smallest move's energy: once a cell costing more than the level plus that energy is
         // settled, every unsettled cell costs more than the level.
@@ -163,8 +163,8 @@ impl Reference {
             run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, &mut field);
         let Field { mut cost_j, link, closed, .. } = field;
         if level_j.is_finite() {
-            for (d, &settled) in cost_j.iter_mut().zip(&closed) {
-                if !settled {
+            for (d, &settled) in cost_j.iter_mut().zip(closed.iter()) {
+                if settled == 0 {
                     *d = level_j;
                 }
             }
@@ -191,7 +191,7 @@ impl Reference {
     /// passable now (the reference's field no longer bounds anything there).
     fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
         let (mut rho, mut decrease, mut opened) = (1.0f64, 0.0f64, false);
-        for (&c, &r) in graph.padded_costs().iter().zip(&self.costs) {
+        for (&c, &r) in graph.padded_costs().iter().zip(self.costs.iter()) {
             opened |= c.is_finite() && !r.is_finite();
             if c < r && r.is_finite() {
                 decrease += r - c;

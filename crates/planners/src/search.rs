@@ -7,6 +7,7 @@ use terrawatt_terrain::Cell;
 use terrawatt_terrain::ndarray::ArrayView2;
 
 use crate::frontier::{Binary, Buckets, Frontier, Radix};
+use crate::pages::Pages;
 use crate::{GridGraph, PlanError};
 
 /// Which end of a query a cell is.
@@ -90,13 +91,14 @@ impl CostToGo {
 }
 
 /// A search's state over the padded storage: tentative costs, the predecessor (forward) or
-/// successor (reverse) of every reached cell, which cells are settled, and (when a search
-/// reuses the field) which cells it touched, so the next search resets only those.
+/// successor (reverse) of every reached cell, which cells are settled (1) or not (0), and (when
+/// a search reuses the field) which cells it touched, so the next search resets only those.
+/// The per-cell arrays are [`Pages`] (huge pages where the kernel gives them).
 #[derive(Clone)]
 pub(crate) struct Field {
-    pub(crate) cost_j: Vec<f64>,
-    pub(crate) link: Vec<u32>,
-    pub(crate) closed: Vec<bool>,
+    pub(crate) cost_j: Pages<f64>,
+    pub(crate) link: Pages<u32>,
+    pub(crate) closed: Pages<u8>,
     touched: Vec<u32>,
 }
 
@@ -110,14 +112,19 @@ impl std::fmt::Debug for Field {
 impl Field {
     /// A field of `n` padded cells, nothing reached.
     pub(crate) fn new(n: usize) -> Self {
-        Self { cost_j: vec![f64::INFINITY; n], link: vec![NONE; n], closed: vec![false; n], touched: Vec::new() }
+        Self {
+            cost_j: Pages::filled(n, f64::INFINITY),
+            link: Pages::filled(n, NONE),
+            closed: Pages::zeroed(n),
+            touched: Vec::new(),
+        }
     }
 
     /// A field over the given cost and link buffers, which must read "nothing reached" (`inf`,
     /// no link) everywhere.
-    pub(crate) fn from_parts(cost_j: Vec<f64>, link: Vec<u32>) -> Self {
+    pub(crate) fn from_parts(cost_j: Pages<f64>, link: Pages<u32>) -> Self {
         debug_assert!(cost_j.iter().all(|c| *c == f64::INFINITY) && link.iter().all(|l| *l == NONE));
-        let closed = vec![false; cost_j.len()];
+        let closed = Pages::zeroed(cost_j.len());
         Self { cost_j, link, closed, touched: Vec::new() }
     }
 
@@ -129,7 +136,7 @@ impl Field {
                 let i = i as usize;
                 self.cost_j[i] = f64::INFINITY;
                 self.link[i] = NONE;
-                self.closed[i] = false;
+                self.closed[i] = 0;
             }
         } else {
             *self = Self::new(n);
@@ -165,6 +172,8 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     let straight_m = graph.cell_size_m();
     let diagonal_m = straight_m * std::f64::consts::SQRT_2;
     let Field { cost_j, link, closed, touched } = field;
+    // Slices once, not a deref at every access.
+    let (cost_j, link, closed) = (&mut cost_j[..], &mut link[..], &mut closed[..]);
     debug_assert_eq!(cost_j.len(), costs.len());
     let goal = target.unwrap_or(source);
     cost_j[source] = 0.0;
@@ -177,10 +186,10 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     let mut expanded = 0usize;
     while let Some(u) = heap.pop() {
         let u = u as usize;
-        if closed[u] {
+        if closed[u] != 0 {
             continue;
         }
-        closed[u] = true;
+        closed[u] = 1;
         expanded += 1;
         let g_u = cost_j[u];
         if Some(u) == target || stop(u, g_u) {
@@ -192,7 +201,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
                 let v: usize = $v;
                 // Dijkstra never improves a settled cell (weights are >= 0 and a settled cost is
                 // <= g_u); A* must not reopen one, or floating-point rounding could re-link it.
-                if !(ASTAR && closed[v]) {
+                if !(ASTAR && closed[v] != 0) {
                     let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
                     let g_v = g_u + w;
                     if g_v < cost_j[v] {

@@ -1,0 +1,170 @@
+//! Per-cell arrays in memory the kernel may back with 2 MiB pages.
+//!
+//! A search over a million-cell map walks its per-cell arrays (the padded costs, the tentative
+//! costs, links and settled flags, a replanner's reference field) in wavefront order: each
+//! expansion reads and writes three rows of several arrays of up to 8 MB each, scattered over
+//! thousands of 4 KiB pages — more than the processor's TLB maps, so many loads first walk the
+//! page tables. [`Pages`] puts an array of 2 MiB or more in its own anonymous mapping, aligned
+//! to 2 MiB, and asks the kernel for transparent huge pages there (`madvise(MADV_HUGEPAGE)`,
+//! which takes effect where `/sys/kernel/mm/transparent_hugepage/enabled` is `madvise` or
+//! `always`). Nothing else changes: the same values in the same order, so the same results;
+//! where the kernel declines (or on other systems) the pages are simply small. Smaller arrays
+//! live in a plain `Vec`.
+//!
+//! Measured on the 1000² study episode (docs/scale.md, change 10).
+
+use std::marker::PhantomData;
+use std::ops::{Deref, DerefMut};
+
+use bytemuck::Pod;
+use memmap2::{MmapMut, MmapOptions};
+
+/// The size of a transparent huge page on x86-64 and most aarch64 kernels, and the size from
+/// which an array gets its own mapping.
+const HUGE_PAGE: usize = 2 << 20;
+
+/// A fixed-length array of plain values (see the module documentation).
+pub(crate) struct Pages<T: Pod> {
+    mem: Mem<T>,
+}
+
+enum Mem<T> {
+    Heap(Vec<T>),
+    /// `bytes` bytes from `offset` (a multiple of [`HUGE_PAGE`] from the page-aligned start of
+    /// `map`, so aligned for any `T`) are the array.
+    Mapped {
+        map: MmapMut,
+        offset: usize,
+        bytes: usize,
+        values: PhantomData<T>,
+    },
+}
+
+impl<T: Pod> Pages<T> {
+    /// `n` copies of `value`. Where `value` is all zero bits, a mapped array is not written:
+    /// its pages are the kernel's zero pages until first used.
+    pub(crate) fn filled(n: usize, value: T) -> Self {
+        let mut out = Self::zeroed(n);
+        if bytemuck::bytes_of(&value).iter().any(|&b| b != 0) {
+            out.fill(value);
+        }
+        out
+    }
+
+    /// `n` values of all zero bits.
+    pub(crate) fn zeroed(n: usize) -> Self {
+        Self::mapped(n).unwrap_or_else(|| Self { mem: Mem::Heap(vec![T::zeroed(); n]) })
+    }
+
+    /// A copy of `values`.
+    pub(crate) fn from_slice(values: &[T]) -> Self {
+        let mut out = Self::zeroed(values.len());
+        out.copy_from_slice(values);
+        out
+    }
+
+    /// Whether the array has its own mapping advised for huge pages.
+    pub(crate) fn is_mapped(&self) -> bool {
+        matches!(self.mem, Mem::Mapped { .. })
+    }
+
+    /// A zeroed mapping of `n` values, if they take at least a huge page and the system gives
+    /// the mapping.
+    fn mapped(n: usize) -> Option<Self> {
+        let bytes = n.checked_mul(size_of::<T>())?;
+        if bytes < HUGE_PAGE {
+            return None;
+        }
+        // One huge page more than the array needs, so that a 2 MiB-aligned start lies inside;
+        // pages never touched take no memory.
+        let len = bytes.checked_next_multiple_of(HUGE_PAGE)?.checked_add(HUGE_PAGE)?;
+        let map = MmapOptions::new().len(len).map_anon().ok()?;
+        #[cfg(target_os = "linux")]
+        {
+            // Only a hint: a kernel without transparent huge pages refuses it, and the array
+            // is then on small pages, with the same contents.
+            let _ = map.advise(memmap2::Advice::HugePage);
+        }
+        let offset = (HUGE_PAGE - map.as_ptr().addr() % HUGE_PAGE) % HUGE_PAGE;
+        Some(Self { mem: Mem::Mapped { map, offset, bytes, values: PhantomData } })
+    }
+}
+
+impl<T: Pod> Deref for Pages<T> {
+    type Target = [T];
+
+    #[inline]
+    fn deref(&self) -> &[T] {
+        match &self.mem {
+            Mem::Heap(v) => v,
+            Mem::Mapped { map, offset, bytes, .. } => bytemuck::cast_slice(&map[*offset..*offset + *bytes]),
+        }
+    }
+}
+
+impl<T: Pod> DerefMut for Pages<T> {
+    #[inline]
+    fn deref_mut(&mut self) -> &mut [T] {
+        match &mut self.mem {
+            Mem::Heap(v) => v,
+            Mem::Mapped { map, offset, bytes, .. } => bytemuck::cast_slice_mut(&mut map[*offset..*offset + *bytes]),
+        }
+    }
+}
+
+impl<T: Pod> Clone for Pages<T> {
+    fn clone(&self) -> Self {
+        Self::from_slice(self)
+    }
+}
+
+impl<T: Pod + PartialEq> PartialEq for Pages<T> {
+    fn eq(&self, other: &Self) -> bool {
+        **self == **other
+    }
+}
+
+impl<T: Pod> std::fmt::Debug for Pages<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Millions of values: their count, not the values.
+        f.debug_struct("Pages").field("len", &self.len()).field("mapped", &self.is_mapped()).finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Below a huge page an array is a `Vec`; from one up it is mapped, aligned to 2 MiB, and
+    /// holds what it was given, through fill, copy, clone and writes, at sizes around the
+    /// threshold (a wrong offset or length fails the reads at the ends).
+    #[test]
+    fn pages_hold_their_values_on_either_side_of_the_threshold() {
+        for n in [0, 1, 1000, HUGE_PAGE / 8 - 1, HUGE_PAGE / 8, HUGE_PAGE / 8 + 3, 3 * HUGE_PAGE / 8 + 5] {
+            let mut a = Pages::filled(n, f64::INFINITY);
+            assert_eq!(a.len(), n);
+            assert_eq!(a.is_mapped(), n * 8 >= HUGE_PAGE, "n = {n}");
+            if a.is_mapped() {
+                assert_eq!(a.as_ptr().addr() % HUGE_PAGE, 0);
+            }
+            assert!(a.iter().all(|&v| v == f64::INFINITY));
+            let zeros = Pages::<u32>::zeroed(n);
+            assert!(zeros.iter().all(|&v| v == 0));
+            #[allow(clippy::cast_precision_loss, reason = "small test indices")]
+            for (i, v) in a.iter_mut().enumerate() {
+                *v = i as f64;
+            }
+            let b = a.clone();
+            assert_eq!(a, b);
+            assert_eq!(b.is_mapped(), a.is_mapped());
+            let c = Pages::from_slice(&b);
+            #[allow(clippy::cast_precision_loss, reason = "small test indices")]
+            let expected: Vec<f64> = (0..n).map(|i| i as f64).collect();
+            assert_eq!(&c[..], &expected[..]);
+            if let Some(last) = a.last_mut() {
+                *last = -1.0;
+                assert_ne!(a, b);
+            }
+        }
+    }
+}
