@@ -161,12 +161,13 @@ impl Reference {
         };
         let expanded =
             run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, &mut field);
-        let Field { mut cost_j, link, closed, .. } = field;
-        if level_j.is_finite() {
-            for (d, &settled) in cost_j.iter_mut().zip(closed.iter()) {
-                if settled == 0 {
-                    *d = level_j;
-                }
+        let Field { mut cost_j, link, .. } = field;
+        // Settled costs are negated (search.rs): back to their values; the others get the level.
+        for d in cost_j.iter_mut() {
+            if d.is_sign_negative() {
+                *d = -*d;
+            } else if level_j.is_finite() {
+                *d = level_j;
             }
         }
         Self {

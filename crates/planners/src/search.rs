@@ -90,15 +90,16 @@ impl CostToGo {
     }
 }
 
-/// A search's state over the padded storage: tentative costs, the predecessor (forward) or
-/// successor (reverse) of every reached cell, which cells are settled (1) or not (0), and (when
-/// a search reuses the field) which cells it touched, so the next search resets only those.
-/// The per-cell arrays are [`Pages`] (huge pages where the kernel gives them).
+/// A search's state over the padded storage: the cost of every reached cell, *negated* once the
+/// cell is settled (the sign bit is the settled flag, `-0.0` for a source: no separate array to
+/// load after each pop, and a settled cell fails every `g < cost` test, so it is never relaxed
+/// again), the predecessor (forward) or successor (reverse) of every reached cell, and (when a
+/// search reuses the field) which cells it touched, so the next search resets only those. The
+/// per-cell arrays are [`Pages`] (huge pages where the kernel gives them).
 #[derive(Clone)]
 pub(crate) struct Field {
     pub(crate) cost_j: Pages<f64>,
     pub(crate) link: Pages<u32>,
-    pub(crate) closed: Pages<u8>,
     touched: Vec<u32>,
 }
 
@@ -112,20 +113,14 @@ impl std::fmt::Debug for Field {
 impl Field {
     /// A field of `n` padded cells, nothing reached.
     pub(crate) fn new(n: usize) -> Self {
-        Self {
-            cost_j: Pages::filled(n, f64::INFINITY),
-            link: Pages::filled(n, NONE),
-            closed: Pages::zeroed(n),
-            touched: Vec::new(),
-        }
+        Self { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NONE), touched: Vec::new() }
     }
 
     /// A field over the given cost and link buffers, which must read "nothing reached" (`inf`,
     /// no link) everywhere.
     pub(crate) fn from_parts(cost_j: Pages<f64>, link: Pages<u32>) -> Self {
         debug_assert!(cost_j.iter().all(|c| *c == f64::INFINITY) && link.iter().all(|l| *l == NONE));
-        let closed = Pages::zeroed(cost_j.len());
-        Self { cost_j, link, closed, touched: Vec::new() }
+        Self { cost_j, link, touched: Vec::new() }
     }
 
     /// Back to "nothing reached" over `n` padded cells, resetting only the cells the last
@@ -136,7 +131,6 @@ impl Field {
                 let i = i as usize;
                 self.cost_j[i] = f64::INFINITY;
                 self.link[i] = NONE;
-                self.closed[i] = 0;
             }
         } else {
             *self = Self::new(n);
@@ -171,9 +165,9 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     let stride = graph.stride();
     let straight_m = graph.cell_size_m();
     let diagonal_m = straight_m * std::f64::consts::SQRT_2;
-    let Field { cost_j, link, closed, touched } = field;
+    let Field { cost_j, link, touched } = field;
     // Slices once, not a deref at every access.
-    let (cost_j, link, closed) = (&mut cost_j[..], &mut link[..], &mut closed[..]);
+    let (cost_j, link) = (&mut cost_j[..], &mut link[..]);
     debug_assert_eq!(cost_j.len(), costs.len());
     let goal = target.unwrap_or(source);
     cost_j[source] = 0.0;
@@ -186,12 +180,12 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     let mut expanded = 0usize;
     while let Some(u) = heap.pop() {
         let u = u as usize;
-        if closed[u] != 0 {
-            continue;
-        }
-        closed[u] = 1;
-        expanded += 1;
         let g_u = cost_j[u];
+        if g_u.is_sign_negative() {
+            continue; // settled already
+        }
+        cost_j[u] = -g_u;
+        expanded += 1;
         if Some(u) == target || stop(u, g_u) {
             break;
         }
@@ -199,9 +193,11 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
         macro_rules! relax {
             ($v:expr, $length_m:expr) => {{
                 let v: usize = $v;
-                // Dijkstra never improves a settled cell (weights are >= 0 and a settled cost is
-                // <= g_u); A* must not reopen one, or floating-point rounding could re-link it.
-                if !(ASTAR && closed[v] != 0) {
+                // A settled cell's cost is negated, so `g_v < cost_j[v]` (g_v >= 0) fails for it:
+                // Dijkstra never improves a settled cell anyway (weights are >= 0 and a settled
+                // cost is <= g_u), and A* must not reopen one, or floating-point rounding could
+                // re-link it.
+                {
                     let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
                     let g_v = g_u + w;
                     if g_v < cost_j[v] {
@@ -438,7 +434,7 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
     let mut next = Vec::with_capacity(n);
     for i in 0..n {
         let p = graph.padded(i);
-        cost_j.push(field.cost_j[p]);
+        cost_j.push(field.cost_j[p].abs()); // settled costs are negated
         #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
         next.push(match field.link[p] {
             NONE => NONE,
