@@ -6,8 +6,8 @@
 //! consistent heuristic: floor cost × octile distance, plus the climb with gravity) and
 //! [`cost_to_go`] (the whole field to a goal); [`Replanner`] returns [`dijkstra`]'s path again and
 //! again on a map that changes between plans (the online loop), from far fewer cells. They are
-//! the fast path: flat `Vec` storage
-//! indexed by cell, a radix heap, no hashing, deterministic.
+//! the fast path: flat storage indexed by cell (on huge pages where the kernel gives them),
+//! Dinitz/Dial buckets or a radix heap, no hashing, deterministic.
 //!
 //! The graph also implements petgraph's visit traits ([`petgraph_visit`]), so
 //! `petgraph::algo::dijkstra` and `astar` run on it without materialising edges; the tests check

@@ -1,4 +1,4 @@
-//! The purpose-built exact search: flat `Vec` storage indexed by (padded) cell, neighbours by
+//! The purpose-built exact search: flat storage indexed by (padded) cell ([`Pages`]), neighbours by
 //! fixed offsets, a radix heap keyed by the bits of non-negative `f64` costs (whose integer
 //! order is the numeric order), no hashing. Every search is deterministic.
 
