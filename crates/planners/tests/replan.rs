@@ -208,3 +208,28 @@ fn a_robot_moved_beyond_the_reference_plans_right() {
         }
     }
 }
+
+/// A map big enough that its per-cell arrays of `f64` live in their own huge-page mappings
+/// (2 MiB and more: the padded costs, the search's costs, the reference's field and costs), of
+/// three "classes" of integer costs (full of exact ties) whose costs move as a whole between
+/// plans, down and up, as the online loop's do: every plan is still Dijkstra's, cells and bits.
+#[test]
+fn plans_on_a_map_of_mapped_arrays_are_dijkstras() {
+    let n = 520; // (n + 2)² · 8 bytes = 2.18 MB ≥ 2 MiB
+    let class = |x: usize, y: usize| (x / 40 + 2 * (y / 60)) % 3;
+    let mut level = [4.0, 6.0, 9.0];
+    let goal = Cell::new(n - 1, n - 3);
+    let mut replanner = Replanner::new(goal);
+    let mut here = Cell::new(0, 2);
+    let mut hint = Vec::new();
+    for (step, (k, factor)) in [(0, 1.0), (1, 0.5), (2, 1.25), (0, 0.75)].into_iter().enumerate() {
+        level[k] *= factor;
+        let costs = Array2::from_shape_fn((n, n), |(y, x)| level[class(x, y)]);
+        let g = GridGraph::from_array(costs.view(), 1.0).unwrap();
+        let plan = replanner.plan(&g, here, &hint).unwrap();
+        assert_eq!(plan, dijkstra(&g, here, goal).unwrap(), "plan {step}");
+        here = plan.cells[40];
+        hint = plan.cells[40..].to_vec();
+    }
+    assert_eq!(replanner.stats().pruned, 4);
+}
