@@ -44,23 +44,31 @@ impl<T: Pod> Pages<T> {
     /// `n` copies of `value`. Where `value` is all zero bits, a mapped array is not written:
     /// its pages are the kernel's zero pages until first used.
     pub(crate) fn filled(n: usize, value: T) -> Self {
-        let mut out = Self::zeroed(n);
-        if bytemuck::bytes_of(&value).iter().any(|&b| b != 0) {
-            out.fill(value);
+        match Self::mapped(n) {
+            Some(mut out) => {
+                if bytemuck::bytes_of(&value).iter().any(|&b| b != 0) {
+                    out.fill(value);
+                }
+                out
+            }
+            None => Self { mem: Mem::Heap(vec![value; n]) },
         }
-        out
     }
 
     /// `n` values of all zero bits.
     pub(crate) fn zeroed(n: usize) -> Self {
-        Self::mapped(n).unwrap_or_else(|| Self { mem: Mem::Heap(vec![T::zeroed(); n]) })
+        Self::filled(n, T::zeroed())
     }
 
     /// A copy of `values`.
     pub(crate) fn from_slice(values: &[T]) -> Self {
-        let mut out = Self::zeroed(values.len());
-        out.copy_from_slice(values);
-        out
+        match Self::mapped(values.len()) {
+            Some(mut out) => {
+                out.copy_from_slice(values);
+                out
+            }
+            None => Self { mem: Mem::Heap(values.to_vec()) },
+        }
     }
 
     /// Whether the array has its own mapping advised for huge pages.
