@@ -129,6 +129,19 @@ struct Bounds {
     decrease_j: f64,
 }
 
+impl Bounds {
+    /// The lower bound on the current cost-to-go from a cell whose reference cost-to-go is
+    /// `to_goal_j`.
+    #[inline]
+    fn lower_bound_j(self, to_goal_j: f64) -> f64 {
+        let d = to_goal_j;
+        if d == f64::INFINITY {
+            return d;
+        }
+        (self.rho * d).max(d - self.decrease_j) * (1.0 - SLACK)
+    }
+}
+
 impl Reference {
     /// The reverse Dijkstra from `goal` on `graph`, run until every cell whose cost-to-go is
     /// below `REACH` times the start's is settled. Every other cell gets that level as its
@@ -202,25 +215,16 @@ impl Reference {
         (!opened).then_some(Bounds { rho, decrease_j: decrease * graph.cell_size_m() * std::f64::consts::SQRT_2 })
     }
 
-    /// The lower bound on the current cost-to-go from padded cell `v`.
-    #[inline]
-    fn lower_bound_j(&self, v: usize, b: Bounds) -> f64 {
-        let d = self.to_goal_j[v];
-        if d == f64::INFINITY {
-            return d;
-        }
-        (b.rho * d).max(d - b.decrease_j) * (1.0 - SLACK)
-    }
-
     /// The reference field's path from padded `from` to the goal, as padded indices.
     fn path(&self, from: usize) -> Option<Vec<usize>> {
         if !self.to_goal_j[from].is_finite() {
             return None;
         }
+        let next = &self.next[..];
         let mut out = vec![from];
         let mut i = from;
-        while self.next[i] != NONE {
-            i = self.next[i] as usize;
+        while next[i] != NONE {
+            i = next[i] as usize;
             out.push(i);
         }
         // A cell the reverse search never reached has a level, not a path.
@@ -318,7 +322,9 @@ impl Replanner {
                 }
             }
             let threshold_j = upper_j * (1.0 + SLACK);
-            let keep = |v: usize, g: f64| g + reference.lower_bound_j(v, b) <= threshold_j;
+            // The reference's field as a slice once, not a deref at every push.
+            let to_goal_j = &reference.to_goal_j[..];
+            let keep = |v: usize, g: f64| g + b.lower_bound_j(to_goal_j[v]) <= threshold_j;
             let ran = run_into::<false, false, true>(
                 graph,
                 s,

@@ -127,10 +127,11 @@ impl Field {
     /// tracked search touched (or everything, if the size changed).
     pub(crate) fn reset(&mut self, n: usize) {
         if self.cost_j.len() == n {
+            let (cost_j, link) = (&mut self.cost_j[..], &mut self.link[..]);
             for &i in &self.touched {
                 let i = i as usize;
-                self.cost_j[i] = f64::INFINITY;
-                self.link[i] = NONE;
+                cost_j[i] = f64::INFINITY;
+                link[i] = NONE;
             }
         } else {
             *self = Self::new(n);
@@ -385,10 +386,11 @@ pub(crate) fn forward_path(
     if !field.cost_j[t].is_finite() {
         return Err(PlanError::Unreachable { start, goal });
     }
+    let link = &field.link[..];
     let mut rev = vec![t];
     let mut i = t;
     while i != s {
-        i = field.link[i] as usize;
+        i = link[i] as usize;
         rev.push(i);
     }
     let cells = rev.into_iter().rev().map(|p| graph.cell_at(graph.unpadded(p))).collect();
@@ -432,11 +434,12 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
     let n = graph.cell_count();
     let mut cost_j = Vec::with_capacity(n);
     let mut next = Vec::with_capacity(n);
+    let (field_cost_j, link) = (&field.cost_j[..], &field.link[..]);
     for i in 0..n {
         let p = graph.padded(i);
-        cost_j.push(field.cost_j[p].abs()); // settled costs are negated
+        cost_j.push(field_cost_j[p].abs()); // settled costs are negated
         #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
-        next.push(match field.link[p] {
+        next.push(match link[p] {
             NONE => NONE,
             l => graph.unpadded(l as usize) as u32,
         });
