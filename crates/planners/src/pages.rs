@@ -1,7 +1,7 @@
 //! Per-cell arrays in memory the kernel may back with 2 MiB pages.
 //!
 //! A search over a million-cell map walks its per-cell arrays (the padded costs, the tentative
-//! costs, links and settled flags, a replanner's reference field) in wavefront order: each
+//! costs and links, a replanner's reference field) in wavefront order: each
 //! expansion reads and writes three rows of several arrays of up to 8 MB each, scattered over
 //! thousands of 4 KiB pages — more than the processor's TLB maps, so many loads first walk the
 //! page tables. [`Pages`] puts an array of 2 MiB or more in its own anonymous mapping, aligned
