@@ -198,24 +198,22 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
                 // Dijkstra never improves a settled cell anyway (weights are >= 0 and a settled
                 // cost is <= g_u), and A* must not reopen one, or floating-point rounding could
                 // re-link it.
-                {
-                    let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
-                    let g_v = g_u + w;
-                    if g_v < cost_j[v] {
-                        #[allow(
-                            clippy::cast_possible_truncation,
-                            reason = "GridGraph::new checks the padded size < u32::MAX"
-                        )]
-                        {
-                            if TRACK && cost_j[v] == f64::INFINITY {
-                                touched.push(v as u32);
-                            }
-                            cost_j[v] = g_v;
-                            link[v] = u as u32;
-                            if keep(v, g_v) {
-                                let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
-                                heap.push(f, v as u32);
-                            }
+                let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
+                let g_v = g_u + w;
+                if g_v < cost_j[v] {
+                    #[allow(
+                        clippy::cast_possible_truncation,
+                        reason = "GridGraph::new checks the padded size < u32::MAX"
+                    )]
+                    {
+                        if TRACK && cost_j[v] == f64::INFINITY {
+                            touched.push(v as u32);
+                        }
+                        cost_j[v] = g_v;
+                        link[v] = u as u32;
+                        if keep(v, g_v) {
+                            let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
+                            heap.push(f, v as u32);
                         }
                     }
                 }
