@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 
-use crate::{Gp, GpError, Hyperparameters, Point, Posterior};
+use crate::{Gp, GpError, Hyperparameters, LatticeForm, Point, Posterior};
 
 /// Points with their values (or weights), per class label.
 pub(crate) type ByLabel = BTreeMap<u32, (Vec<Point>, Vec<f64>)>;
@@ -38,6 +38,7 @@ pub struct ClassBlockGp {
     default: Hyperparameters,
     overrides: BTreeMap<u32, Hyperparameters>,
     classes: BTreeMap<u32, Gp>,
+    form: LatticeForm,
 }
 
 impl ClassBlockGp {
@@ -52,7 +53,24 @@ impl ClassBlockGp {
         for h in overrides.values() {
             Gp::new(*h, noise_std)?;
         }
-        Ok(Self { noise_std, default, overrides, classes: BTreeMap::new() })
+        Ok(Self { noise_std, default, overrides, classes: BTreeMap::new(), form: LatticeForm::Auto })
+    }
+
+    /// Chooses how every class's lattice mean is computed ([`LatticeForm`]; [`LatticeForm::Auto`]
+    /// unless set).
+    pub fn set_lattice_form(&mut self, form: LatticeForm) {
+        self.form = form;
+        for gp in self.classes.values_mut() {
+            gp.set_lattice_form(form);
+        }
+    }
+
+    /// A class's GP as this model makes it: no measurements, its hyperparameters, the lattice
+    /// form.
+    fn empty_class(&self, hyper: Hyperparameters) -> Result<Gp, GpError> {
+        let mut gp = Gp::new(hyper, self.noise_std)?;
+        gp.set_lattice_form(self.form);
+        Ok(gp)
     }
 
     /// The hyperparameters of a class.
@@ -81,7 +99,7 @@ impl ClassBlockGp {
         let batches = by_label(points, labels, values, "points, labels and values")?;
         for &label in batches.keys() {
             if !self.classes.contains_key(&label) {
-                let gp = Gp::new(self.hyperparameters(label), self.noise_std)?;
+                let gp = self.empty_class(self.hyperparameters(label))?;
                 self.classes.insert(label, gp);
             }
         }
@@ -266,7 +284,7 @@ impl ClassBlockGp {
     /// Replaces a class's hyperparameters and refactorises its measurements with them (the
     /// one place a factor is recomputed from scratch: the kernel itself changed).
     pub fn set_hyperparameters(&mut self, label: u32, hyper: Hyperparameters) -> Result<(), GpError> {
-        let mut gp = Gp::new(hyper, self.noise_std)?;
+        let mut gp = self.empty_class(hyper)?;
         if let Some(old) = self.classes.get(&label) {
             gp.add(old.points(), old.values())?;
         }

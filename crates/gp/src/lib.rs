@@ -7,7 +7,9 @@
 //!   Cholesky factor of `K + σ_ε² I` is *extended* (bordered append: a triangular solve and an
 //!   `m × m` factorisation, O(n²·m)), never recomputed. Posterior mean and latent variance at any
 //!   points (R&W eq. 2.25–2.26, `σ_ε²` in both), a fast exact mean over a rectilinear lattice of
-//!   query points (the kernel is separable, so the mean is one matrix product), the posterior
+//!   query points (the kernel is separable, so the mean is one matrix product; with a long
+//!   length scale, a product of pivoted-Cholesky factors of each axis' kernel of rank ~10,
+//!   [`LatticeForm`]), the posterior
 //!   of a weighted sum of the latent function ([`Gp::linear_functional`]: a path's energy,
 //!   through the posterior covariance of its cells), and the log marginal likelihood. This is
 //!   also the distance-only GP of the local planner.
@@ -62,6 +64,7 @@ mod block;
 mod error;
 mod fit;
 mod kernel;
+mod pivoted;
 mod reduced_rank;
 mod single;
 mod upper_state;
@@ -71,7 +74,7 @@ pub use error::GpError;
 pub use fit::{FitGrid, fit_hyperparameters};
 pub use kernel::{Hyperparameters, MAX_LENGTH_SCALE_M, MAX_STD, MIN_LENGTH_SCALE_M};
 pub use reduced_rank::{Basis, MAX_BASIS_FUNCTIONS, ReducedRankBlockGp, ReducedRankGp};
-pub use single::{Gp, MAX_MEASUREMENTS, Posterior};
+pub use single::{Gp, LatticeForm, MAX_MEASUREMENTS, Posterior};
 
 /// A position in metres (`p.x`, `p.y`): nalgebra's point, the same type as
 /// `terrawatt_terrain::Point`, so a map's cell centres go into the GP as they are.

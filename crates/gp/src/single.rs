@@ -1,5 +1,6 @@
 //! One Gaussian process with an incrementally extended Cholesky factor.
 
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use faer::linalg::matmul::matmul;
@@ -9,6 +10,7 @@ use ndarray::Array2;
 use rayon::prelude::*;
 
 use crate::kernel::exp_neg;
+use crate::pivoted::AxisFactor;
 use crate::upper_state::clear_upper_state;
 use crate::{GpError, Hyperparameters, Point};
 
@@ -52,6 +54,26 @@ pub struct Gp {
     jitter_added: f64,
     /// The kernel's factors on the last lattice asked about (see [`LatticeFactors`]).
     lattice: Mutex<Option<Arc<LatticeFactors>>>,
+    /// The kernel's low-rank factors along the axes of the last lattice asked about (they
+    /// depend on the length scale and the lattice only, so copies share them).
+    axes: Mutex<Option<Arc<LatticeAxes>>>,
+    form: LatticeForm,
+}
+
+/// How the lattice mean ([`Gp::predict_mean_lattice`]) is computed. Both forms are exact up to
+/// rounding: the low-rank one is used only where a bound on its error, checked at every call,
+/// is no larger than the bound on the dense product's own rounding (measured, both are within
+/// `4·10⁻¹²` J/m of the per-point formula on the tests' maps), but they round differently.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LatticeForm {
+    /// The low-rank form (pivoted Cholesky factors of each axis' kernel) where it applies and
+    /// the dense product would take at least 2²⁴ multiply-adds; the dense product otherwise.
+    #[default]
+    Auto,
+    /// Always the dense product: bit for bit the results from before the low-rank form.
+    Dense,
+    /// The low-rank form wherever it applies, whatever the size (tests and comparisons).
+    LowRank,
 }
 
 impl Gp {
@@ -72,7 +94,20 @@ impl Gp {
             alpha: Vec::new(),
             jitter_added: 0.0,
             lattice: Mutex::new(None),
+            axes: Mutex::new(None),
+            form: LatticeForm::Auto,
         })
+    }
+
+    /// Chooses how the lattice mean is computed ([`LatticeForm`]; [`LatticeForm::Auto`] unless
+    /// set).
+    pub fn set_lattice_form(&mut self, form: LatticeForm) {
+        self.form = form;
+    }
+
+    /// How the lattice mean is computed.
+    pub fn lattice_form(&self) -> LatticeForm {
+        self.form
     }
 
     /// The hyperparameters.
@@ -355,7 +390,10 @@ impl Gp {
     /// the kernel is separable, `exp(−(dx² + dy²)/2σ²) = exp(−dx²/2σ²)·exp(−dy²/2σ²)`, so
     /// `mean = μ + σ_b²·Σα + A·B` with `A[i, k] = σ_f²·α_k·exp(−(ys_i − y_k)²/2σ²)` and
     /// `B[k, j] = exp(−(xs_j − x_k)²/2σ²)`: one matrix product instead of `n` kernel
-    /// evaluations per query.
+    /// evaluations per query. Where every measurement is at a lattice point and the kernel along
+    /// each axis has a small numerical rank (a long length scale), the product is taken in its
+    /// low-rank form instead, `r_x` multiply-adds per cell instead of `n`, where its error bound
+    /// is no larger than the dense product's ([`LatticeForm`], `pivoted.rs`).
     pub fn predict_mean_lattice(&self, xs: &[f64], ys: &[f64]) -> Array2<f64> {
         let w = xs.len();
         if self.is_empty() || w == 0 || ys.is_empty() {
@@ -398,6 +436,9 @@ impl Gp {
         let c = h.inv_two_l2();
         let n = self.len();
         let base = h.mean + h.offset_std * h.offset_std * self.alpha.iter().sum::<f64>();
+        if let Some((axes, core)) = self.low_rank_core(xs, ys) {
+            return LatticeColumns { kind: Columns::LowRank { axes, core }, base };
+        }
         let factor = |a: f64, b: f64| {
             let d = a - b;
             exp_neg(-d * d * c)
@@ -407,7 +448,7 @@ impl Gp {
             *slot = None;
             let b = Mat::from_fn(n, xs.len(), |k, j| factor(xs[j], self.points[k].x));
             let factors = LatticeFactors { xs: Vec::new(), ys: Vec::new(), b, e: None, capacity: n };
-            return LatticeColumns { factors: Arc::new(factors), base };
+            return LatticeColumns { kind: Columns::Dense(Arc::new(factors)), base };
         }
         let mut factors = match slot.take() {
             Some(f) if f.xs == xs && f.ys == ys && f.b.nrows() <= n => f,
@@ -432,7 +473,63 @@ impl Gp {
             e.resize_with(ys.len(), n, |i, k| factor(ys[i], self.points[k].y));
         }
         *slot = Some(Arc::clone(&factors));
-        LatticeColumns { factors, base }
+        LatticeColumns { kind: Columns::Dense(factors), base }
+    }
+
+    /// The low-rank form of the lattice mean (`pivoted.rs`), if it applies: both axes have a
+    /// factor, every measurement is at a lattice point, the rank is at most a quarter of the
+    /// measurements and (for [`LatticeForm::Auto`]) the dense product would take at least
+    /// [`LOW_RANK_MIN_WORK`] multiply-adds (below either, the dense product is as cheap), and the
+    /// bound on its difference from the exact mean, `σ_f²·Σ|α_k|·(ε_x + ε_y + ε_x·ε_y)`, is no
+    /// larger than the bound on the dense product's own rounding, `n·u·σ_f²·Σ|α_k|`, and at most
+    /// [`LOW_RANK_TOLERANCE`]` · σ_f`. Returns the axes and the core `C` (`r_y × r_x`,
+    /// row-major).
+    fn low_rank_core(&self, xs: &[f64], ys: &[f64]) -> Option<(Arc<LatticeAxes>, Vec<f64>)> {
+        let h = self.hyper;
+        if self.form == LatticeForm::Dense {
+            return None;
+        }
+        let axes = {
+            let mut slot = self.axes.lock().unwrap_or_else(PoisonError::into_inner);
+            match slot.as_ref() {
+                Some(a) if a.xs == xs && a.ys == ys => Arc::clone(a),
+                _ => {
+                    let a = Arc::new(LatticeAxes::new(xs, ys, h.inv_two_l2()));
+                    *slot = Some(Arc::clone(&a));
+                    a
+                }
+            }
+        };
+        let (fx, fy) = (axes.x.as_ref()?, axes.y.as_ref()?);
+        let (rx, ry) = (fx.rank(), fy.rank());
+        let dense_work = xs.len().saturating_mul(ys.len()).saturating_mul(self.len());
+        if 4 * rx > self.len() || (self.form == LatticeForm::Auto && dense_work < LOW_RANK_MIN_WORK) {
+            return None;
+        }
+        let s2 = h.signal_std * h.signal_std;
+        let kernel_error = fx.error() + fy.error() + fx.error() * fy.error();
+        let bound = s2 * self.alpha.iter().map(|a| a.abs()).sum::<f64>() * kernel_error;
+        // The dense product's own rounding is bounded by `n·u·σ_f²·Σ|α_k|` (a sum of `n`
+        // products; u = 2⁻⁵³): the low-rank form only where its bound is no larger.
+        #[allow(clippy::cast_precision_loss, reason = "n <= 2^18")]
+        let dense_rounding = self.len() as f64 * (f64::EPSILON / 2.0);
+        // A NaN bound (never: α is finite) keeps the dense product too.
+        if kernel_error > dense_rounding || bound.is_nan() || bound > LOW_RANK_TOLERANCE * h.signal_std {
+            return None;
+        }
+        let mut core = vec![0.0; ry * rx];
+        for (p, &alpha) in self.points.iter().zip(&self.alpha) {
+            let (ix, iy) = (axes.x_index.get(&p.x.to_bits())?, axes.y_index.get(&p.y.to_bits())?);
+            let (lx, ly) = (fx.point(*ix), fy.point(*iy));
+            let w = s2 * alpha;
+            for (a, &l) in ly.iter().enumerate() {
+                let wl = w * l;
+                for (v, &x) in core[a * rx..(a + 1) * rx].iter_mut().zip(lx) {
+                    *v += wl * x;
+                }
+            }
+        }
+        Some((axes, core))
     }
 
     /// The lattice mean on the rows at `block` (their `ys`, at most [`LATTICE_BLOCK`], starting
@@ -450,10 +547,16 @@ impl Gp {
         out: &mut [f64],
         keep: impl Fn(usize, usize) -> bool,
     ) {
-        let (n, w) = (self.len(), columns.factors.b.ncols());
+        let factors = match &columns.kind {
+            Columns::Dense(f) => f,
+            Columns::LowRank { axes, core } => {
+                return low_rank_rows(axes, core, columns.base, first_row, block.len(), spans, out, keep);
+            }
+        };
+        let (n, w) = (self.len(), factors.b.ncols());
         let h = self.hyper;
         let (c, s2) = (h.inv_two_l2(), h.signal_std * h.signal_std);
-        let a = match &columns.factors.e {
+        let a = match &factors.e {
             Some(e) => Mat::from_fn(block.len(), n, |i, k| s2 * self.alpha[k] * e[(first_row + i, k)]),
             None => Mat::from_fn(block.len(), n, |i, k| {
                 let d = block[i] - self.points[k].y;
@@ -470,7 +573,7 @@ impl Gp {
                 product.as_mut(),
                 Accum::Replace,
                 a.as_ref(),
-                columns.factors.b.as_ref().subcols(lo, hi - lo),
+                factors.b.as_ref().subcols(lo, hi - lo),
                 1.0,
                 Par::Seq,
             );
@@ -545,15 +648,112 @@ impl Gp {
             alpha: self.alpha.clone(),
             jitter_added: self.jitter_added,
             lattice: Mutex::new(factors),
+            axes: Mutex::new(self.axes.lock().unwrap_or_else(PoisonError::into_inner).clone()),
+            form: self.form,
         }
     }
 }
 
 /// The row-independent part of a lattice mean ([`Gp::lattice_columns`]).
 pub(crate) struct LatticeColumns {
-    factors: Arc<LatticeFactors>,
+    kind: Columns,
     /// `μ + σ_b²·Σα`.
     base: f64,
+}
+
+/// How a lattice mean is computed: the dense product or the low-rank form.
+enum Columns {
+    Dense(Arc<LatticeFactors>),
+    /// The axes' factors and the core `C` (`r_y × r_x`, row-major), `pivoted.rs`.
+    LowRank {
+        axes: Arc<LatticeAxes>,
+        core: Vec<f64>,
+    },
+}
+
+/// The largest difference the low-rank lattice mean may have from the exact mean, as a
+/// fraction of `σ_f`, by the bound of [`Gp::low_rank_core`] (issue 15's accuracy target).
+pub(crate) const LOW_RANK_TOLERANCE: f64 = 1e-6;
+
+/// The dense lattice product's size (lattice cells × measurements) from which the low-rank
+/// form is used: 2²⁴ multiply-adds, a few milliseconds. Below it the dense product costs little,
+/// and keeping it keeps the results of small maps bit for bit what they were (the two forms are
+/// equally accurate, but they round differently, and an exact tie between two paths is decided
+/// by the last bit; docs/scale.md).
+pub(crate) const LOW_RANK_MIN_WORK: usize = 1 << 24;
+
+/// The kernel's low-rank factors along both axes of one lattice, and where each lattice
+/// coordinate is (measurements must sit exactly on one for the low-rank form).
+#[derive(Debug)]
+pub(crate) struct LatticeAxes {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    x: Option<AxisFactor>,
+    y: Option<AxisFactor>,
+    x_index: HashMap<u64, usize>,
+    y_index: HashMap<u64, usize>,
+}
+
+impl LatticeAxes {
+    fn new(xs: &[f64], ys: &[f64], c: f64) -> Self {
+        let index = |v: &[f64]| v.iter().enumerate().map(|(i, x)| (x.to_bits(), i)).collect();
+        Self {
+            xs: xs.to_vec(),
+            ys: ys.to_vec(),
+            x: AxisFactor::new(xs, c),
+            y: AxisFactor::new(ys, c),
+            x_index: index(xs),
+            y_index: index(ys),
+        }
+    }
+}
+
+/// [`Gp::lattice_rows`] in the low-rank form: per row `i`, `p = L_y[i, :]·C`, then at each
+/// column `j` of the spans `base + Σ_b p_b·L_x[j, b]` (a fixed order of sums, so the result does
+/// not depend on threads).
+#[allow(clippy::too_many_arguments, reason = "one block of one class's lattice product")]
+fn low_rank_rows(
+    axes: &LatticeAxes,
+    core: &[f64],
+    base: f64,
+    first_row: usize,
+    rows: usize,
+    spans: &[(usize, usize)],
+    out: &mut [f64],
+    keep: impl Fn(usize, usize) -> bool,
+) {
+    let (Some(fx), Some(fy)) = (axes.x.as_ref(), axes.y.as_ref()) else {
+        unreachable!("the low-rank form is chosen only with both factors");
+    };
+    let (w, rx) = (axes.xs.len(), fx.rank());
+    let mut p = vec![0.0; rx];
+    let mut sum = vec![0.0; w];
+    for i in 0..rows {
+        p.fill(0.0);
+        for (&l, c) in fy.point(first_row + i).iter().zip(core.chunks_exact(rx)) {
+            for (v, &c) in p.iter_mut().zip(c) {
+                *v += l * c;
+            }
+        }
+        for &(lo, hi) in spans {
+            let (lo, hi) = (lo.min(w), hi.min(w));
+            if lo >= hi {
+                continue;
+            }
+            let sum = &mut sum[lo..hi];
+            sum.fill(0.0);
+            for (b, &pb) in p.iter().enumerate() {
+                for (v, &x) in sum.iter_mut().zip(&fx.component(b)[lo..hi]) {
+                    *v += pb * x;
+                }
+            }
+            for (j, v) in sum.iter().enumerate() {
+                if keep(i, lo + j) {
+                    out[i * w + lo + j] = base + v;
+                }
+            }
+        }
+    }
 }
 
 /// A GP's kernel factors on one lattice, for its first `b.nrows()` measurements.
@@ -650,6 +850,49 @@ pub(crate) fn lattice_array(rows: usize, columns: usize, values: Vec<f64>) -> Ar
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The low-rank lattice mean (`pivoted.rs`) is chosen where it applies and agrees with the
+    /// dense posterior mean within `10⁻⁹ · σ_f` (its bound is far tighter); where it does not
+    /// apply (a short length scale, too few measurements, a measurement off the lattice) the
+    /// dense product runs, as before.
+    #[test]
+    fn the_low_rank_lattice_mean_is_the_dense_mean_within_its_bound() {
+        use rand::{RngExt, SeedableRng};
+        let (w, h) = (61usize, 47usize);
+        #[allow(clippy::cast_precision_loss, reason = "small")]
+        let axis = |n: usize| (0..n).map(|i| (i as f64 + 0.5) * 0.5).collect::<Vec<f64>>();
+        let (xs, ys) = (axis(w), axis(h));
+        for (seed, length, n, on_lattice, low_rank) in [
+            (1u64, 30.0, 200usize, true, true),
+            (2, 15.0, 120, true, true),
+            (3, 100.0, 60, true, true),
+            (4, 30.0, 20, true, false),   // rank above a quarter of n
+            (5, 1.0, 200, true, false),   // rank above the largest tried
+            (6, 30.0, 200, false, false), // a measurement between lattice points
+        ] {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let hyper = Hyperparameters { mean: 60.0, signal_std: 20.0, length_scale_m: length, offset_std: 0.5 };
+            let mut gp = Gp::new(hyper, 1.0).unwrap();
+            gp.set_lattice_form(LatticeForm::LowRank);
+            let mut points: Vec<Point> =
+                (0..n).map(|_| Point::new(xs[rng.random_range(0..w)], ys[rng.random_range(0..h)])).collect();
+            if !on_lattice {
+                points[n / 2].x += 0.1;
+            }
+            let values: Vec<f64> =
+                points.iter().map(|p| 55.0 + 0.3 * p.x - 0.2 * p.y + rng.random_range(-2.0..2.0)).collect();
+            for (p, v) in points.chunks(10).zip(values.chunks(10)) {
+                gp.add(p, v).unwrap();
+            }
+            let chosen = matches!(gp.lattice_columns(&xs, &ys).kind, Columns::LowRank { .. });
+            assert_eq!(chosen, low_rank, "seed {seed}");
+            let lattice = gp.predict_mean_lattice(&xs, &ys);
+            let queries: Vec<Point> = (0..w * h).map(|i| Point::new(xs[i % w], ys[i / w])).collect();
+            let dense = gp.predict_mean(&queries);
+            let worst = lattice.iter().zip(&dense).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(worst <= 1e-9 * hyper.signal_std, "seed {seed}: {worst:e}");
+        }
+    }
 
     /// Kept factors are the numbers computed afresh: after every batch (appended in place, or on
     /// a copy that takes the factors over), on two lattices asked about in turn (so the kept

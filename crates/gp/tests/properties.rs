@@ -8,7 +8,7 @@ use approx::relative_eq;
 use std::collections::BTreeMap;
 
 use proptest::prelude::*;
-use terrawatt_gp::{ClassBlockGp, Gp, Hyperparameters, Point};
+use terrawatt_gp::{ClassBlockGp, Gp, Hyperparameters, LatticeForm, Point};
 
 /// Naive Cholesky, row by row (the textbook algorithm), of a dense symmetric matrix.
 fn naive_cholesky(a: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -197,6 +197,48 @@ proptest! {
         let dense = model.predict(&q, &labels).unwrap();
         for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
             prop_assert!(a.is_finite() && relative_eq!(*a, *b, epsilon = 1e-9, max_relative = 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
+        }
+    }
+
+    /// With long length scales and many measurements the lattice mean takes its low-rank form
+    /// (pivoted Cholesky factors of each axis' kernel): still the dense posterior mean at every
+    /// cell, within the form's bound of 1e-9 · σ_f (the dense sums' own rounding included).
+    #[test]
+    fn low_rank_lattice_mean_on_regions_equals_the_dense_mean(
+        signal_std in 1.0f64..30.0,
+        length_scale_m in 15.0f64..300.0,
+        offset_std in prop_oneof![Just(0.0), 0.1f64..5.0],
+        noise in 0.3f64..5.0,
+        measurements in proptest::collection::vec(((0u32..70, 0u32..50), 10.0f64..120.0), 150..400),
+        rects in proptest::collection::vec((0usize..70, 0usize..50, 1usize..50, 1usize..40, 0u32..3), 1..6),
+    ) {
+        let (w, h) = (70usize, 50usize);
+        let mut labels = vec![0u32; w * h];
+        for &(x0, y0, rw, rh, c) in &rects {
+            for y in y0..(y0 + rh).min(h) {
+                for x in x0..(x0 + rw).min(w) {
+                    labels[y * w + x] = c;
+                }
+            }
+        }
+        let default = Hyperparameters { mean: 50.0, signal_std, length_scale_m, offset_std };
+        let mut model = ClassBlockGp::new(default, BTreeMap::new(), noise).unwrap();
+        // At every size (the default keeps the dense product below 2^24 multiply-adds).
+        model.set_lattice_form(LatticeForm::LowRank);
+        let cell = |x: u32, y: u32| labels[y as usize * w + x as usize];
+        let pts: Vec<Point> = measurements.iter().map(|m| Point::new(f64::from(m.0.0) + 0.5, f64::from(m.0.1) + 0.5)).collect();
+        let pl: Vec<u32> = measurements.iter().map(|m| cell(m.0.0, m.0.1)).collect();
+        let ys: Vec<f64> = measurements.iter().map(|m| m.1).collect();
+        for ((p, l), v) in pts.chunks(10).zip(pl.chunks(10)).zip(ys.chunks(10)) {
+            model.add(p, l, v).unwrap();
+        }
+        let xs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
+        let yl: Vec<f64> = (0..h).map(|y| y as f64 + 0.5).collect();
+        let lat = model.predict_mean_lattice(&xs, &yl, &labels).unwrap();
+        let q: Vec<Point> = (0..w * h).map(|i| Point::new(xs[i % w], yl[i / w])).collect();
+        let dense = model.predict(&q, &labels).unwrap();
+        for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
+            prop_assert!((a - b).abs() <= 1e-9 * signal_std, "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
         }
     }
 
