@@ -1,6 +1,6 @@
 //! One replan of the online loop on a million-cell map (docs/benchmarks.md has the numbers and
-//! the command): the planning map (the GP posterior mean over every cell, `plan_costs`) and the
-//! search on it (Dijkstra, and the loop's `Replanner` with the reference it would hold), after the
+//! the command): taking in the batch (`observe`), the planning map (the GP posterior mean over
+//! every cell, `plan_costs`) and the search on it (Dijkstra, and the loop's `Replanner` with the reference it would hold), after the
 //! robot has measured a realistic number of cells and then 10 more.
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
@@ -93,6 +93,18 @@ fn replan(c: &mut Criterion) {
             )
         });
     };
+    // Taking the 10 in (the Cholesky append of the classes they fall in), on a copy of the
+    // estimator as the loop holds it.
+    group.bench_function("observe_10_more", |b| {
+        b.iter_batched(
+            || est.clone(),
+            |mut e| {
+                e.observe(&next).expect("valid measurements");
+                black_box(e)
+            },
+            BatchSize::LargeInput,
+        )
+    });
     after_next(&mut group, "plan_costs_after_10_more", &est);
     // The same with the reduced-rank GP (`approximation: ReducedRank()`), whose update cost does
     // not grow with n.

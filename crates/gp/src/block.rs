@@ -97,17 +97,20 @@ impl ClassBlockGp {
     /// (classes in parallel).
     pub fn add(&mut self, points: &[Point], labels: &[u32], values: &[f64]) -> Result<(), GpError> {
         let batches = by_label(points, labels, values, "points, labels and values")?;
+        // A class new to the model starts from an empty GP, entered only with its measurements.
+        let mut empty = BTreeMap::new();
         for &label in batches.keys() {
             if !self.classes.contains_key(&label) {
-                let gp = self.empty_class(self.hyperparameters(label))?;
-                self.classes.insert(label, gp);
+                empty.insert(label, self.empty_class(self.hyperparameters(label))?);
             }
         }
         // Update on copies so that a failure leaves the model as it was.
         let updated: Vec<(u32, Result<Gp, GpError>)> = batches
             .par_iter()
             .map(|(label, (pts, vals))| {
-                let mut gp = self.classes[label].clone_for_update();
+                let old = self.classes.get(label).or_else(|| empty.get(label));
+                let old = old.unwrap_or_else(|| unreachable!("every label of the batch has a GP"));
+                let mut gp = old.clone_for_update();
                 (*label, gp.add(pts, vals).map(|()| gp))
             })
             .collect();
@@ -117,7 +120,9 @@ impl ClassBlockGp {
         }
         // The replaced GPs hand their kept lattice factors over (never copied).
         for (label, gp) in &mut fresh {
-            gp.take_lattice_from(&self.classes[label]);
+            if let Some(old) = self.classes.get(label) {
+                gp.take_lattice_from(old);
+            }
         }
         self.classes.extend(fresh);
         Ok(())

@@ -8,7 +8,7 @@ use approx::relative_eq;
 use std::collections::BTreeMap;
 
 use proptest::prelude::*;
-use terrawatt_gp::{ClassBlockGp, Gp, Hyperparameters, LatticeForm, Point};
+use terrawatt_gp::{ClassBlockGp, Gp, GpError, Hyperparameters, LatticeForm, Point};
 
 /// Naive Cholesky, row by row (the textbook algorithm), of a dense symmetric matrix.
 fn naive_cholesky(a: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -383,6 +383,29 @@ fn bad_input_is_a_typed_error() {
     assert!(gp.add(&[Point::new(0.0, f64::NAN)], &[1.0]).is_err());
     assert!(gp.add(&[Point::new(0.0, 0.0)], &[f64::INFINITY]).is_err());
     assert!(gp.is_empty(), "a rejected batch changes nothing");
+}
+
+/// A class-block batch in which one class's part fails changes no class: the classes before it
+/// are not updated, and a class new to the model is not created.
+#[test]
+fn a_batch_failing_in_one_class_changes_no_class() {
+    let h = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 2.0, offset_std: 0.0 };
+    let mut model = ClassBlockGp::new(h, BTreeMap::new(), 1.0).unwrap();
+    let p = Point::new;
+    model.add(&[p(0.5, 0.5), p(3.5, 1.5), p(1.5, 4.5)], &[0, 1, 0], &[48.0, 61.0, 52.0]).unwrap();
+    let queries = [p(1.0, 1.0), p(3.0, 2.0), p(6.0, 6.0)];
+    let before = model.predict(&queries, &[0, 1, 2]).unwrap();
+    // Classes 0 and 2 are fine, class 1's value is not finite.
+    let e = model.add(&[p(2.5, 0.5), p(4.5, 1.5), p(6.5, 6.5)], &[0, 1, 2], &[47.0, f64::NAN, 40.0]).unwrap_err();
+    assert!(matches!(e, GpError::NonFinite { .. }), "{e:?}");
+    assert_eq!(model.len(), 3);
+    assert_eq!(model.class(0).unwrap().len(), 2);
+    assert!(model.class(2).is_none(), "no class created by a failed batch");
+    let after = model.predict(&queries, &[0, 1, 2]).unwrap();
+    assert_eq!(before, after);
+    // The same batch without the bad value goes in whole.
+    model.add(&[p(2.5, 0.5), p(4.5, 1.5), p(6.5, 6.5)], &[0, 1, 2], &[47.0, 60.0, 40.0]).unwrap();
+    assert_eq!((model.len(), model.class(2).map(Gp::len)), (6, Some(1)));
 }
 
 proptest! {

@@ -322,9 +322,10 @@ fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Pages<f64> {
 fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64])) -> Pages<f64> {
     let (h, w) = grid.dim();
     let stride = w + 2;
-    // Written once, in order, over storage that is not written before (zero pages: no fill of
-    // the whole storage first, as a replan of a million-cell map builds one).
-    let mut pages = Pages::zeroed(stride * (h + 2));
+    // Written once, in order, every element, over storage that is not written before (fresh
+    // zero pages or the last graph's, `Pages::scratch`: no fill of the whole storage first, as a
+    // replan of a million-cell map builds one).
+    let mut pages = Pages::scratch(stride * (h + 2));
     let out = &mut pages[..];
     out[..stride].fill(fill);
     for (y, row) in grid.rows().into_iter().enumerate() {

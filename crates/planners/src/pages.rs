@@ -11,10 +11,16 @@
 //! where the kernel declines (or on other systems) the pages are simply small. Smaller arrays
 //! live in a plain `Vec`.
 //!
-//! Measured on the 1000² study episode (docs/scale.md, change 10).
+//! A dropped mapping is kept as the one spare (`SPARE`) and handed to the next array of the
+//! same mapped size: the online loop builds a new graph of the same map at every replan, whose
+//! fresh huge pages the kernel would otherwise zero (and fault in) each time. The spare holds at
+//! most one array's memory, which the array it came from held until then.
+//!
+//! Measured on the 1000² study episode (docs/scale.md, changes 10 and 13).
 
 use std::marker::PhantomData;
 use std::ops::{Deref, DerefMut};
+use std::sync::{Mutex, PoisonError};
 
 use bytemuck::Pod;
 use memmap2::{MmapMut, MmapOptions};
@@ -22,6 +28,9 @@ use memmap2::{MmapMut, MmapOptions};
 /// The size of a transparent huge page on x86-64 and most aarch64 kernels, and the size from
 /// which an array gets its own mapping.
 const HUGE_PAGE: usize = 2 << 20;
+
+/// The last dropped mapping, for the next array of its size (see the module documentation).
+static SPARE: Mutex<Option<MmapMut>> = Mutex::new(None);
 
 /// A fixed-length array of plain values (see the module documentation).
 pub(crate) struct Pages<T: Pod> {
@@ -45,8 +54,8 @@ impl<T: Pod> Pages<T> {
     /// its pages are the kernel's zero pages until first used.
     pub(crate) fn filled(n: usize, value: T) -> Self {
         match Self::mapped(n) {
-            Some(mut out) => {
-                if bytemuck::bytes_of(&value).iter().any(|&b| b != 0) {
+            Some((mut out, fresh)) => {
+                if !fresh || bytemuck::bytes_of(&value).iter().any(|&b| b != 0) {
                     out.fill(value);
                 }
                 out
@@ -55,15 +64,19 @@ impl<T: Pod> Pages<T> {
         }
     }
 
-    /// `n` values of all zero bits.
-    pub(crate) fn zeroed(n: usize) -> Self {
-        Self::filled(n, T::zeroed())
+    /// `n` values for a caller that writes every one of them before reading any: zeros, or what
+    /// an earlier array left (any bit pattern is a valid `T`).
+    pub(crate) fn scratch(n: usize) -> Self {
+        match Self::mapped(n) {
+            Some((out, _)) => out,
+            None => Self { mem: Mem::Heap(vec![T::zeroed(); n]) },
+        }
     }
 
     /// A copy of `values`.
     pub(crate) fn from_slice(values: &[T]) -> Self {
         match Self::mapped(values.len()) {
-            Some(mut out) => {
+            Some((mut out, _)) => {
                 out.copy_from_slice(values);
                 out
             }
@@ -76,9 +89,10 @@ impl<T: Pod> Pages<T> {
         matches!(self.mem, Mem::Mapped { .. })
     }
 
-    /// A zeroed mapping of `n` values, if they take at least a huge page and the system gives
-    /// the mapping.
-    fn mapped(n: usize) -> Option<Self> {
+    /// A mapping of `n` values, if they take at least a huge page and the system gives the
+    /// mapping, and whether it is fresh (zeroed) rather than the spare (what an earlier array
+    /// left).
+    fn mapped(n: usize) -> Option<(Self, bool)> {
         let bytes = n.checked_mul(size_of::<T>())?;
         if bytes < HUGE_PAGE {
             return None;
@@ -86,15 +100,35 @@ impl<T: Pod> Pages<T> {
         // One huge page more than the array needs, so that a 2 MiB-aligned start lies inside;
         // pages never touched take no memory.
         let len = bytes.checked_next_multiple_of(HUGE_PAGE)?.checked_add(HUGE_PAGE)?;
-        let map = MmapOptions::new().len(len).map_anon().ok()?;
-        #[cfg(target_os = "linux")]
-        {
-            // Only a hint: a kernel without transparent huge pages refuses it, and the array
-            // is then on small pages, with the same contents.
-            let _ = map.advise(memmap2::Advice::HugePage);
-        }
+        let spare = {
+            let mut slot = SPARE.lock().unwrap_or_else(PoisonError::into_inner);
+            slot.take_if(|m| m.len() == len)
+        };
+        let (map, fresh) = match spare {
+            Some(map) => (map, false),
+            None => {
+                let map = MmapOptions::new().len(len).map_anon().ok()?;
+                #[cfg(target_os = "linux")]
+                {
+                    // Only a hint: a kernel without transparent huge pages refuses it, and the
+                    // array is then on small pages, with the same contents.
+                    let _ = map.advise(memmap2::Advice::HugePage);
+                }
+                (map, true)
+            }
+        };
         let offset = (HUGE_PAGE - map.as_ptr().addr() % HUGE_PAGE) % HUGE_PAGE;
-        Some(Self { mem: Mem::Mapped { map, offset, bytes, values: PhantomData } })
+        Some((Self { mem: Mem::Mapped { map, offset, bytes, values: PhantomData } }, fresh))
+    }
+}
+
+impl<T: Pod> Drop for Pages<T> {
+    /// A mapping becomes the spare (replacing an older one, which is unmapped).
+    fn drop(&mut self) {
+        if let Mem::Mapped { map, .. } = std::mem::replace(&mut self.mem, Mem::Heap(Vec::new())) {
+            let old = SPARE.lock().unwrap_or_else(PoisonError::into_inner).replace(map);
+            drop(old);
+        }
     }
 }
 
@@ -146,8 +180,40 @@ mod tests {
     /// Below a huge page an array is a `Vec`; from one up it is mapped, aligned to 2 MiB, and
     /// holds what it was given, through fill, copy, clone and writes, at sizes around the
     /// threshold (a wrong offset or length fails the reads at the ends).
+    /// The tests that map arrays, one at a time (the spare is process-wide).
+    static ALONE: Mutex<()> = Mutex::new(());
+
+    /// A dropped mapping is handed to the next array of its size, and an array asked to hold
+    /// given values holds them whether its mapping is fresh or the spare (holding the old values).
+    #[test]
+    fn the_spare_mapping_is_reused_and_refilled() {
+        let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
+        let n = HUGE_PAGE / 8 + 11;
+        for round in 0..3u32 {
+            let mut a = Pages::filled(n, f64::from(round) + 0.5);
+            let at = a.as_ptr().addr();
+            a.fill(-7.0);
+            drop(a);
+            let zeros = Pages::<u64>::filled(n, 0);
+            assert_eq!(zeros.as_ptr().addr(), at, "the spare is reused");
+            assert!(zeros.iter().all(|&v| v == 0), "round {round}");
+            drop(zeros);
+            // The same bytes as another type.
+            let ones = Pages::<u32>::filled(2 * n, 1);
+            assert_eq!(ones.as_ptr().addr(), at);
+            assert!(ones.iter().all(|&v| v == 1), "round {round}");
+            drop(ones);
+            let copy = Pages::from_slice(&vec![3.25f64; n]);
+            assert!(copy.iter().all(|&v| v.to_bits() == 3.25f64.to_bits()));
+            let mut scratch = Pages::<f64>::scratch(n);
+            scratch.fill(1.0);
+            assert!(scratch.iter().all(|&v| v.to_bits() == 1f64.to_bits()));
+        }
+    }
+
     #[test]
     fn pages_hold_their_values_on_either_side_of_the_threshold() {
+        let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
         for n in [0, 1, 1000, HUGE_PAGE / 8 - 1, HUGE_PAGE / 8, HUGE_PAGE / 8 + 3, 3 * HUGE_PAGE / 8 + 5] {
             let mut a = Pages::filled(n, f64::INFINITY);
             assert_eq!(a.len(), n);
@@ -156,7 +222,7 @@ mod tests {
                 assert_eq!(a.as_ptr().addr() % HUGE_PAGE, 0);
             }
             assert!(a.iter().all(|&v| v == f64::INFINITY));
-            let zeros = Pages::<u32>::zeroed(n);
+            let zeros = Pages::<u32>::filled(n, 0);
             assert!(zeros.iter().all(|&v| v == 0));
             #[allow(clippy::cast_precision_loss, reason = "small test indices")]
             for (i, v) in a.iter_mut().enumerate() {
