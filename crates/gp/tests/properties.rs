@@ -114,6 +114,33 @@ fn data(max: usize) -> impl Strategy<Value = Vec<(Point, u32, f64)>> {
     })
 }
 
+/// The lattice mean and the per-point posterior mean at every cell centre of a `w × h` map of
+/// 1 m cells, row-major.
+fn lattice_and_dense_means(model: &ClassBlockGp, w: usize, h: usize, labels: &[u32]) -> Vec<(f64, f64)> {
+    #[allow(clippy::cast_precision_loss, reason = "small maps")]
+    let centre = |i: usize| i as f64 + 0.5;
+    let xs: Vec<f64> = (0..w).map(centre).collect();
+    let yl: Vec<f64> = (0..h).map(centre).collect();
+    let lat = model.predict_mean_lattice(&xs, &yl, labels).unwrap();
+    let q: Vec<Point> = (0..w * h).map(|i| Point::new(xs[i % w], yl[i / w])).collect();
+    let dense = model.predict(&q, labels).unwrap();
+    lat.iter().copied().zip(dense.mean).collect()
+}
+
+/// A `w × h` map of class labels, row-major: class 0, with the rectangles `(x, y, width,
+/// height, class)` painted over it in order (clipped to the map).
+fn rect_labels(w: usize, h: usize, rects: &[(usize, usize, usize, usize, u32)]) -> Vec<u32> {
+    let mut labels = vec![0u32; w * h];
+    for &(x0, y0, rw, rh, c) in rects {
+        for y in y0..(y0 + rh).min(h) {
+            for x in x0..(x0 + rw).min(w) {
+                labels[y * w + x] = c;
+            }
+        }
+    }
+    labels
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -173,14 +200,7 @@ proptest! {
         rects in proptest::collection::vec((0usize..90, 0usize..70, 1usize..60, 1usize..40, 0u32..5), 1..8),
     ) {
         let (w, h) = (90usize, 70usize);
-        let mut labels = vec![0u32; w * h];
-        for &(x0, y0, rw, rh, c) in &rects {
-            for y in y0..(y0 + rh).min(h) {
-                for x in x0..(x0 + rw).min(w) {
-                    labels[y * w + x] = c;
-                }
-            }
-        }
+        let labels = rect_labels(w, h, &rects);
         let overrides: BTreeMap<u32, Hyperparameters> = [(1u32, h1)].into_iter().collect();
         let mut model = ClassBlockGp::new(default, overrides, noise).unwrap();
         let cell = |x: u32, y: u32| labels[y as usize * w + x as usize];
@@ -190,19 +210,14 @@ proptest! {
         let pl: Vec<u32> = kept.iter().map(|m| cell(m.0.0, m.0.1)).collect();
         let ys: Vec<f64> = kept.iter().map(|m| m.1).collect();
         model.add(&pts, &pl, &ys).unwrap();
-        let xs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
-        let yl: Vec<f64> = (0..h).map(|y| y as f64 + 0.5).collect();
-        let lat = model.predict_mean_lattice(&xs, &yl, &labels).unwrap();
-        let q: Vec<Point> = (0..w * h).map(|i| Point::new(xs[i % w], yl[i / w])).collect();
-        let dense = model.predict(&q, &labels).unwrap();
-        for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
-            prop_assert!(a.is_finite() && relative_eq!(*a, *b, epsilon = 1e-9, max_relative = 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
+        for (i, (a, b)) in lattice_and_dense_means(&model, w, h, &labels).into_iter().enumerate() {
+            prop_assert!(a.is_finite() && relative_eq!(a, b, epsilon = 1e-9, max_relative = 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
         }
     }
 
     /// With long length scales and many measurements the lattice mean takes its low-rank form
     /// (pivoted Cholesky factors of each axis' kernel): still the dense posterior mean at every
-    /// cell, within the form's bound of 1e-9 · σ_f (the dense sums' own rounding included).
+    /// cell, within 1e-9 · σ_f (measured: a few 1e-12 J/m, as close as the dense product is).
     #[test]
     fn low_rank_lattice_mean_on_regions_equals_the_dense_mean(
         signal_std in 1.0f64..30.0,
@@ -213,14 +228,7 @@ proptest! {
         rects in proptest::collection::vec((0usize..70, 0usize..50, 1usize..50, 1usize..40, 0u32..3), 1..6),
     ) {
         let (w, h) = (70usize, 50usize);
-        let mut labels = vec![0u32; w * h];
-        for &(x0, y0, rw, rh, c) in &rects {
-            for y in y0..(y0 + rh).min(h) {
-                for x in x0..(x0 + rw).min(w) {
-                    labels[y * w + x] = c;
-                }
-            }
-        }
+        let labels = rect_labels(w, h, &rects);
         let default = Hyperparameters { mean: 50.0, signal_std, length_scale_m, offset_std };
         let mut model = ClassBlockGp::new(default, BTreeMap::new(), noise).unwrap();
         // At every size (the default keeps the dense product below 2^24 multiply-adds).
@@ -232,12 +240,7 @@ proptest! {
         for ((p, l), v) in pts.chunks(10).zip(pl.chunks(10)).zip(ys.chunks(10)) {
             model.add(p, l, v).unwrap();
         }
-        let xs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
-        let yl: Vec<f64> = (0..h).map(|y| y as f64 + 0.5).collect();
-        let lat = model.predict_mean_lattice(&xs, &yl, &labels).unwrap();
-        let q: Vec<Point> = (0..w * h).map(|i| Point::new(xs[i % w], yl[i / w])).collect();
-        let dense = model.predict(&q, &labels).unwrap();
-        for (i, (a, b)) in lat.iter().zip(&dense.mean).enumerate() {
+        for (i, (a, b)) in lattice_and_dense_means(&model, w, h, &labels).into_iter().enumerate() {
             prop_assert!((a - b).abs() <= 1e-9 * signal_std, "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
         }
     }
