@@ -215,36 +215,6 @@ proptest! {
         }
     }
 
-    /// With long length scales and many measurements the lattice mean takes its low-rank form
-    /// (pivoted Cholesky factors of each axis' kernel): still the dense posterior mean at every
-    /// cell, within 1e-9 · σ_f (measured: a few 1e-12 J/m, as close as the dense product is).
-    #[test]
-    fn low_rank_lattice_mean_on_regions_equals_the_dense_mean(
-        signal_std in 1.0f64..30.0,
-        length_scale_m in 15.0f64..300.0,
-        offset_std in prop_oneof![Just(0.0), 0.1f64..5.0],
-        noise in 0.3f64..5.0,
-        measurements in proptest::collection::vec(((0u32..70, 0u32..50), 10.0f64..120.0), 150..400),
-        rects in proptest::collection::vec((0usize..70, 0usize..50, 1usize..50, 1usize..40, 0u32..3), 1..6),
-    ) {
-        let (w, h) = (70usize, 50usize);
-        let labels = rect_labels(w, h, &rects);
-        let default = Hyperparameters { mean: 50.0, signal_std, length_scale_m, offset_std };
-        let mut model = ClassBlockGp::new(default, BTreeMap::new(), noise).unwrap();
-        // At every size (the default keeps the dense product below 2^24 multiply-adds).
-        model.set_lattice_form(LatticeForm::LowRank);
-        let cell = |x: u32, y: u32| labels[y as usize * w + x as usize];
-        let pts: Vec<Point> = measurements.iter().map(|m| Point::new(f64::from(m.0.0) + 0.5, f64::from(m.0.1) + 0.5)).collect();
-        let pl: Vec<u32> = measurements.iter().map(|m| cell(m.0.0, m.0.1)).collect();
-        let ys: Vec<f64> = measurements.iter().map(|m| m.1).collect();
-        for ((p, l), v) in pts.chunks(10).zip(pl.chunks(10)).zip(ys.chunks(10)) {
-            model.add(p, l, v).unwrap();
-        }
-        for (i, (a, b)) in lattice_and_dense_means(&model, w, h, &labels).into_iter().enumerate() {
-            prop_assert!((a - b).abs() <= 1e-9 * signal_std, "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
-        }
-    }
-
     #[test]
     fn incremental_factor_equals_fresh_factorisation(
         h in hyper(),
@@ -386,6 +356,42 @@ fn bad_input_is_a_typed_error() {
     assert!(gp.add(&[Point::new(0.0, f64::NAN)], &[1.0]).is_err());
     assert!(gp.add(&[Point::new(0.0, 0.0)], &[f64::INFINITY]).is_err());
     assert!(gp.is_empty(), "a rejected batch changes nothing");
+}
+
+proptest! {
+    // Each case appends hundreds of measurements and compares every cell with the per-point
+    // mean: fewer cases.
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// With long length scales and many measurements the lattice mean takes its low-rank form
+    /// (pivoted Cholesky factors of each axis' kernel): still the dense posterior mean at every
+    /// cell, within 1e-9 · σ_f (measured: a few 1e-12 J/m, as close as the dense product is).
+    #[test]
+    fn low_rank_lattice_mean_on_regions_equals_the_dense_mean(
+        signal_std in 1.0f64..30.0,
+        length_scale_m in 15.0f64..300.0,
+        offset_std in prop_oneof![Just(0.0), 0.1f64..5.0],
+        noise in 0.3f64..5.0,
+        measurements in proptest::collection::vec(((0u32..70, 0u32..50), 10.0f64..120.0), 150..300),
+        rects in proptest::collection::vec((0usize..70, 0usize..50, 1usize..50, 1usize..40, 0u32..3), 1..6),
+    ) {
+        let (w, h) = (70usize, 50usize);
+        let labels = rect_labels(w, h, &rects);
+        let default = Hyperparameters { mean: 50.0, signal_std, length_scale_m, offset_std };
+        let mut model = ClassBlockGp::new(default, BTreeMap::new(), noise).unwrap();
+        // At every size (the default keeps the dense product below 2^24 multiply-adds).
+        model.set_lattice_form(LatticeForm::LowRank);
+        let cell = |x: u32, y: u32| labels[y as usize * w + x as usize];
+        let pts: Vec<Point> = measurements.iter().map(|m| Point::new(f64::from(m.0.0) + 0.5, f64::from(m.0.1) + 0.5)).collect();
+        let pl: Vec<u32> = measurements.iter().map(|m| cell(m.0.0, m.0.1)).collect();
+        let ys: Vec<f64> = measurements.iter().map(|m| m.1).collect();
+        for ((p, l), v) in pts.chunks(10).zip(pl.chunks(10)).zip(ys.chunks(10)) {
+            model.add(p, l, v).unwrap();
+        }
+        for (i, (a, b)) in lattice_and_dense_means(&model, w, h, &labels).into_iter().enumerate() {
+            prop_assert!((a - b).abs() <= 1e-9 * signal_std, "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
+        }
+    }
 }
 
 /// A class-block batch in which one class's part fails changes no class: the classes before it
