@@ -3,9 +3,10 @@
 //!
 //! The squared-exponential kernel is separable, `exp(−(dx² + dy²)/2σ²) = exp(−dx²/2σ²) ·
 //! exp(−dy²/2σ²)`, and along one axis of `N` lattice points its Gram matrix `G[i, j] =
-//! exp(−(p_i − p_j)²/2σ²)` has a small numerical rank when the length scale is long: 10 at
-//! `10⁻¹⁵` for `σ` equal to the lattice's length, whatever `N`; 36 at `σ = N/28`; it grows like
-//! `N/σ`. A pivoted Cholesky factorisation (greedy on the largest residual diagonal; Harbrecht,
+//! exp(−(p_i − p_j)²/2σ²)` has a small numerical rank when the length scale is long: 9–10 at
+//! `10⁻¹⁵` for `σ` equal to the lattice's length, whatever `N` (125 to 4000 points, unit
+//! spacing); at `N = 1000`, 36 for `σ = N/10` and 78 for `σ = N/25`; it grows like `N/σ`
+//! (measured with a numpy version of the factorisation below). A pivoted Cholesky factorisation (greedy on the largest residual diagonal; Harbrecht,
 //! Peters & Schneider, "On the low-rank approximation by the pivoted Cholesky decomposition",
 //! Appl. Numer. Math. 2012) finds `G ≈ L·Lᵀ` with `L` of `N × r` in O(N·r²).
 //!
