@@ -291,8 +291,17 @@ fn bit_identical_at_any_thread_count() {
             let p = model.predict(&qs, &ql).unwrap();
             let xs: Vec<f64> = (0..40).map(|x| f64::from(x) + 0.5).collect();
             let lat = model.predict_mean_lattice(&xs, &xs, &ql).unwrap();
+            // The lattice mean's low-rank form too (a long length scale: rank about 6 here).
+            let long = Hyperparameters { mean: 50.0, signal_std: 5.0, length_scale_m: 40.0, offset_std: 1.0 };
+            let mut low = ClassBlockGp::new(long, BTreeMap::new(), 1.0).unwrap();
+            low.set_lattice_form(LatticeForm::LowRank);
+            for (i, p) in qs.chunks(80).enumerate() {
+                let labels: Vec<u32> = (0..p.len()).map(|k| u32::try_from((i + k) % 3).unwrap()).collect();
+                low.add(p, &labels, &vec![45.0 + f64::from(u32::try_from(i).unwrap()); p.len()]).unwrap();
+            }
+            let low_lat = low.predict_mean_lattice(&xs, &xs, &ql).unwrap();
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            (bits(&p.mean), bits(&p.variance), bits(lat.as_slice().unwrap()))
+            (bits(&p.mean), bits(&p.variance), bits(lat.as_slice().unwrap()), bits(low_lat.as_slice().unwrap()))
         })
     };
     let one = run(1);
