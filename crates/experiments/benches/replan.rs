@@ -5,7 +5,7 @@
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
-//! (every cell of it, truth + N(0, 1), 1227 measurements), or with `TERRAWATT_BENCH_N=5000`
+//! (every cell of it, truth + N(0, 1), 1227 measurements, taken in batches of 10), or with `TERRAWATT_BENCH_N=5000`
 //! cells of more paths across the map added up to that many measurements.
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
@@ -64,7 +64,11 @@ fn replan(c: &mut Criterion) {
         }
     }
     let mut est = GpCostEstimator::new(&s.world.map, &s.ours_config(), DEFAULT_COST_FLOOR_J_PER_M).expect("valid");
-    est.observe(&batch).expect("valid measurements");
+    // In batches of 10, as the loop takes them (so each class's factor has the room the loop's
+    // geometric growth leaves it, and an append in the benches below grows it only as rarely).
+    for chunk in batch.chunks(10) {
+        est.observe(chunk).expect("valid measurements");
+    }
     eprintln!("{} measurements on {} cells", batch.len(), s.world.map.classes().len());
     let mut group = c.benchmark_group(format!("replan_1000x1000_n{}", batch.len()));
     group.sample_size(10);

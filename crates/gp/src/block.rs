@@ -97,34 +97,38 @@ impl ClassBlockGp {
     /// (classes in parallel).
     pub fn add(&mut self, points: &[Point], labels: &[u32], values: &[f64]) -> Result<(), GpError> {
         let batches = by_label(points, labels, values, "points, labels and values")?;
-        // A class new to the model starts from an empty GP, entered only with its measurements.
+        // Every class's update is prepared first (in parallel; a class new to the model on an
+        // empty GP of its own), and only if all succeed are they written, in place: a failure
+        // leaves the model as it was, and no factor is copied (a copy per batch cost as much as
+        // the append itself: the 2000² episode's appends 0.67–0.79 s with it, 0.32–0.39 without).
         let mut empty = BTreeMap::new();
         for &label in batches.keys() {
             if !self.classes.contains_key(&label) {
                 empty.insert(label, self.empty_class(self.hyperparameters(label))?);
             }
         }
-        // Update on copies so that a failure leaves the model as it was.
-        let updated: Vec<(u32, Result<Gp, GpError>)> = batches
+        let prepared: Vec<(u32, Result<Option<crate::single::Update>, GpError>)> = batches
             .par_iter()
             .map(|(label, (pts, vals))| {
-                let old = self.classes.get(label).or_else(|| empty.get(label));
-                let old = old.unwrap_or_else(|| unreachable!("every label of the batch has a GP"));
-                let mut gp = old.clone_for_update();
-                (*label, gp.add(pts, vals).map(|()| gp))
+                let gp = self.classes.get(label).or_else(|| empty.get(label));
+                let gp = gp.unwrap_or_else(|| unreachable!("every label of the batch has a GP"));
+                (*label, gp.prepare(pts, vals))
             })
             .collect();
-        let mut fresh = BTreeMap::new();
-        for (label, r) in updated {
-            fresh.insert(label, r?);
-        }
-        // The replaced GPs hand their kept lattice factors over (never copied).
-        for (label, gp) in &mut fresh {
-            if let Some(old) = self.classes.get(label) {
-                gp.take_lattice_from(old);
+        let mut updates = BTreeMap::new();
+        for (label, r) in prepared {
+            if let Some(u) = r? {
+                updates.insert(label, u);
             }
         }
-        self.classes.extend(fresh);
+        self.classes.extend(empty);
+        let mut work: Vec<(&mut Gp, crate::single::Update)> = Vec::with_capacity(updates.len());
+        for (label, gp) in &mut self.classes {
+            if let Some(u) = updates.remove(label) {
+                work.push((gp, u));
+            }
+        }
+        work.into_par_iter().for_each(|(gp, u)| gp.commit(u));
         Ok(())
     }
 

@@ -172,6 +172,17 @@ impl Gp {
     /// `L₂₂⁻¹(r₂ − Zᵀ w)`, and `α = L⁻ᵀ w` takes one backward solve (O(n²)). Two passes over `L`
     /// in all. On error nothing changes.
     pub fn add(&mut self, points: &[Point], values: &[f64]) -> Result<(), GpError> {
+        if let Some(update) = self.prepare(points, values)? {
+            self.commit(update);
+        }
+        Ok(())
+    }
+
+    /// Everything of [`Self::add`] that can fail, without changing the GP: the new rows of the
+    /// factor and of the whitened residual (`None` for an empty batch). [`Self::commit`] then
+    /// writes them, which cannot fail; so a model of several GPs can prepare every class's
+    /// batch first and change none of them if one fails, without copying a factor.
+    pub(crate) fn prepare(&self, points: &[Point], values: &[f64]) -> Result<Option<Update>, GpError> {
         if points.len() != values.len() {
             return Err(GpError::LengthMismatch { what: "points and values", left: points.len(), right: values.len() });
         }
@@ -183,7 +194,7 @@ impl Gp {
             }
         }
         if points.is_empty() {
-            return Ok(());
+            return Ok(None);
         }
         let (n, m) = (self.len(), points.len());
         // The factor is (n + m)² doubles: refuse what no machine holds instead of aborting in
@@ -201,6 +212,27 @@ impl Gp {
         matmul(s.as_mut(), Accum::Add, z.transpose(), z.as_ref(), -1.0, Par::Seq);
         clear_upper_state();
         let (l22, jitter) = jittered_cholesky(s)?;
+        // w₂ = L₂₂⁻¹ (r₂ − Zᵀ w₁): only the new rows of L are touched.
+        let mu = self.hyper.mean;
+        let mut w2 =
+            Mat::from_fn(m, 1, |i, _| values[i] - mu - (0..n).map(|k| z[(k, i)] * self.whitened[k]).sum::<f64>());
+        solve_lower_triangular_in_place(l22.as_ref(), w2.as_mut(), Par::Seq);
+        clear_upper_state();
+        Ok(Some(Update {
+            points: points.to_vec(),
+            values: values.to_vec(),
+            z,
+            l22,
+            whitened: (0..m).map(|i| w2[(i, 0)]).collect(),
+            jitter,
+        }))
+    }
+
+    /// Writes an update [`Self::prepare`] made on this GP as it is now.
+    pub(crate) fn commit(&mut self, update: Update) {
+        let Update { points, values, z, l22, whitened, jitter } = update;
+        let (n, m) = (self.len(), points.len());
+        debug_assert_eq!((z.nrows(), z.ncols()), (n, m), "an update made on this GP as it is");
         self.jitter_added += jitter;
         if n + m > self.capacity {
             self.reserve(m);
@@ -216,17 +248,10 @@ impl Gp {
                 self.factor[(n + i, n + j)] = l22[(i, j)];
             }
         }
-        // w₂ = L₂₂⁻¹ (r₂ − Zᵀ w₁): only the new rows of L are touched.
-        let mu = self.hyper.mean;
-        let mut w2 =
-            Mat::from_fn(m, 1, |i, _| values[i] - mu - (0..n).map(|k| z[(k, i)] * self.whitened[k]).sum::<f64>());
-        solve_lower_triangular_in_place(l22.as_ref(), w2.as_mut(), Par::Seq);
-        clear_upper_state();
-        self.whitened.extend((0..m).map(|i| w2[(i, 0)]));
-        self.points.extend_from_slice(points);
-        self.values.extend_from_slice(values);
+        self.whitened.extend(whitened);
+        self.points.extend(points);
+        self.values.extend(values);
         self.update_alpha();
-        Ok(())
     }
 
     /// Makes room for `additional` more measurements without reallocating the factor (grows by
@@ -610,28 +635,6 @@ impl Clone for Gp {
 }
 
 impl Gp {
-    /// A copy without the kept lattice factors, for an update on a copy that will replace this
-    /// GP and then take them over ([`Self::take_lattice_from`]), so that they are never copied.
-    pub(crate) fn clone_for_update(&self) -> Self {
-        self.copy(None)
-    }
-
-    /// Takes the lattice factors `old` kept, if this GP is `old` with measurements appended
-    /// (the factors are extended by those at the next lattice call).
-    pub(crate) fn take_lattice_from(&mut self, old: &Gp) {
-        let same_start = old.len() <= self.len()
-            && self.hyper == old.hyper
-            && old
-                .points
-                .iter()
-                .zip(&self.points)
-                .all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits());
-        if same_start {
-            let taken = old.lattice.lock().unwrap_or_else(PoisonError::into_inner).take();
-            *self.lattice.get_mut().unwrap_or_else(PoisonError::into_inner) = taken;
-        }
-    }
-
     fn copy(&self, factors: Option<Arc<LatticeFactors>>) -> Self {
         let n = self.len();
         let mut factor = Mat::zeros(0, 0);
@@ -652,6 +655,18 @@ impl Gp {
             form: self.form,
         }
     }
+}
+
+/// A batch's new rows of a GP's factor and whitened residual ([`Gp::prepare`]).
+pub(crate) struct Update {
+    points: Vec<Point>,
+    values: Vec<f64>,
+    /// `L₁₁⁻¹ K₁₂`, old measurements × new.
+    z: Mat<f64>,
+    /// The factor of the new block's Schur complement.
+    l22: Mat<f64>,
+    whitened: Vec<f64>,
+    jitter: f64,
 }
 
 /// The row-independent part of a lattice mean ([`Gp::lattice_columns`]).
@@ -894,8 +909,8 @@ mod tests {
         }
     }
 
-    /// Kept factors are the numbers computed afresh: after every batch (appended in place, or on
-    /// a copy that takes the factors over), on two lattices asked about in turn (so the kept
+    /// Kept factors are the numbers computed afresh: after every batch (appended by `add`, or
+    /// prepared and committed as the class-block model does), on two lattices asked about in turn (so the kept
     /// factors are replaced and rebuilt), and in a clone (its own copy, extended by its own
     /// batches), the lattice mean has the same bits as without them.
     #[test]
@@ -917,13 +932,9 @@ mod tests {
             if batch % 2 == 0 {
                 gp.add(&points, &values).unwrap();
             } else {
-                // As the class-block model updates: on a copy, which takes the factors over.
-                let mut next = gp.clone_for_update();
-                next.add(&points, &values).unwrap();
-                next.take_lattice_from(&gp);
-                assert!(gp.lattice.lock().unwrap().is_none(), "handed over, not copied");
-                assert!(next.lattice.lock().unwrap().is_some(), "taken over");
-                gp = next;
+                // As the class-block model updates: prepared, then committed in place.
+                let update = gp.prepare(&points, &values).unwrap().unwrap();
+                gp.commit(update);
             }
             if batch == 5 {
                 copy = Some(gp.clone());
@@ -945,12 +956,5 @@ mod tests {
         }
         let kept = gp.lattice.lock().unwrap().clone().unwrap();
         assert_eq!((kept.b.nrows(), kept.xs.len()), (gp.len(), 37), "the factors cover every measurement");
-        // Factors go only to a GP whose measurements start with the old one's.
-        let mut other = Gp::new(hyper, 0.7).unwrap();
-        let many: Vec<Point> =
-            (0..=u32::try_from(gp.len()).unwrap()).map(|k| Point::new(f64::from(k % 18), 0.5)).collect();
-        other.add(&many, &vec![35.0; many.len()]).unwrap();
-        other.take_lattice_from(&gp);
-        assert!(other.lattice.lock().unwrap().is_none() && gp.lattice.lock().unwrap().is_some(), "not taken");
     }
 }
