@@ -308,8 +308,8 @@ impl EnergyGP {
                 )));
             }
         }
-        // Every value was checked above, and the estimator's models update on copies of the
-        // classes they change, so a failed add leaves the GP as it was.
+        // Every value was checked above, and the estimator's models prepare every class's update
+        // before writing any, so a failed add leaves the GP as it was.
         let n = batch.len();
         let estimator = &mut self.estimator;
         detached(py, move || Ok(estimator.add(&batch)?))?;
