@@ -1,12 +1,14 @@
 //! One replan of the online loop on a million-cell map (docs/benchmarks.md has the numbers and
 //! the command): taking in the batch (`observe`), the planning map (the GP posterior mean over
-//! every cell, `plan_costs`) and the search on it (Dijkstra, and the loop's `Replanner` with the reference it would hold), after the
-//! robot has measured a realistic number of cells and then 10 more.
+//! every cell, `plan_costs`) and the search on it (Dijkstra, and the loop's `Replanner` with
+//! the reference it would hold), after the robot has measured a realistic number of cells and
+//! then 10 more.
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
-//! (every cell of it, truth + N(0, 1), 1227 measurements, taken in batches of 10), or with `TERRAWATT_BENCH_N=5000`
-//! cells of more paths across the map added up to that many measurements.
+//! (every cell of it, truth + N(0, 1), 1227 measurements, taken in batches of 10), or with
+//! `TERRAWATT_BENCH_N=5000` cells of more paths across the map added up to that many
+//! measurements.
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;

@@ -6,9 +6,10 @@
 //! exp(−(p_i − p_j)²/2σ²)` has a small numerical rank when the length scale is long: 9–10 at
 //! `10⁻¹⁵` for `σ` equal to the lattice's length, whatever `N` (125 to 4000 points, unit
 //! spacing); at `N = 1000`, 36 for `σ = N/10` and 78 for `σ = N/25`; it grows like `N/σ`
-//! (measured with a numpy version of the factorisation below). A pivoted Cholesky factorisation (greedy on the largest residual diagonal; Harbrecht,
-//! Peters & Schneider, "On the low-rank approximation by the pivoted Cholesky decomposition",
-//! Appl. Numer. Math. 2012) finds `G ≈ L·Lᵀ` with `L` of `N × r` in O(N·r²).
+//! (measured with a numpy version of the factorisation below). A pivoted Cholesky
+//! factorisation (greedy on the largest residual diagonal; Harbrecht, Peters & Schneider, "On
+//! the low-rank approximation by the pivoted Cholesky decomposition", Appl. Numer. Math. 2012)
+//! finds `G ≈ L·Lᵀ` with `L` of `N × r` in O(N·r²).
 //!
 //! With every measurement at a lattice point, each kernel factor the lattice mean multiplies is
 //! an entry of `G`, so the mean `μ + σ_b²·Σα + σ_f²·Σ_k α_k·G_y[i, y_k]·G_x[j, x_k]` becomes
@@ -23,13 +24,13 @@
 use crate::kernel::exp_neg;
 
 /// The residual diagonal at which the factorisation stops: close to the rounding of `1`.
-pub(crate) const PIVOT_TOLERANCE: f64 = 1e-15;
+const PIVOT_TOLERANCE: f64 = 1e-15;
 
 /// The largest rank tried; an axis needing more keeps the dense product.
-pub(crate) const MAX_RANK: usize = 64;
+const MAX_RANK: usize = 64;
 
 /// `G ≈ L·Lᵀ` along one axis.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub(crate) struct AxisFactor {
     rank: usize,
     /// `L`, points × rank, row-major: a point's `rank` components are contiguous.
@@ -44,6 +45,12 @@ impl AxisFactor {
     /// The pivoted Cholesky factor of `exp(−(p_i − p_j)²·c)` on `points` (`c = 1/2σ²`), or
     /// `None` if it needs more than [`MAX_RANK`] columns to reach [`PIVOT_TOLERANCE`].
     pub(crate) fn new(points: &[f64], c: f64) -> Option<Self> {
+        Self::to_tolerance(points, c, PIVOT_TOLERANCE)
+    }
+
+    /// [`Self::new`], stopping at a residual diagonal of `tolerance` (the tests also try coarser
+    /// ones, where the residual, not the rounding, makes the bound).
+    fn to_tolerance(points: &[f64], c: f64, tolerance: f64) -> Option<Self> {
         let n = points.len();
         if n == 0 {
             return None;
@@ -56,7 +63,7 @@ impl AxisFactor {
                 .iter()
                 .enumerate()
                 .fold((0, f64::NEG_INFINITY), |best, (i, &d)| if d > best.1 { (i, d) } else { best });
-            if largest <= PIVOT_TOLERANCE {
+            if largest <= tolerance {
                 break;
             }
             if columns.len() == MAX_RANK.min(n) {
@@ -128,7 +135,8 @@ mod tests {
     use super::*;
 
     /// Every entry of `G − L·Lᵀ`, against the bound, on lattices of several sizes and length
-    /// scales (long: rank ~10; short: the dense product is kept).
+    /// scales, stopped at the working tolerance and at coarser ones (where a bound that missed
+    /// the residual would fail).
     #[test]
     fn the_error_bound_holds_for_every_entry() {
         for (n, spacing, length) in [
@@ -142,22 +150,25 @@ mod tests {
             #[allow(clippy::cast_precision_loss, reason = "small")]
             let points: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * spacing).collect();
             let c = 0.5 / (length * length);
-            let f = AxisFactor::new(&points, c).expect("a long length scale has a small rank");
-            assert!(f.rank() <= 40 && f.rank() >= 1, "{n} {length}: rank {}", f.rank());
-            let mut worst = 0.0f64;
-            for i in 0..n {
-                for j in 0..n {
-                    let d = points[i] - points[j];
-                    let g = exp_neg(-d * d * c);
-                    let approx: f64 = f.point(i).iter().zip(f.point(j)).map(|(a, b)| a * b).sum();
-                    worst = worst.max((g - approx).abs());
+            for tolerance in [PIVOT_TOLERANCE, 1e-10, 1e-6, 1e-3] {
+                let f = AxisFactor::to_tolerance(&points, c, tolerance).expect("a long length scale has a small rank");
+                assert!(f.rank() <= 40 && f.rank() >= 1, "{n} {length}: rank {}", f.rank());
+                let mut worst = 0.0f64;
+                for i in 0..n {
+                    for j in 0..n {
+                        let d = points[i] - points[j];
+                        let g = exp_neg(-d * d * c);
+                        let approx: f64 = f.point(i).iter().zip(f.point(j)).map(|(a, b)| a * b).sum();
+                        worst = worst.max((g - approx).abs());
+                    }
+                    for a in 0..f.rank() {
+                        assert_eq!(f.component(a)[i].to_bits(), f.point(i)[a].to_bits());
+                    }
                 }
-                for a in 0..f.rank() {
-                    assert_eq!(f.component(a)[i].to_bits(), f.point(i)[a].to_bits());
-                }
+                assert!(worst <= f.error(), "{n} {length} {tolerance:e}: worst {worst:e} > bound {:e}", f.error());
+                // The bound is the residual's: at most the tolerance and the rounding.
+                assert!(f.error() <= tolerance + 1e-14, "{n} {length} {tolerance:e}: bound {:e}", f.error());
             }
-            assert!(worst <= f.error(), "{n} {length}: worst {worst:e} > bound {:e}", f.error());
-            assert!(f.error() < 1e-13, "{n} {length}: bound {:e}", f.error());
         }
     }
 

@@ -630,12 +630,6 @@ impl Clone for Gp {
     fn clone(&self) -> Self {
         let factors =
             self.lattice.lock().unwrap_or_else(PoisonError::into_inner).as_ref().map(|f| Arc::new((**f).clone()));
-        self.copy(factors)
-    }
-}
-
-impl Gp {
-    fn copy(&self, factors: Option<Arc<LatticeFactors>>) -> Self {
         let n = self.len();
         let mut factor = Mat::zeros(0, 0);
         factor.reserve(self.capacity, self.capacity);

@@ -177,9 +177,6 @@ impl<T: Pod> std::fmt::Debug for Pages<T> {
 mod tests {
     use super::*;
 
-    /// Below a huge page an array is a `Vec`; from one up it is mapped, aligned to 2 MiB, and
-    /// holds what it was given, through fill, copy, clone and writes, at sizes around the
-    /// threshold (a wrong offset or length fails the reads at the ends).
     /// The tests that map arrays, one at a time (the spare is process-wide).
     static ALONE: Mutex<()> = Mutex::new(());
 
@@ -211,6 +208,9 @@ mod tests {
         }
     }
 
+    /// Below a huge page an array is a `Vec`; from one up it is mapped, aligned to 2 MiB, and
+    /// holds what it was given, through fill, copy, clone and writes, at sizes around the
+    /// threshold (a wrong offset or length fails the reads at the ends).
     #[test]
     fn pages_hold_their_values_on_either_side_of_the_threshold() {
         let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
