@@ -167,7 +167,7 @@ fn scale_episode(size: usize, seed: u64) -> Result<()> {
         .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_owned()))
         .unwrap_or_else(|| "?".into());
     println!(
-        "| map side | replans | measurements at the end | episode | planning maps (posterior mean) | measurements in (append) | search + drive + rest | peak RSS | energy | cells expanded per plan (of which references) |"
+        "| map side | replans | measurements at the end | episode | planning maps (posterior mean → graph) | measurements in (append) | search + drive + rest | peak RSS | energy | cells expanded per plan (of which references) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     #[allow(clippy::cast_precision_loss, reason = "counts far below 2^52")]

@@ -1,8 +1,9 @@
 //! One "ours" episode on a big generated map, with where its time went (docs/benchmarks.md,
 //! "A whole episode at field scale"; `cargo xtask scale-episode --size N`): the studies'
 //! Voronoi world (informative prior, [`crate::families::generate`]), corner to corner, `m = 10`,
-//! and the time split between the estimate's planning map (the posterior mean; the exact GP
-//! recomputes the classes measured since the last one), taking in the measurements (the
+//! and the time split between the estimate's planning map (the posterior mean, written straight
+//! into the graph the loop searches; the exact GP recomputes the classes measured since the last
+//! one), taking in the measurements (the
 //! Cholesky append), and the rest (searches, driving, bookkeeping).
 
 use std::cell::Cell as StdCell;
@@ -25,6 +26,13 @@ impl<E: CostEstimator> CostEstimator for Timed<E> {
     fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
         let t = Instant::now();
         let out = self.inner.plan_costs();
+        self.plan_costs.set(self.plan_costs.get() + t.elapsed());
+        out
+    }
+
+    fn plan_graph(&self, cell_size_m: f64) -> Result<terrawatt_planners::GridGraph, NavError> {
+        let t = Instant::now();
+        let out = self.inner.plan_graph(cell_size_m);
         self.plan_costs.set(self.plan_costs.get() + t.elapsed());
         out
     }
@@ -58,7 +66,7 @@ pub struct Breakdown {
     pub energy_j: f64,
     /// Whole episode, s (the world's generation excluded).
     pub episode_s: f64,
-    /// In the planning maps (the posterior mean), s.
+    /// In the planning maps (the posterior mean, written into the graph the loop searches), s.
     pub plan_costs_s: f64,
     /// Taking in the measurements, s.
     pub observe_s: f64,

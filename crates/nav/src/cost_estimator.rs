@@ -2,6 +2,7 @@
 //! [`GpCostEstimator`] (the baselines' estimators are in `terrawatt-baselines`).
 
 use terrawatt_energy::{EnergyGrid, Measurement};
+use terrawatt_planners::GridGraph;
 use terrawatt_terrain::TerrainMap;
 
 use crate::{Gravity, MapEstimator, NavError};
@@ -10,6 +11,12 @@ use crate::{Gravity, MapEstimator, NavError};
 pub trait CostEstimator {
     /// The cost map to plan on now: J/m per cell, `inf` on impassable cells.
     fn plan_costs(&self) -> Result<EnergyGrid, NavError>;
+    /// The same map as a flat graph with cells of side `cell_size_m`, which is what the loop
+    /// searches: by default [`Self::plan_costs`] made into one; an estimator may write the
+    /// graph straight from its model instead (one pass over a million-cell map, not two).
+    fn plan_graph(&self, cell_size_m: f64) -> Result<GridGraph, NavError> {
+        Ok(GridGraph::new(&self.plan_costs()?, cell_size_m)?)
+    }
     /// Takes a batch of new measurements into account.
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError>;
     /// Whether the estimate never changes (then the loop plans once and follows the plan).
@@ -109,11 +116,30 @@ impl CostEstimator for GpCostEstimator {
                 p.mean.as_slice().iter().zip(p.variance.as_slice()).map(|(m, v)| m - self.optimism_kappa * v.sqrt());
             return Ok(EnergyGrid::from_values(w, h, lcb.zip(&self.impassable).map(|(m, b)| cost(m, b)))?);
         }
-        // One pass from the estimator's cached mean to the checked planning map (a replan of a
-        // million-cell map makes one).
+        // One pass from the estimator's cached mean to the checked planning map (what callers
+        // outside the loop ask for; the loop takes `plan_graph`).
         let planning =
             |mean: &[f64]| EnergyGrid::from_values(w, h, mean.iter().zip(&self.impassable).map(|(&m, b)| cost(m, b)));
         Ok(self.estimator.with_mean(planning)??)
+    }
+
+    fn plan_graph(&self, cell_size_m: f64) -> Result<GridGraph, NavError> {
+        if self.optimism_kappa > 0.0 {
+            return Ok(GridGraph::new(&self.plan_costs()?, cell_size_m)?);
+        }
+        let w = self.estimator.width();
+        let floor = self.floor_j_per_m;
+        // One pass from the estimator's cached mean into the graph's storage, the same values
+        // as `plan_costs` (a replan of a million-cell map makes one).
+        let graph = |mean: &[f64]| {
+            GridGraph::from_rows(w, self.estimator.height(), cell_size_m, |y, cells| {
+                let (mean, blocked) = (&mean[y * w..(y + 1) * w], &self.impassable[y * w..(y + 1) * w]);
+                for ((c, &m), &b) in cells.iter_mut().zip(mean).zip(blocked) {
+                    *c = if b { f64::INFINITY } else { m.max(floor) };
+                }
+            })
+        };
+        Ok(self.estimator.with_mean(graph)??)
     }
 
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {

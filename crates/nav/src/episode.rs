@@ -3,7 +3,7 @@
 //! robot's map is wrong.
 
 use terrawatt_energy::EnergyGrid;
-use terrawatt_planners::PlanError;
+use terrawatt_planners::{GridGraph, PlanError};
 use terrawatt_terrain::{Cell, Grid};
 
 use crate::{CostEstimator, NavError, Sensor, World};
@@ -129,19 +129,19 @@ impl WhatDrivingShowed {
         }
     }
 
-    /// The planning map corrected by what driving showed; returned unchanged (no copy) when
+    /// The planning graph corrected by what driving showed; returned unchanged (no copy) when
     /// nothing contradicts it.
-    fn correct(&self, costs: EnergyGrid) -> Result<EnergyGrid, NavError> {
+    fn correct(&self, graph: GridGraph) -> Result<GridGraph, NavError> {
         let (found_blocked, known_passable) = (self.found_blocked.as_slice(), self.known_passable.as_slice());
-        let g = costs.as_slice();
-        let contradicted =
-            |k: usize| (found_blocked[k] && g[k].is_finite()) || (known_passable[k] && !g[k].is_finite());
+        let width = self.found_blocked.width();
+        let finite = |k: usize| graph.cost_j_per_m(Cell::new(k % width, k / width)).is_some_and(f64::is_finite);
+        let contradicted = |k: usize| (found_blocked[k] && finite(k)) || (known_passable[k] && !finite(k));
         // Only a marked cell can contradict the map.
         if !self.marked.iter().any(|&k| contradicted(k)) {
-            return Ok(costs);
+            return Ok(graph);
         }
-        let dearest = g.iter().copied().filter(|v| v.is_finite()).fold(f64::NAN, f64::max);
-        let mut grid = costs.grid().clone();
+        let mut grid = graph.costs();
+        let dearest = grid.as_slice().iter().copied().filter(|v| v.is_finite()).fold(f64::NAN, f64::max);
         for (k, v) in grid.as_mut_slice().iter_mut().enumerate() {
             if found_blocked[k] {
                 *v = f64::INFINITY;
@@ -152,7 +152,7 @@ impl WhatDrivingShowed {
                     .unwrap_or(1.0);
             }
         }
-        Ok(EnergyGrid::new(grid)?)
+        Ok(GridGraph::new(&EnergyGrid::new(grid)?, graph.cell_size_m())?)
     }
 
     /// The planning map with every impassable cell not yet found so by a robot made passable
@@ -238,8 +238,11 @@ pub fn run_fleet(
         if active.is_empty() {
             break;
         }
-        let costs = shown.correct(estimator.plan_costs()?)?;
-        let graph = world.graph(&costs, estimator.gravity())?;
+        // The estimator writes the flat graph straight from its model (no planning map in
+        // between); the costs as a grid only where a rare branch or a snapshot needs them.
+        let flat = shown.correct(estimator.plan_graph(world.map.cell_size_m())?)?;
+        let costs = |g: &GridGraph| -> Result<EnergyGrid, NavError> { Ok(EnergyGrid::new(g.costs())?) };
+        let graph = world.with_gravity(flat, estimator.gravity())?;
         let mut batch = Vec::new();
         let (mut moved, mut learned_blocked) = (false, false);
         for i in active {
@@ -250,7 +253,7 @@ pub fn run_fleet(
                 // The robot's map shows no way, and maps can be wrong: try, at ten times the
                 // dearest cost, the cells it believes impassable but has not found so.
                 Err(PlanError::Unreachable { .. }) => {
-                    let relaxed = shown.relax_unconfirmed(&costs)?;
+                    let relaxed = shown.relax_unconfirmed(&costs(&graph)?)?;
                     terrawatt_planners::dijkstra(&world.graph(&relaxed, estimator.gravity())?, current, robots[i].1)?
                 }
                 other => other?,
@@ -260,7 +263,7 @@ pub fn run_fleet(
             if params.snapshots == Snapshots::Record {
                 ep.snapshots.push(Snapshot {
                     at_step: ep.cells.len() - 1,
-                    costs: costs.grid().clone(),
+                    costs: graph.costs(),
                     plan: plan.cells.clone(),
                 });
             }

@@ -48,10 +48,15 @@ impl World {
     /// The graph over `costs` (J/m per cell), with the gravity term if the world has slope and
     /// `gravity` includes it.
     pub fn graph(&self, costs: &EnergyGrid, gravity: Gravity) -> Result<GridGraph, NavError> {
-        let graph = GridGraph::new(costs, self.map.cell_size_m())?;
+        self.with_gravity(GridGraph::new(costs, self.map.cell_size_m())?, gravity)
+    }
+
+    /// `flat` with the gravity term if the world has slope and `gravity` includes it (`flat` as
+    /// it is otherwise).
+    pub fn with_gravity(&self, flat: GridGraph, gravity: Gravity) -> Result<GridGraph, NavError> {
         Ok(match (gravity, self.mass_kg, self.map.elevation_m()) {
-            (Gravity::Include, Some(m), Some(h)) => graph.with_elevation(h, m)?,
-            _ => graph,
+            (Gravity::Include, Some(m), Some(h)) => flat.with_elevation(h, m)?,
+            _ => flat,
         })
     }
 

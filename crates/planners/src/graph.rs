@@ -74,32 +74,84 @@ impl GridGraph {
         if width == 0 || height == 0 {
             return Err(PlanError::EmptyGrid { width, height });
         }
-        let ok = |v: f64| v >= 0.0 && (v <= MAX_ENERGY_J_PER_M || v == f64::INFINITY);
-        if !costs.iter().fold(true, |all, &v| all & ok(v)) {
-            let ((y, x), &value) = costs.indexed_iter().find(|(_, v)| !ok(**v)).unwrap_or(((0, 0), &f64::NAN));
-            return Err(PlanError::BadCost { cell: Cell::new(x, y), value });
-        }
-        Self::from_view(costs, cell_size_m)
+        Self::build(width, height, cell_size_m, true, copy_rows(costs))
     }
 
-    /// The graph over costs already checked (an [`EnergyGrid`]'s, or by [`Self::from_array`]).
+    /// A flat graph whose costs in J/m are written by `row(y, cells)` for each row `y` from the
+    /// top, straight into the graph's padded storage (`cells` has `width` entries, all to be
+    /// overwritten; `inf` = impassable), with cells of side `cell_size_m` metres: a planning map
+    /// made from another layout (a model's mean, say) in one pass, with no grid in between. Each
+    /// row is checked as [`Self::from_array`] checks, just after it is written (a NaN, negative
+    /// or too large cost is refused, naming the first such cell).
+    ///
+    /// ```
+    /// use terrawatt_planners::{Cell, GridGraph, dijkstra};
+    ///
+    /// // 3 rows of 4 cells: 10 J/m, the middle of row 1 impassable.
+    /// let graph = GridGraph::from_rows(4, 3, 0.5, |y, cells| {
+    ///     for (x, c) in cells.iter_mut().enumerate() {
+    ///         *c = if y == 1 && (1..3).contains(&x) { f64::INFINITY } else { 10.0 };
+    ///     }
+    /// })?;
+    /// assert!(!graph.is_passable(Cell::new(1, 1)));
+    /// assert!(dijkstra(&graph, Cell::new(0, 1), Cell::new(3, 1))?.cost_j > 15.0);
+    /// assert!(GridGraph::from_rows(2, 2, 1.0, |_, cells| cells.fill(f64::NAN)).is_err());
+    /// # Ok::<(), terrawatt_planners::PlanError>(())
+    /// ```
+    pub fn from_rows(
+        width: usize,
+        height: usize,
+        cell_size_m: f64,
+        row: impl FnMut(usize, &mut [f64]),
+    ) -> Result<Self, PlanError> {
+        if width == 0 || height == 0 {
+            return Err(PlanError::EmptyGrid { width, height });
+        }
+        Self::build(width, height, cell_size_m, true, row)
+    }
+
+    /// The graph over costs already checked (an [`EnergyGrid`]'s).
     fn from_view(costs: ArrayView2<'_, f64>, cell_size_m: f64) -> Result<Self, PlanError> {
+        let (height, width) = costs.dim();
+        Self::build(width, height, cell_size_m, false, copy_rows(costs))
+    }
+
+    /// The graph whose row `y` `row` writes; its costs are checked if `check` (else they must
+    /// have been). One pass writes the padded storage and finds both bounds, each row while it
+    /// is in cache (a graph is built at every replan of a million-cell map).
+    fn build(
+        width: usize,
+        height: usize,
+        cell_size_m: f64,
+        check: bool,
+        mut row: impl FnMut(usize, &mut [f64]),
+    ) -> Result<Self, PlanError> {
         if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
             return Err(PlanError::BadCellSize(cell_size_m));
         }
-        let (height, width) = costs.dim();
         let padded_cells = (width + 2).checked_mul(height + 2);
         if padded_cells.is_none_or(|n| n >= u32::MAX as usize) {
             return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
-        // One pass copies the costs into the padded storage and finds both bounds (a graph is
-        // built at every replan of a million-cell map).
+        let ok = |v: f64| v >= 0.0 && (v <= MAX_ENERGY_J_PER_M || v == f64::INFINITY);
         let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
-        let padded_costs = pad_with(costs, f64::INFINITY, |row| {
-            let (lo, hi) = finite_bounds(row);
+        let mut bad = None;
+        let padded_costs = pad_rows(width, height, f64::INFINITY, |y, cells| {
+            if bad.is_some() {
+                return;
+            }
+            row(y, cells);
+            if check && !cells.iter().fold(true, |all, &v| all & ok(v)) {
+                bad = cells.iter().position(|&v| !ok(v)).map(|x| (Cell::new(x, y), cells[x]));
+                return;
+            }
+            let (lo, hi) = finite_bounds(cells);
             min_cost_j_per_m = min_cost_j_per_m.min(lo);
             max_cost_j_per_m = max_cost_j_per_m.max(hi);
         });
+        if let Some((cell, value)) = bad {
+            return Err(PlanError::BadCost { cell, value });
+        }
         if !min_cost_j_per_m.is_finite() {
             max_cost_j_per_m = f64::INFINITY;
         }
@@ -156,6 +208,18 @@ impl GridGraph {
     /// The largest finite cost per metre of the field (`inf` if no cell is passable).
     pub fn max_cost_j_per_m(&self) -> f64 {
         self.max_cost_j_per_m
+    }
+
+    /// The cost field in J/m (`inf` = impassable), row-major, as a grid: a copy.
+    pub fn costs(&self) -> Grid<f64> {
+        let stride = self.stride();
+        let mut values = Vec::with_capacity(self.cell_count());
+        for y in 0..self.height {
+            let start = (y + 1) * stride + 1;
+            values.extend_from_slice(&self.padded_costs[start..start + self.width]);
+        }
+        Grid::from_vec(self.width, self.height, values)
+            .unwrap_or_else(|_| unreachable!("a graph has at least one cell and one cost per cell"))
     }
 
     /// The cost of `cell` in J/m, or `None` outside the grid.
@@ -314,13 +378,24 @@ impl GridGraph {
 
 /// `grid` with a one-cell border of `fill` around it, row-major.
 fn pad(grid: ArrayView2<'_, f64>, fill: f64) -> Pages<f64> {
-    pad_with(grid, fill, |_| {})
+    let (h, w) = grid.dim();
+    pad_rows(w, h, fill, copy_rows(grid))
 }
 
-/// [`pad`], calling `each_row` on every row of `grid` just after it is copied (while it is in
-/// cache).
-fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64])) -> Pages<f64> {
-    let (h, w) = grid.dim();
+/// Writes row `y` of `grid` (for [`pad_rows`]).
+fn copy_rows(grid: ArrayView2<'_, f64>) -> impl FnMut(usize, &mut [f64]) {
+    move |y, cells| {
+        let src = grid.row(y);
+        match src.as_slice() {
+            Some(src) => cells.copy_from_slice(src),
+            None => cells.iter_mut().zip(src.iter()).for_each(|(c, &v)| *c = v),
+        }
+    }
+}
+
+/// Padded storage of `h` rows of `w` cells with a border of `fill`, whose row `y` `each_row`
+/// writes (all of it) in place, in order from the top.
+fn pad_rows(w: usize, h: usize, fill: f64, mut each_row: impl FnMut(usize, &mut [f64])) -> Pages<f64> {
     let stride = w + 2;
     // Written once, in order, every element, over storage that is not written before (fresh
     // zero pages or the last graph's, `Pages::scratch`: no fill of the whole storage first, as a
@@ -328,15 +403,10 @@ fn pad_with(grid: ArrayView2<'_, f64>, fill: f64, mut each_row: impl FnMut(&[f64
     let mut pages = Pages::scratch(stride * (h + 2));
     let out = &mut pages[..];
     out[..stride].fill(fill);
-    for (y, row) in grid.rows().into_iter().enumerate() {
+    for y in 0..h {
         let start = (y + 1) * stride;
         out[start] = fill;
-        let cells = &mut out[start + 1..start + 1 + w];
-        match row.as_slice() {
-            Some(src) => cells.copy_from_slice(src),
-            None => cells.iter_mut().zip(row.iter()).for_each(|(c, &v)| *c = v),
-        }
-        each_row(cells);
+        each_row(y, &mut out[start + 1..start + 1 + w]);
         out[start + 1 + w] = fill;
     }
     out[(h + 1) * stride..].fill(fill);
@@ -380,5 +450,42 @@ mod tests {
             let plain = (finite.clone().fold(f64::INFINITY, f64::min), finite.fold(f64::NEG_INFINITY, f64::max));
             prop_assert_eq!(finite_bounds(&row), plain);
         }
+
+        /// A graph written row by row is the graph of the same array (storage, bounds), and
+        /// a bad cost is refused with the same error, naming the same (first) cell.
+        #[test]
+        fn rows_written_in_place_are_the_array(
+            (w, h, costs) in (1usize..9, 1usize..7).prop_flat_map(|(w, h)| (
+                Just(w), Just(h),
+                proptest::collection::vec(
+                    prop_oneof![2 => Just(f64::INFINITY), 1 => Just(f64::NAN), 1 => Just(-1.0), 1 => Just(2e12), 40 => 0.0f64..1e3],
+                    w * h,
+                ),
+            ))
+        ) {
+            let array = ArrayView2::from_shape((h, w), &costs).unwrap();
+            let rows = GridGraph::from_rows(w, h, 0.7, |y, cells| cells.copy_from_slice(&costs[y * w..(y + 1) * w]));
+            prop_assert_eq!(format!("{:?}", rows), format!("{:?}", GridGraph::from_array(array, 0.7)));
+            if let Ok(g) = rows {
+                let back = g.costs();
+                prop_assert_eq!(back.as_slice(), &costs[..]);
+            }
+        }
+    }
+
+    #[test]
+    fn rows_refuse_what_a_grid_refuses() {
+        assert!(matches!(
+            GridGraph::from_rows(0, 3, 1.0, |_, _| {}),
+            Err(PlanError::EmptyGrid { width: 0, height: 3 })
+        ));
+        assert!(matches!(GridGraph::from_rows(2, 2, 0.0, |_, c| c.fill(1.0)), Err(PlanError::BadCellSize(_))));
+        let bad = GridGraph::from_rows(3, 2, 1.0, |y, c| {
+            c.fill(1.0);
+            if y == 1 {
+                c[2] = -4.0;
+            }
+        });
+        assert!(matches!(bad, Err(PlanError::BadCost { cell: Cell { x: 2, y: 1 }, .. })), "{bad:?}");
     }
 }

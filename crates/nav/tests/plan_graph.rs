@@ -1,0 +1,47 @@
+#![allow(clippy::unwrap_used, reason = "tests")]
+#![allow(clippy::cast_possible_truncation, clippy::cast_precision_loss, reason = "small test indices")]
+//! The GP estimator writes the loop's graph straight from its mean (`plan_graph`): the same
+//! graph, bit for bit, as the planning map made into one (`plan_costs`), before and after
+//! measurements, with impassable classes, and with the optimism of κ > 0.
+
+use std::collections::BTreeMap;
+
+use terrawatt_energy::Measurement;
+use terrawatt_nav::{ClassPrior, CostEstimator, GpConfig, GpCostEstimator, KernelKind};
+use terrawatt_planners::GridGraph;
+use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
+
+#[test]
+fn the_graph_from_the_mean_is_the_graph_of_the_planning_map() {
+    let (w, h) = (23, 17);
+    let classes =
+        Grid::from_vec(w, h, (0..w * h).map(|i| ClassId(((i % w) / 6 + (i / w) / 5) as u16 % 4)).collect()).unwrap();
+    let map = TerrainMap::new(classes, 0.5).unwrap().with_impassable([ClassId(3)]);
+    let config = GpConfig {
+        kernel: KernelKind::PerClass,
+        noise_std: 0.5,
+        // A prior mean below the floor on some cells once measured low: the clamp is exercised.
+        default: ClassPrior { mean: 20.0, signal_std: 15.0, length_scale_m: 3.0, offset_std: 2.0 },
+        classes: BTreeMap::new(),
+        approximation: Default::default(),
+    };
+    let same = |est: &GpCostEstimator| {
+        let from_mean = est.plan_graph(0.5).unwrap();
+        assert_eq!(from_mean, GridGraph::new(&est.plan_costs().unwrap(), 0.5).unwrap());
+        from_mean
+    };
+    let mut est = GpCostEstimator::new(&map, &config, 1e-3).unwrap();
+    let before = same(&est);
+    let batch: Vec<Measurement> = (0..40)
+        .map(|k| Cell::new((k * 7) % w, (k * 3) % h))
+        .filter(|&c| map.class_at(c) != Some(ClassId(3)))
+        .enumerate()
+        .map(|(k, cell)| Measurement { cell, energy_j_per_m: if k % 5 == 0 { 0.0 } else { 5.0 + k as f64 } })
+        .collect();
+    est.observe(&batch).unwrap();
+    let after = same(&est);
+    assert_ne!(before, after, "the measurements moved the map");
+    assert!(!after.is_passable(Cell::new(18, 0)), "the impassable class stays impassable");
+    assert_eq!(after.min_cost_j_per_m().to_bits(), 1e-3f64.to_bits(), "the floor clamps some cells");
+    same(&est.clone().with_optimism(1.5).unwrap());
+}
