@@ -143,7 +143,7 @@ impl Field {
 /// Best-first search from padded index `source` over the padded storage, into `field` (which
 /// must be fresh or [`Field::reset`]). `REVERSE` relaxes edges backwards (the cost *to*
 /// `source`); `ASTAR` adds the lower bound to `target` to the key; `TRACK` records the touched
-/// cells for [`Field::reset`]. Stops when `target` is settled. `weight(a, b, d)` is the energy
+/// cells for [`Field::reset`]. Stops when `target` is settled. `weight(a, b, c_a, c_b, d)` is the energy
 /// of the move `a → b`; a cell reached at cost `g` enters the frontier only if `keep(cell, g)`
 /// (the replanner's pruning, see `replan.rs`; `|_, _| true` for a plain search), and the search
 /// also stops after expanding a cell `u` settled at `g` for which `stop(u, g)`. Returns the
@@ -157,7 +157,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     source: usize,
     target: Option<usize>,
     mut heap: F,
-    weight: impl Fn(usize, usize, f64) -> f64,
+    weight: impl Fn(usize, usize, f64, f64, f64) -> f64,
     keep: impl Fn(usize, f64) -> bool,
     mut stop: impl FnMut(usize, f64) -> bool,
     field: &mut Field,
@@ -179,38 +179,49 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
     heap.push(0.0, source as u32);
     let mut expanded = 0usize;
+    // The 3×3 block around an expanded cell, as offsets into a window of the padded storage
+    // that starts at its north-west neighbour: one bounds check per array and expansion, not
+    // one per access.
+    let span = 2 * stride + 3;
+    let (nw, centre) = (0, stride + 1);
     while let Some(u) = heap.pop() {
         let u = u as usize;
-        let g_u = cost_j[u];
+        // Every cell ever pushed is inside the grid, so its 3×3 block is inside the padding.
+        let base = u - centre;
+        let (cw, gw, lw) = (&costs[base..base + span], &mut cost_j[base..base + span], &mut link[base..base + span]);
+        let g_u = gw[centre];
         if g_u.is_sign_negative() {
             continue; // settled already
         }
-        cost_j[u] = -g_u;
+        gw[centre] = -g_u;
         expanded += 1;
         if Some(u) == target || stop(u, g_u) {
             break;
         }
+        let c_u = cw[centre];
         // A macro rather than a closure so the relaxation is always inlined.
         macro_rules! relax {
-            ($v:expr, $length_m:expr) => {{
-                let v: usize = $v;
+            ($off:expr, $length_m:expr) => {{
+                let off: usize = $off;
+                let v = base + off;
                 // A settled cell's cost is negated, so `g_v < cost_j[v]` (g_v >= 0) fails for it:
                 // Dijkstra never improves a settled cell anyway (weights are >= 0 and a settled
                 // cost is <= g_u), and A* must not reopen one, or floating-point rounding could
                 // re-link it.
-                let w = if REVERSE { weight(v, u, $length_m) } else { weight(u, v, $length_m) };
+                let w =
+                    if REVERSE { weight(v, u, cw[off], c_u, $length_m) } else { weight(u, v, c_u, cw[off], $length_m) };
                 let g_v = g_u + w;
-                if g_v < cost_j[v] {
+                if g_v < gw[off] {
                     #[allow(
                         clippy::cast_possible_truncation,
                         reason = "GridGraph::new checks the padded size < u32::MAX"
                     )]
                     {
-                        if TRACK && cost_j[v] == f64::INFINITY {
+                        if TRACK && gw[off] == f64::INFINITY {
                             touched.push(v as u32);
                         }
-                        cost_j[v] = g_v;
-                        link[v] = u as u32;
+                        gw[off] = g_v;
+                        lw[off] = u as u32;
                         if keep(v, g_v) {
                             let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
                             heap.push(f, v as u32);
@@ -219,9 +230,8 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
                 }
             }};
         }
-        let (east, west, south, north) = (u + 1, u - 1, u + stride, u - stride);
-        let (e, w, s, nn) =
-            (costs[east].is_finite(), costs[west].is_finite(), costs[south].is_finite(), costs[north].is_finite());
+        let (east, west, south, north) = (centre + 1, centre - 1, centre + stride, nw + 1);
+        let (e, w, s, nn) = (cw[east].is_finite(), cw[west].is_finite(), cw[south].is_finite(), cw[north].is_finite());
         if e {
             relax!(east, straight_m);
         }
@@ -235,17 +245,17 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
             relax!(north, straight_m);
         }
         // Diagonals only where both corner-sharing cells are passable (no corner cutting).
-        if e && s && costs[south + 1].is_finite() {
+        if e && s && cw[south + 1].is_finite() {
             relax!(south + 1, diagonal_m);
         }
-        if e && nn && costs[north + 1].is_finite() {
+        if e && nn && cw[north + 1].is_finite() {
             relax!(north + 1, diagonal_m);
         }
-        if w && s && costs[south - 1].is_finite() {
+        if w && s && cw[south - 1].is_finite() {
             relax!(south - 1, diagonal_m);
         }
-        if w && nn && costs[north - 1].is_finite() {
-            relax!(north - 1, diagonal_m);
+        if w && nn && cw[nw].is_finite() {
+            relax!(nw, diagonal_m);
         }
     }
     expanded
@@ -310,11 +320,10 @@ pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool
     stop: impl FnMut(usize, f64) -> bool,
     field: &mut Field,
 ) -> usize {
-    let c = graph.padded_costs();
     let all = |_: usize, _: f64| true;
     match graph.padded_gravity() {
         None => {
-            let flat = |a: usize, b: usize, d: f64| flat_move_energy_j(c[a], c[b], d);
+            let flat = |_: usize, _: usize, c_a: f64, c_b: f64, d: f64| flat_move_energy_j(c_a, c_b, d);
             let buckets = (!ASTAR && kind == FrontierKind::Auto).then(|| flat_buckets(graph)).flatten();
             match (buckets, kind) {
                 (Some(b), _) => search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, b, flat, keep, stop, field),
@@ -335,7 +344,8 @@ pub(crate) fn run_into<const REVERSE: bool, const ASTAR: bool, const TRACK: bool
             }
         }
         Some((h, m)) => {
-            let slope = |a: usize, b: usize, d: f64| slope_move_energy_j(c[a], c[b], d, h[b] - h[a], m);
+            let slope =
+                |a: usize, b: usize, c_a: f64, c_b: f64, d: f64| slope_move_energy_j(c_a, c_b, d, h[b] - h[a], m);
             match kind {
                 FrontierKind::Radix if !ASTAR => {
                     search::<REVERSE, ASTAR, TRACK, _>(graph, source, target, Radix::new(), slope, all, stop, field)
