@@ -134,8 +134,11 @@ impl CostEstimator for GpCostEstimator {
         let graph = |mean: &[f64]| {
             GridGraph::from_rows(w, self.estimator.height(), cell_size_m, |y, cells| {
                 let (mean, blocked) = (&mean[y * w..(y + 1) * w], &self.impassable[y * w..(y + 1) * w]);
+                // Selects, not `f64::max`'s NaN handling, so the loop is vectorised (a NaN
+                // mean still becomes the floor, as `max` makes it).
                 for ((c, &m), &b) in cells.iter_mut().zip(mean).zip(blocked) {
-                    *c = if b { f64::INFINITY } else { m.max(floor) };
+                    let v = if m > floor { m } else { floor };
+                    *c = if b { f64::INFINITY } else { v };
                 }
             })
         };

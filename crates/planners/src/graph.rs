@@ -133,7 +133,6 @@ impl GridGraph {
         if padded_cells.is_none_or(|n| n >= u32::MAX as usize) {
             return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
-        let ok = |v: f64| v >= 0.0 && (v <= MAX_ENERGY_J_PER_M || v == f64::INFINITY);
         let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
         let mut bad = None;
         let padded_costs = pad_rows(width, height, f64::INFINITY, |y, cells| {
@@ -141,11 +140,11 @@ impl GridGraph {
                 return;
             }
             row(y, cells);
-            if check && !cells.iter().fold(true, |all, &v| all & ok(v)) {
-                bad = cells.iter().position(|&v| !ok(v)).map(|x| (Cell::new(x, y), cells[x]));
+            let (all_ok, lo, hi) = finite_bounds(cells);
+            if check && !all_ok {
+                bad = cells.iter().position(|&v| !cost_ok(v)).map(|x| (Cell::new(x, y), cells[x]));
                 return;
             }
-            let (lo, hi) = finite_bounds(cells);
             min_cost_j_per_m = min_cost_j_per_m.min(lo);
             max_cost_j_per_m = max_cost_j_per_m.max(hi);
         });
@@ -413,25 +412,40 @@ fn pad_rows(w: usize, h: usize, fill: f64, mut each_row: impl FnMut(usize, &mut 
     pages
 }
 
-/// The smallest and largest finite values of `row` (`inf` and `-inf` if none), computed in
-/// four independent lanes so that the compiler can use vector instructions (a minimum and a
-/// maximum are exact in any order).
-fn finite_bounds(row: &[f64]) -> (f64, f64) {
-    let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+/// Whether `v` is a cost a graph takes: `>= 0` and at most [`MAX_ENERGY_J_PER_M`], or `inf`.
+#[inline]
+fn cost_ok(v: f64) -> bool {
+    (v >= 0.0) & ((v <= MAX_ENERGY_J_PER_M) | (v == f64::INFINITY))
+}
+
+/// Whether every value of `row` is a cost a graph takes ([`cost_ok`]), and its smallest and
+/// largest finite values (`inf` and `-inf` if none), in one pass of four independent lanes of
+/// selects, which the compiler turns into vector instructions (a minimum and a maximum are
+/// exact in any order). Every value is a cost a graph takes exactly when there is no NaN, the
+/// smallest value is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
+/// [`MAX_ENERGY_J_PER_M`]; a NaN changes neither bound.
+fn finite_bounds(row: &[f64]) -> (bool, f64, f64) {
+    let (mut nan, mut lo, mut hi) = ([0.0f64; 4], [f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+    let mut lane = |k: usize, c: f64| {
+        #[allow(clippy::eq_op, clippy::float_cmp, reason = "the NaN test, as a select the compiler vectorises")]
+        let is_nan = c != c;
+        nan[k] = if is_nan { 1.0 } else { nan[k] };
+        lo[k] = if c < lo[k] { c } else { lo[k] };
+        let finite = if c < f64::INFINITY { c } else { f64::NEG_INFINITY };
+        hi[k] = if finite > hi[k] { finite } else { hi[k] };
+    };
     let chunks = row.chunks_exact(4);
     let tail = chunks.remainder();
     for chunk in chunks {
-        for k in 0..4 {
-            let c = chunk[k];
-            lo[k] = lo[k].min(c);
-            hi[k] = hi[k].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
+        for (k, &c) in chunk.iter().enumerate() {
+            lane(k, c);
         }
     }
     for &c in tail {
-        lo[0] = lo[0].min(c);
-        hi[0] = hi[0].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
+        lane(0, c);
     }
-    (lo[0].min(lo[1]).min(lo[2].min(lo[3])), hi[0].max(hi[1]).max(hi[2].max(hi[3])))
+    let (lo, hi) = (lo[0].min(lo[1]).min(lo[2].min(lo[3])), hi[0].max(hi[1]).max(hi[2].max(hi[3])));
+    (nan.iter().all(|&n| n < 1.0) && lo >= 0.0 && hi <= MAX_ENERGY_J_PER_M, lo, hi)
 }
 
 #[cfg(test)]
@@ -448,7 +462,23 @@ mod tests {
         ) {
             let finite = row.iter().copied().filter(|v| v.is_finite());
             let plain = (finite.clone().fold(f64::INFINITY, f64::min), finite.fold(f64::NEG_INFINITY, f64::max));
-            prop_assert_eq!(finite_bounds(&row), plain);
+            let (ok, lo, hi) = finite_bounds(&row);
+            prop_assert!(ok);
+            prop_assert_eq!((lo, hi), plain);
+            // Any one bad value anywhere fails the check, and changes neither bound.
+            for bad in [f64::NAN, -1.0, -f64::INFINITY, 2.0 * MAX_ENERGY_J_PER_M] {
+                for at in 0..row.len() {
+                    let mut r = row.clone();
+                    r[at] = bad;
+                    let finite = r.iter().copied().filter(|v| v.is_finite() && cost_ok(*v));
+                    let (ok, lo, hi) = finite_bounds(&r);
+                    prop_assert!(!ok, "{} at {} passed", bad, at);
+                    if bad.is_nan() {
+                        let plain = (finite.clone().fold(f64::INFINITY, f64::min), finite.fold(f64::NEG_INFINITY, f64::max));
+                        prop_assert_eq!((lo, hi), plain);
+                    }
+                }
+            }
         }
 
         /// A graph written row by row is the graph of the same array (storage, bounds), and
