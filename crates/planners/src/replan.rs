@@ -46,10 +46,10 @@
 use terrawatt_terrain::Cell;
 
 use crate::pages::Pages;
-use crate::search::{Field, FrontierKind, Path, check_endpoint, forward_path, prunable, run_into};
+use crate::search::{
+    Field, FrontierKind, Link, NO_LINK, Path, check_endpoint, forward_path, linked, prunable, run_into,
+};
 use crate::{Endpoint, GridGraph, PlanError};
-
-const NONE: u32 = u32::MAX;
 
 /// Relative slack of the pruning test: far above the rounding of a sum of `f64` energies along
 /// any path (`≤ cells · 2⁻⁵³ ≈ 2·10⁻⁹` on 16 M cells), far below any energy difference that
@@ -119,7 +119,7 @@ struct Reference {
     expanded: usize,
     costs: Pages<f64>,
     to_goal_j: Pages<f64>,
-    next: Pages<u32>,
+    next: Pages<Link>,
 }
 
 /// The bounds of the module documentation on the current map.
@@ -155,7 +155,7 @@ impl Reference {
             Some(old) if old.costs.len() == n => {
                 let (mut to_goal_j, mut next, mut costs) = (old.to_goal_j, old.next, old.costs);
                 to_goal_j.fill(f64::INFINITY);
-                next.fill(NONE);
+                next.fill(NO_LINK);
                 costs.copy_from_slice(graph.padded_costs());
                 (Field::from_parts(to_goal_j, next), costs)
             }
@@ -220,11 +220,11 @@ impl Reference {
         if !self.to_goal_j[from].is_finite() {
             return None;
         }
-        let next = &self.next[..];
+        let (next, stride) = (&self.next[..], self.width + 2);
         let mut out = vec![from];
         let mut i = from;
-        while next[i] != NONE {
-            i = next[i] as usize;
+        while next[i] != NO_LINK {
+            i = linked(i, next[i], stride);
             out.push(i);
         }
         // A cell the reverse search never reached has a level, not a path.

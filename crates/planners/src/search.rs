@@ -50,6 +50,31 @@ pub struct CostToGo {
 
 const NONE: u32 = u32::MAX;
 
+/// A field's link: which of its 8 neighbours a cell's predecessor (forward search) or successor
+/// (reverse) is, one byte per cell rather than a 4-byte index (less memory for the search to
+/// write and the caches to hold), [`NO_LINK`] for none; [`linked`] follows it. Codes: east,
+/// west, south, north, south-east, north-east, south-west, north-west.
+pub(crate) type Link = u8;
+
+/// No link (the source, or a cell not reached).
+pub(crate) const NO_LINK: Link = Link::MAX;
+
+/// The padded index that `link` at padded index `i` points to, in storage of row stride
+/// `stride`. `link` must not be [`NO_LINK`].
+#[inline]
+pub(crate) fn linked(i: usize, link: Link, stride: usize) -> usize {
+    match link {
+        0 => i + 1,
+        1 => i - 1,
+        2 => i + stride,
+        3 => i - stride,
+        4 => i + stride + 1,
+        5 => i - stride + 1,
+        6 => i + stride - 1,
+        _ => i - stride - 1,
+    }
+}
+
 impl CostToGo {
     /// The goal.
     pub fn goal(&self) -> Cell {
@@ -99,7 +124,7 @@ impl CostToGo {
 #[derive(Clone)]
 pub(crate) struct Field {
     pub(crate) cost_j: Pages<f64>,
-    pub(crate) link: Pages<u32>,
+    pub(crate) link: Pages<Link>,
     touched: Vec<u32>,
 }
 
@@ -113,13 +138,13 @@ impl std::fmt::Debug for Field {
 impl Field {
     /// A field of `n` padded cells, nothing reached.
     pub(crate) fn new(n: usize) -> Self {
-        Self { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NONE), touched: Vec::new() }
+        Self { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NO_LINK), touched: Vec::new() }
     }
 
     /// A field over the given cost and link buffers, which must read "nothing reached" (`inf`,
     /// no link) everywhere.
-    pub(crate) fn from_parts(cost_j: Pages<f64>, link: Pages<u32>) -> Self {
-        debug_assert!(cost_j.iter().all(|c| *c == f64::INFINITY) && link.iter().all(|l| *l == NONE));
+    pub(crate) fn from_parts(cost_j: Pages<f64>, link: Pages<Link>) -> Self {
+        debug_assert!(cost_j.iter().all(|c| *c == f64::INFINITY) && link.iter().all(|l| *l == NO_LINK));
         Self { cost_j, link, touched: Vec::new() }
     }
 
@@ -131,7 +156,7 @@ impl Field {
             for &i in &self.touched {
                 let i = i as usize;
                 cost_j[i] = f64::INFINITY;
-                link[i] = NONE;
+                link[i] = NO_LINK;
             }
         } else {
             *self = Self::new(n);
@@ -201,7 +226,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
         let c_u = cw[centre];
         // A macro rather than a closure so the relaxation is always inlined.
         macro_rules! relax {
-            ($off:expr, $length_m:expr) => {{
+            ($off:expr, $length_m:expr, $back:expr) => {{
                 let off: usize = $off;
                 let v = base + off;
                 // A settled cell's cost is negated, so `g_v < cost_j[v]` (g_v >= 0) fails for it:
@@ -221,7 +246,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
                             touched.push(v as u32);
                         }
                         gw[off] = g_v;
-                        lw[off] = u as u32;
+                        lw[off] = $back; // the direction from `v` back to `u`
                         if keep(v, g_v) {
                             let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
                             heap.push(f, v as u32);
@@ -233,29 +258,29 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
         let (east, west, south, north) = (centre + 1, centre - 1, centre + stride, nw + 1);
         let (e, w, s, nn) = (cw[east].is_finite(), cw[west].is_finite(), cw[south].is_finite(), cw[north].is_finite());
         if e {
-            relax!(east, straight_m);
+            relax!(east, straight_m, 1);
         }
         if w {
-            relax!(west, straight_m);
+            relax!(west, straight_m, 0);
         }
         if s {
-            relax!(south, straight_m);
+            relax!(south, straight_m, 3);
         }
         if nn {
-            relax!(north, straight_m);
+            relax!(north, straight_m, 2);
         }
         // Diagonals only where both corner-sharing cells are passable (no corner cutting).
         if e && s && cw[south + 1].is_finite() {
-            relax!(south + 1, diagonal_m);
+            relax!(south + 1, diagonal_m, 7);
         }
         if e && nn && cw[north + 1].is_finite() {
-            relax!(north + 1, diagonal_m);
+            relax!(north + 1, diagonal_m, 6);
         }
         if w && s && cw[south - 1].is_finite() {
-            relax!(south - 1, diagonal_m);
+            relax!(south - 1, diagonal_m, 5);
         }
         if w && nn && cw[nw].is_finite() {
-            relax!(nw, diagonal_m);
+            relax!(nw, diagonal_m, 4);
         }
     }
     expanded
@@ -394,11 +419,11 @@ pub(crate) fn forward_path(
     if !field.cost_j[t].is_finite() {
         return Err(PlanError::Unreachable { start, goal });
     }
-    let link = &field.link[..];
+    let (link, stride) = (&field.link[..], graph.stride());
     let mut rev = vec![t];
     let mut i = t;
     while i != s {
-        i = link[i] as usize;
+        i = linked(i, link[i], stride);
         rev.push(i);
     }
     let cells = rev.into_iter().rev().map(|p| graph.cell_at(graph.unpadded(p))).collect();
@@ -448,8 +473,8 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
         cost_j.push(field_cost_j[p].abs()); // settled costs are negated
         #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
         next.push(match link[p] {
-            NONE => NONE,
-            l => graph.unpadded(l as usize) as u32,
+            NO_LINK => NONE,
+            l => graph.unpadded(linked(p, l, graph.stride())) as u32,
         });
     }
     Ok(CostToGo { goal, width: graph.width(), cost_j, next })
