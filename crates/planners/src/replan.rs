@@ -117,9 +117,33 @@ struct Reference {
     goal: usize,
     /// Cells its search expanded (what a fresh reference costs).
     expanded: usize,
-    costs: Pages<f64>,
-    to_goal_j: Pages<f64>,
+    /// The reference map's costs, each rounded up to the next `f32` (4 bytes a cell, and a
+    /// ratio `c/r` or decrease `r − c` computed from them bounds the true one from the safe
+    /// side).
+    costs: Pages<f32>,
+    /// The cost-to-go to the goal on it, each rounded down to the next `f32` (a lower bound
+    /// of a lower bound).
+    to_goal_j: Pages<f32>,
     next: Pages<Link>,
+}
+
+/// `x >= 0` rounded up to an `f32` (`inf` stays `inf`): rounded to the nearest, then one step
+/// up where that fell below (the next `f32` up from a non-negative one is the next bit
+/// pattern), without a branch, so that a pass over the map is vectorised.
+#[inline]
+fn f32_up(x: f64) -> f32 {
+    #[allow(clippy::cast_possible_truncation, reason = "rounded, then corrected upwards")]
+    let f = x as f32;
+    f32::from_bits(f.to_bits() + u32::from(f64::from(f) < x))
+}
+
+/// `x >= 0` rounded down to an `f32` (`inf` stays `inf`, a finite `x` beyond `f32`'s range
+/// becomes its largest), as [`f32_up`] does it.
+#[inline]
+fn f32_down(x: f64) -> f32 {
+    #[allow(clippy::cast_possible_truncation, reason = "rounded, then corrected downwards")]
+    let f = x as f32;
+    f32::from_bits(f.to_bits() - u32::from(f64::from(f) > x))
 }
 
 /// The bounds of the module documentation on the current map.
@@ -146,21 +170,12 @@ impl Reference {
     /// The reverse Dijkstra from `goal` on `graph`, run until every cell whose cost-to-go is
     /// below `REACH` times the start's is settled. Every other cell gets that level as its
     /// (lower-bound) cost-to-go: a Dijkstra settles cells in order of cost, so those it did not
-    /// settle cost at least that much.
+    /// settle cost at least that much. The search runs in the plans' own `field` (fresh or
+    /// reset), which it leaves as it found it: nothing reached.
     /// `old`, if given, lends its buffers (no second reference is ever held, and no fresh pages
     /// are touched).
-    fn compute(graph: &GridGraph, goal: usize, start: usize, old: Option<Self>) -> Self {
+    fn compute(graph: &GridGraph, goal: usize, start: usize, old: Option<Self>, field: &mut Field) -> Self {
         let n = graph.padded_costs().len();
-        let (mut field, costs) = match old {
-            Some(old) if old.costs.len() == n => {
-                let (mut to_goal_j, mut next, mut costs) = (old.to_goal_j, old.next, old.costs);
-                to_goal_j.fill(f64::INFINITY);
-                next.fill(NO_LINK);
-                costs.copy_from_slice(graph.padded_costs());
-                (Field::from_parts(to_goal_j, next), costs)
-            }
-            _ => (Field::new(n), Pages::from_slice(graph.padded_costs())),
-        };
         // The buckets pop cells in order of cost up to one bucket's width, which is below the
         // smallest move's energy: once a cell costing more than the level plus that energy is
         // settled, every unsettled cell costs more than the level.
@@ -172,17 +187,28 @@ impl Reference {
             }
             g > level_j + width_j
         };
-        let expanded =
-            run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, &mut field);
-        let Field { mut cost_j, link, .. } = field;
-        // Settled costs are negated (search.rs): back to their values; the others get the level.
-        for d in cost_j.iter_mut() {
-            if d.is_sign_negative() {
-                *d = -*d;
-            } else if level_j.is_finite() {
-                *d = level_j;
-            }
+        let expanded = run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, field);
+        let (mut costs, mut to_goal_j, mut next) = match old {
+            Some(old) if old.costs.len() == n => (old.costs, old.to_goal_j, old.next),
+            _ => (Pages::scratch(n), Pages::scratch(n), Pages::scratch(n)),
+        };
+        // Every element written: the costs rounded up, the cost-to-go rounded down (settled
+        // costs are negated, search.rs: back to their values; the others get the level), so
+        // that every bound computed from them errs on the safe side.
+        for (r, &c) in costs.iter_mut().zip(graph.padded_costs()) {
+            *r = f32_up(c);
         }
+        for (out, &d) in to_goal_j.iter_mut().zip(field.cost_j.iter()) {
+            *out = f32_down(if d.is_sign_negative() {
+                -d
+            } else if level_j.is_finite() {
+                level_j
+            } else {
+                d
+            });
+        }
+        next.copy_from_slice(&field.link);
+        field.clear();
         Self {
             width: graph.width(),
             height: graph.height(),
@@ -190,8 +216,8 @@ impl Reference {
             goal,
             expanded,
             costs,
-            to_goal_j: cost_j,
-            next: link,
+            to_goal_j,
+            next,
         }
     }
 
@@ -206,6 +232,7 @@ impl Reference {
     fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
         let (mut rho, mut decrease, mut opened) = (1.0f64, 0.0f64, false);
         for (&c, &r) in graph.padded_costs().iter().zip(self.costs.iter()) {
+            let r = f64::from(r);
             opened |= c.is_finite() && !r.is_finite();
             if c < r && r.is_finite() {
                 decrease += r - c;
@@ -303,7 +330,7 @@ impl Replanner {
         } else {
             let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph));
             if bounds.is_none() || self.refresh {
-                self.reference = Some(Reference::compute(graph, t, s, self.reference.take()));
+                self.reference = Some(Reference::compute(graph, t, s, self.reference.take(), &mut self.field));
                 self.stats.references += 1;
                 self.stats.reference_expanded += self.reference.as_ref().map_or(0, |r| r.expanded);
                 self.refresh = false;
@@ -324,7 +351,7 @@ impl Replanner {
             let threshold_j = upper_j * (1.0 + SLACK);
             // The reference's field as a slice once, not a deref at every push.
             let to_goal_j = &reference.to_goal_j[..];
-            let keep = |v: usize, g: f64| g + b.lower_bound_j(to_goal_j[v]) <= threshold_j;
+            let keep = |v: usize, g: f64| g + b.lower_bound_j(f64::from(to_goal_j[v])) <= threshold_j;
             let ran = run_into::<false, false, true>(
                 graph,
                 s,
@@ -343,5 +370,49 @@ impl Replanner {
         };
         self.stats.expanded += ran;
         forward_path(graph, &self.field, start, self.goal, s, t)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::float_cmp, clippy::cast_possible_truncation, reason = "exact rounding is the point")]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn check_rounding(x: f64) -> Result<(), TestCaseError> {
+        let (up, down) = (f32_up(x), f32_down(x));
+        prop_assert!(f64::from(up) >= x && f64::from(down) <= x, "{x}: {down} .. {up}");
+        if f64::from(x as f32) == x {
+            prop_assert_eq!((up, down), (x as f32, x as f32));
+        } else {
+            // The two neighbours of x among the f32s.
+            prop_assert_eq!(down.next_up(), up);
+        }
+        Ok(())
+    }
+
+    proptest! {
+        /// The reference's costs are rounded up and its cost-to-go down to the nearest f32 on
+        /// that side: over the magnitudes a map holds, from subnormal to the largest cost.
+        #[test]
+        fn f32_rounding_errs_on_the_named_side(mantissa in 1.0f64..2.0, exponent in -160i32..45) {
+            // Bit-stepping is next_up / next_down for non-negative values.
+            let f = (mantissa * 2f64.powi(exponent)) as f32;
+            prop_assert_eq!(f32::from_bits(f.to_bits() + 1), f.next_up());
+            if f > 0.0 {
+                prop_assert_eq!(f32::from_bits(f.to_bits() - 1), f.next_down());
+            }
+            check_rounding(mantissa * 2f64.powi(exponent))?;
+        }
+    }
+
+    #[test]
+    fn f32_rounding_keeps_the_ends() {
+        for x in [0.0, f64::INFINITY, 1e12, f64::from(f32::MAX), 1e-45, 1.0 / 3.0] {
+            check_rounding(x).unwrap_or_else(|e| panic!("{e}"));
+        }
+        assert_eq!(f32_up(f64::INFINITY), f32::INFINITY);
+        assert_eq!(f32_down(f64::INFINITY), f32::INFINITY);
+        assert_eq!(f32_down(1e39), f32::MAX, "beyond f32's range a lower bound is its largest");
     }
 }

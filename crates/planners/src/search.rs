@@ -141,11 +141,11 @@ impl Field {
         Self { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NO_LINK), touched: Vec::new() }
     }
 
-    /// A field over the given cost and link buffers, which must read "nothing reached" (`inf`,
-    /// no link) everywhere.
-    pub(crate) fn from_parts(cost_j: Pages<f64>, link: Pages<Link>) -> Self {
-        debug_assert!(cost_j.iter().all(|c| *c == f64::INFINITY) && link.iter().all(|l| *l == NO_LINK));
-        Self { cost_j, link, touched: Vec::new() }
+    /// Back to "nothing reached" everywhere, whatever searched in it.
+    pub(crate) fn clear(&mut self) {
+        self.cost_j.fill(f64::INFINITY);
+        self.link.fill(NO_LINK);
+        self.touched.clear();
     }
 
     /// Back to "nothing reached" over `n` padded cells, resetting only the cells the last
