@@ -1,8 +1,8 @@
 //! One replan of the online loop on a million-cell map (docs/benchmarks.md has the numbers and
 //! the command): taking in the batch (`observe`), the planning map (the GP posterior mean over
-//! every cell, `plan_costs`) and the search on it (Dijkstra, and the loop's `Replanner` with
-//! the reference it would hold), after the robot has measured a realistic number of cells and
-//! then 10 more.
+//! every cell, `plan_costs`; with the graph on it in one pass, `plan_graph`, as the loop asks
+//! for it) and the search on it (Dijkstra, and the loop's `Replanner` with the reference it
+//! would hold), after the robot has measured a realistic number of cells and then 10 more.
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
@@ -112,6 +112,21 @@ fn replan(c: &mut Criterion) {
         )
     });
     after_next(&mut group, "plan_costs_after_10_more", &est);
+    // What the loop asks for since the graph is written straight from the mean: the planning
+    // map and the graph on it in one pass (it replaces `plan_costs` + `graph`).
+    est.plan_costs().expect("valid");
+    let cell_size_m = s.world.map.cell_size_m();
+    group.bench_function("plan_graph_after_10_more", |b| {
+        b.iter_batched(
+            || {
+                let mut e = est.clone();
+                e.observe(&next).expect("valid measurements");
+                e
+            },
+            |e| black_box(e.plan_graph(cell_size_m).expect("valid")),
+            BatchSize::LargeInput,
+        )
+    });
     // The same with the reduced-rank GP (`approximation: ReducedRank()`), whose update cost does
     // not grow with n.
     let mut rr_config = s.ours_config();
