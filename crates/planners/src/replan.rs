@@ -234,7 +234,10 @@ impl Reference {
     /// on whether a cell fell, no chain of dependent minima and sums from cell to cell): 3×
     /// faster than the plain loop on a million cells (1.7–1.9 against 5.2–6.1 ms a pass, timed
     /// side by side in a scratch test, 2026-12-17: a 1000² uniform random map against the same
-    /// with a third of its cells scaled by 0.9–1.1). A minimum
+    /// with a third of its cells scaled by 0.9–1.1, where whether a cell fell is a coin flip);
+    /// on the study episode, where whole classes change together and the plain loop's branch
+    /// is predicted, the two are within noise (3.15–3.39 s against 3.25–3.68 s of search + drive
+    /// + rest on 1000², three pairs). A minimum
     /// is exact in any order; the four partial sums of the decrease round differently from one
     /// sum, far below [`SLACK`].
     fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
