@@ -419,33 +419,33 @@ fn cost_ok(v: f64) -> bool {
 }
 
 /// Whether every value of `row` is a cost a graph takes ([`cost_ok`]), and its smallest and
-/// largest finite values (`inf` and `-inf` if none), in one pass of four independent lanes of
-/// selects, which the compiler turns into vector instructions (a minimum and a maximum are
-/// exact in any order). Every value is a cost a graph takes exactly when there is no NaN, the
-/// smallest value is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
-/// [`MAX_ENERGY_J_PER_M`]; a NaN changes neither bound.
+/// largest finite values (`inf` and `-inf` if none): the bounds in four independent lanes, so
+/// that the compiler uses vector instructions (a minimum and a maximum are exact in any order),
+/// and a second pass for NaN. Every value is a cost a graph takes exactly when there is no NaN,
+/// the smallest is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
+/// [`MAX_ENERGY_J_PER_M`]. (One pass with a third lane for NaN, or with selects in place of
+/// `min`/`max`, was 3× slower in a side-by-side timing: 1.5–2.0 against 0.44–0.74 ms over a
+/// million cells, the compiler no longer vectorising it.)
 fn finite_bounds(row: &[f64]) -> (bool, f64, f64) {
-    let (mut nan, mut lo, mut hi) = ([0.0f64; 4], [f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
-    let mut lane = |k: usize, c: f64| {
-        #[allow(clippy::eq_op, clippy::float_cmp, reason = "the NaN test, as a select the compiler vectorises")]
-        let is_nan = c != c;
-        nan[k] = if is_nan { 1.0 } else { nan[k] };
-        lo[k] = if c < lo[k] { c } else { lo[k] };
-        let finite = if c < f64::INFINITY { c } else { f64::NEG_INFINITY };
-        hi[k] = if finite > hi[k] { finite } else { hi[k] };
-    };
+    let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
     let chunks = row.chunks_exact(4);
     let tail = chunks.remainder();
     for chunk in chunks {
-        for (k, &c) in chunk.iter().enumerate() {
-            lane(k, c);
+        for k in 0..4 {
+            let c = chunk[k];
+            lo[k] = lo[k].min(c);
+            hi[k] = hi[k].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
         }
     }
     for &c in tail {
-        lane(0, c);
+        lo[0] = lo[0].min(c);
+        hi[0] = hi[0].max(if c < f64::INFINITY { c } else { f64::NEG_INFINITY });
     }
     let (lo, hi) = (lo[0].min(lo[1]).min(lo[2].min(lo[3])), hi[0].max(hi[1]).max(hi[2].max(hi[3])));
-    (nan.iter().all(|&n| n < 1.0) && lo >= 0.0 && hi <= MAX_ENERGY_J_PER_M, lo, hi)
+    // A NaN changes neither bound: its own pass (an OR of comparisons, vectorised too).
+    #[allow(clippy::eq_op, clippy::float_cmp, reason = "the NaN test the compiler vectorises")]
+    let nan = row.iter().fold(false, |any, &c| any | (c != c));
+    (!nan && lo >= 0.0 && hi <= MAX_ENERGY_J_PER_M, lo, hi)
 }
 
 #[cfg(test)]

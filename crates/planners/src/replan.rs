@@ -236,10 +236,10 @@ impl Reference {
     /// side by side in a scratch test, 2026-12-17: a 1000² uniform random map against the same
     /// with a third of its cells scaled by 0.9–1.1, where whether a cell fell is a coin flip);
     /// on the study episode, where whole classes change together and the plain loop's branch
-    /// is predicted, the two are within noise (3.15–3.39 s against 3.25–3.68 s of search + drive
-    /// + rest on 1000², three pairs). A minimum
-    /// is exact in any order; the four partial sums of the decrease round differently from one
-    /// sum, far below [`SLACK`].
+    /// is predicted, the two are within noise (the search, driving and the rest of a 1000²
+    /// episode: 3.25–3.68 s with the lanes, 3.15–3.39 s with the plain loop, three pairs). A minimum is exact in any order;
+    /// the four partial sums of the decrease round differently from one sum, far below
+    /// [`SLACK`].
     fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
         let (mut rho, mut decrease, mut opened) = ([1.0f64; 4], [0.0f64; 4], false);
         let mut lane = |k: usize, c: f64, r: f32| {
