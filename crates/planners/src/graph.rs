@@ -140,7 +140,7 @@ impl GridGraph {
                 return;
             }
             row(y, cells);
-            let (all_ok, lo, hi) = finite_bounds(cells);
+            let (all_ok, lo, hi) = finite_bounds(cells, check);
             if check && !all_ok {
                 bad = cells.iter().position(|&v| !cost_ok(v)).map(|x| (Cell::new(x, y), cells[x]));
                 return;
@@ -421,12 +421,12 @@ fn cost_ok(v: f64) -> bool {
 /// Whether every value of `row` is a cost a graph takes ([`cost_ok`]), and its smallest and
 /// largest finite values (`inf` and `-inf` if none): the bounds in four independent lanes, so
 /// that the compiler uses vector instructions (a minimum and a maximum are exact in any order),
-/// and a second pass for NaN. Every value is a cost a graph takes exactly when there is no NaN,
+/// and, if `check` (else the values are known to be costs), a second pass for NaN. Every value is a cost a graph takes exactly when there is no NaN,
 /// the smallest is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
 /// [`MAX_ENERGY_J_PER_M`]. (One pass with a third lane for NaN, or with selects in place of
 /// `min`/`max`, was 3× slower in a side-by-side timing: 1.5–2.0 against 0.44–0.74 ms over a
 /// million cells, the compiler no longer vectorising it.)
-fn finite_bounds(row: &[f64]) -> (bool, f64, f64) {
+fn finite_bounds(row: &[f64], check: bool) -> (bool, f64, f64) {
     let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
     let chunks = row.chunks_exact(4);
     let tail = chunks.remainder();
@@ -444,7 +444,7 @@ fn finite_bounds(row: &[f64]) -> (bool, f64, f64) {
     let (lo, hi) = (lo[0].min(lo[1]).min(lo[2].min(lo[3])), hi[0].max(hi[1]).max(hi[2].max(hi[3])));
     // A NaN changes neither bound: its own pass (an OR of comparisons, vectorised too).
     #[allow(clippy::eq_op, clippy::float_cmp, reason = "the NaN test the compiler vectorises")]
-    let nan = row.iter().fold(false, |any, &c| any | (c != c));
+    let nan = check && row.iter().fold(false, |any, &c| any | (c != c));
     (!nan && lo >= 0.0 && hi <= MAX_ENERGY_J_PER_M, lo, hi)
 }
 
@@ -462,7 +462,7 @@ mod tests {
         ) {
             let finite = row.iter().copied().filter(|v| v.is_finite());
             let plain = (finite.clone().fold(f64::INFINITY, f64::min), finite.fold(f64::NEG_INFINITY, f64::max));
-            let (ok, lo, hi) = finite_bounds(&row);
+            let (ok, lo, hi) = finite_bounds(&row, true);
             prop_assert!(ok);
             prop_assert_eq!((lo, hi), plain);
             // Any one bad value anywhere fails the check, and changes neither bound.
@@ -471,7 +471,7 @@ mod tests {
                     let mut r = row.clone();
                     r[at] = bad;
                     let finite = r.iter().copied().filter(|v| v.is_finite() && cost_ok(*v));
-                    let (ok, lo, hi) = finite_bounds(&r);
+                    let (ok, lo, hi) = finite_bounds(&r, true);
                     prop_assert!(!ok, "{} at {} passed", bad, at);
                     if bad.is_nan() {
                         let plain = (finite.clone().fold(f64::INFINITY, f64::min), finite.fold(f64::NEG_INFINITY, f64::max));
