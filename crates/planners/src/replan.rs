@@ -38,7 +38,9 @@
 //!
 //! The reference's reverse Dijkstra stops once every cell whose cost-to-go is below 1.25 times
 //! the start's is settled; the cells it did not settle get that level as their (lower-bound)
-//! cost-to-go. It is computed on the first plan, whenever a cell has become passable, and
+//! cost-to-go. It is kept in `f32` (9 bytes a cell with its links), its costs rounded up and its
+//! cost-to-go rounded down, so that `ρ` and `D_ref` only shrink and `B` only grows: every bound
+//! stays a bound. It is computed on the first plan, whenever a cell has become passable, and
 //! by the ski-rental rule: once the plans since the last reference have together expanded as many
 //! cells as computing it did, the next plan starts with a fresh one (on the 1000² study episode
 //! this costs about as much as the best fixed threshold tried, docs/scale.md).
