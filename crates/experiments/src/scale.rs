@@ -3,8 +3,8 @@
 //! Voronoi world (informative prior, [`crate::families::generate`]), corner to corner, `m = 10`,
 //! and the time split between the estimate's planning map (the posterior mean, written straight
 //! into the graph the loop searches; the exact GP recomputes the classes measured since the last
-//! one), taking in the measurements (the
-//! Cholesky append), and the rest (searches, driving, bookkeeping).
+//! one), taking in the measurements (the Cholesky append), and the rest (searches, driving,
+//! bookkeeping).
 
 use std::cell::Cell as StdCell;
 use std::time::{Duration, Instant};

@@ -106,9 +106,18 @@ impl GpCostEstimator {
     }
 }
 
+/// A planning map's cost of a cell whose estimate is `m` J/m: `inf` on an impassable class,
+/// else `m` clamped below at `floor` (a NaN becomes the floor, as `f64::max` would make it).
+/// Selects, not `f64::max`'s NaN branch, so that a loop over a row is vectorised.
+#[inline]
+fn planning_cost(m: f64, blocked: bool, floor: f64) -> f64 {
+    let v = if m > floor { m } else { floor };
+    if blocked { f64::INFINITY } else { v }
+}
+
 impl CostEstimator for GpCostEstimator {
     fn plan_costs(&self) -> Result<EnergyGrid, NavError> {
-        let cost = |m: f64, &blocked: &bool| if blocked { f64::INFINITY } else { m.max(self.floor_j_per_m) };
+        let cost = |m: f64, &blocked: &bool| planning_cost(m, blocked, self.floor_j_per_m);
         let (w, h) = (self.estimator.width(), self.estimator.height());
         if self.optimism_kappa > 0.0 {
             let p = self.estimator.posterior()?;
@@ -134,11 +143,8 @@ impl CostEstimator for GpCostEstimator {
         let graph = |mean: &[f64]| {
             GridGraph::from_rows(w, self.estimator.height(), cell_size_m, |y, cells| {
                 let (mean, blocked) = (&mean[y * w..(y + 1) * w], &self.impassable[y * w..(y + 1) * w]);
-                // Selects, not `f64::max`'s NaN handling, so the loop is vectorised (a NaN
-                // mean still becomes the floor, as `max` makes it).
                 for ((c, &m), &b) in cells.iter_mut().zip(mean).zip(blocked) {
-                    let v = if m > floor { m } else { floor };
-                    *c = if b { f64::INFINITY } else { v };
+                    *c = planning_cost(m, b, floor);
                 }
             })
         };

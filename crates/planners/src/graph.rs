@@ -421,8 +421,9 @@ fn cost_ok(v: f64) -> bool {
 /// Whether every value of `row` is a cost a graph takes ([`cost_ok`]), and its smallest and
 /// largest finite values (`inf` and `-inf` if none): the bounds in four independent lanes, so
 /// that the compiler uses vector instructions (a minimum and a maximum are exact in any order),
-/// and, if `check` (else the values are known to be costs), a second pass for NaN. Every value is a cost a graph takes exactly when there is no NaN,
-/// the smallest is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
+/// and, if `check` (else the values are known to be costs and the verdict is only the bounds'),
+/// a second pass for NaN. Every value is a cost a graph takes exactly when there is no NaN, the
+/// smallest is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
 /// [`MAX_ENERGY_J_PER_M`]. (One pass with a third lane for NaN, or with selects in place of
 /// `min`/`max`, was 3× slower in a side-by-side timing: 1.5–2.0 against 0.44–0.74 ms over a
 /// million cells, the compiler no longer vectorising it.)

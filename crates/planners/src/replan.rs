@@ -131,7 +131,8 @@ struct Reference {
 
 /// `x >= 0` rounded up to an `f32` (`inf` stays `inf`): rounded to the nearest, then one step
 /// up where that fell below (the next `f32` up from a non-negative one is the next bit
-/// pattern), without a branch, so that a pass over the map is vectorised.
+/// pattern), without a branch (with `next_up` behind a branch, the reference's conversion
+/// passes cost the 1000² episode about 0.25 s).
 #[inline]
 fn f32_up(x: f64) -> f32 {
     #[allow(clippy::cast_possible_truncation, reason = "rounded, then corrected upwards")]
@@ -239,9 +240,9 @@ impl Reference {
     /// with a third of its cells scaled by 0.9–1.1, where whether a cell fell is a coin flip);
     /// on the study episode, where whole classes change together and the plain loop's branch
     /// is predicted, the two are within noise (the search, driving and the rest of a 1000²
-    /// episode: 3.25–3.68 s with the lanes, 3.15–3.39 s with the plain loop, three pairs). A minimum is exact in any order;
-    /// the four partial sums of the decrease round differently from one sum, far below
-    /// [`SLACK`].
+    /// episode: 3.25–3.68 s with the lanes, 3.15–3.39 s with the plain loop, three pairs). A
+    /// minimum is exact in any order; the four partial sums of the decrease round differently
+    /// from one sum, far below [`SLACK`].
     fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
         let (mut rho, mut decrease, mut opened) = ([1.0f64; 4], [0.0f64; 4], false);
         let mut lane = |k: usize, c: f64, r: f32| {

@@ -52,9 +52,21 @@ const NONE: u32 = u32::MAX;
 
 /// A field's link: which of its 8 neighbours a cell's predecessor (forward search) or successor
 /// (reverse) is, one byte per cell rather than a 4-byte index (less memory for the search to
-/// write and the caches to hold), [`NO_LINK`] for none; [`linked`] follows it. Codes: east,
-/// west, south, north, south-east, north-east, south-west, north-west.
+/// write and the caches to hold), [`NO_LINK`] for none; [`linked`] follows it.
 pub(crate) type Link = u8;
+
+/// The links' directions (y grows southwards, down the rows).
+mod to {
+    use super::Link;
+    pub(super) const EAST: Link = 0;
+    pub(super) const WEST: Link = 1;
+    pub(super) const SOUTH: Link = 2;
+    pub(super) const NORTH: Link = 3;
+    pub(super) const SOUTH_EAST: Link = 4;
+    pub(super) const NORTH_EAST: Link = 5;
+    pub(super) const SOUTH_WEST: Link = 6;
+    pub(super) const NORTH_WEST: Link = 7;
+}
 
 /// No link (the source, or a cell not reached).
 pub(crate) const NO_LINK: Link = Link::MAX;
@@ -64,14 +76,14 @@ pub(crate) const NO_LINK: Link = Link::MAX;
 #[inline]
 pub(crate) fn linked(i: usize, link: Link, stride: usize) -> usize {
     match link {
-        0 => i + 1,
-        1 => i - 1,
-        2 => i + stride,
-        3 => i - stride,
-        4 => i + stride + 1,
-        5 => i - stride + 1,
-        6 => i + stride - 1,
-        _ => i - stride - 1,
+        to::EAST => i + 1,
+        to::WEST => i - 1,
+        to::SOUTH => i + stride,
+        to::NORTH => i - stride,
+        to::SOUTH_EAST => i + stride + 1,
+        to::NORTH_EAST => i - stride + 1,
+        to::SOUTH_WEST => i + stride - 1,
+        _ => i - stride - 1, // to::NORTH_WEST
     }
 }
 
@@ -168,11 +180,11 @@ impl Field {
 /// Best-first search from padded index `source` over the padded storage, into `field` (which
 /// must be fresh or [`Field::reset`]). `REVERSE` relaxes edges backwards (the cost *to*
 /// `source`); `ASTAR` adds the lower bound to `target` to the key; `TRACK` records the touched
-/// cells for [`Field::reset`]. Stops when `target` is settled. `weight(a, b, c_a, c_b, d)` is the energy
-/// of the move `a → b`; a cell reached at cost `g` enters the frontier only if `keep(cell, g)`
-/// (the replanner's pruning, see `replan.rs`; `|_, _| true` for a plain search), and the search
-/// also stops after expanding a cell `u` settled at `g` for which `stop(u, g)`. Returns the
-/// number of cells expanded.
+/// cells for [`Field::reset`]. Stops when `target` is settled. `weight(a, b, c_a, c_b, d)` is
+/// the energy of the move `a → b` between cells of costs `c_a` and `c_b`; a cell reached at cost
+/// `g` enters the frontier only if `keep(cell, g)` (the replanner's pruning, see `replan.rs`;
+/// `|_, _| true` for a plain search), and the search also stops after expanding a cell `u`
+/// settled at `g` for which `stop(u, g)`. Returns the number of cells expanded.
 #[allow(
     clippy::too_many_arguments,
     reason = "the hot loop's inputs, each monomorphised; a struct of closures would only rename them"
@@ -246,7 +258,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
                             touched.push(v as u32);
                         }
                         gw[off] = g_v;
-                        lw[off] = $back; // the direction from `v` back to `u`
+                        lw[off] = $back; // the direction from `v` to `u`
                         if keep(v, g_v) {
                             let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
                             heap.push(f, v as u32);
@@ -258,29 +270,29 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
         let (east, west, south, north) = (centre + 1, centre - 1, centre + stride, nw + 1);
         let (e, w, s, nn) = (cw[east].is_finite(), cw[west].is_finite(), cw[south].is_finite(), cw[north].is_finite());
         if e {
-            relax!(east, straight_m, 1);
+            relax!(east, straight_m, to::WEST);
         }
         if w {
-            relax!(west, straight_m, 0);
+            relax!(west, straight_m, to::EAST);
         }
         if s {
-            relax!(south, straight_m, 3);
+            relax!(south, straight_m, to::NORTH);
         }
         if nn {
-            relax!(north, straight_m, 2);
+            relax!(north, straight_m, to::SOUTH);
         }
         // Diagonals only where both corner-sharing cells are passable (no corner cutting).
         if e && s && cw[south + 1].is_finite() {
-            relax!(south + 1, diagonal_m, 7);
+            relax!(south + 1, diagonal_m, to::NORTH_WEST);
         }
         if e && nn && cw[north + 1].is_finite() {
-            relax!(north + 1, diagonal_m, 6);
+            relax!(north + 1, diagonal_m, to::SOUTH_WEST);
         }
         if w && s && cw[south - 1].is_finite() {
-            relax!(south - 1, diagonal_m, 5);
+            relax!(south - 1, diagonal_m, to::NORTH_EAST);
         }
         if w && nn && cw[nw].is_finite() {
-            relax!(nw, diagonal_m, 4);
+            relax!(nw, diagonal_m, to::SOUTH_EAST);
         }
     }
     expanded
