@@ -37,6 +37,17 @@ impl<E: CostEstimator> CostEstimator for Timed<E> {
         out
     }
 
+    fn replan_graph(
+        &mut self,
+        previous: Option<terrawatt_planners::GridGraph>,
+        cell_size_m: f64,
+    ) -> Result<terrawatt_planners::GridGraph, NavError> {
+        let t = Instant::now();
+        let out = self.inner.replan_graph(previous, cell_size_m);
+        self.plan_costs.set(self.plan_costs.get() + t.elapsed());
+        out
+    }
+
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {
         let t = Instant::now();
         let out = self.inner.observe(batch);

@@ -17,6 +17,14 @@ pub trait CostEstimator {
     fn plan_graph(&self, cell_size_m: f64) -> Result<GridGraph, NavError> {
         Ok(GridGraph::new(&self.plan_costs()?, cell_size_m)?)
     }
+    /// [`Self::plan_graph`], handed back the graph this estimator returned last (the loop keeps
+    /// it from plan to plan): an estimator that knows which cells changed since may rewrite
+    /// only those in place ([`GridGraph::rewrite_runs`]). The result is the same graph
+    /// [`Self::plan_graph`] gives; by default it is built afresh.
+    fn replan_graph(&mut self, previous: Option<GridGraph>, cell_size_m: f64) -> Result<GridGraph, NavError> {
+        drop(previous);
+        self.plan_graph(cell_size_m)
+    }
     /// Takes a batch of new measurements into account.
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError>;
     /// Whether the estimate never changes (then the loop plans once and follows the plan).
@@ -42,6 +50,9 @@ pub struct GpCostEstimator {
     /// `k` of the robust update, and each class's measurements so far (as taken).
     clip: Option<(f64, std::collections::BTreeMap<u16, Vec<f64>>)>,
     classes: Vec<u16>,
+    /// The graph it wrote last ([`CostEstimator::replan_graph`]): its identity and the
+    /// estimate's generation it was written at.
+    written: Option<(u64, u64)>,
 }
 
 /// The default floor of the planning map (method.md §4: "clamped below at a small positive
@@ -64,6 +75,7 @@ impl GpCostEstimator {
             fitting: None,
             clip: None,
             classes: map.classes().as_slice().iter().map(|c| c.0).collect(),
+            written: None,
         })
     }
 
@@ -149,6 +161,39 @@ impl CostEstimator for GpCostEstimator {
             })
         };
         Ok(self.estimator.with_mean(graph)??)
+    }
+
+    /// Rewrites, in the graph it wrote last, only the cells of the classes measured (or
+    /// refitted) since: a batch moves one or two classes' means, so on a million-cell map of a
+    /// few classes a fraction of the pass [`Self::plan_graph`] makes (and no fresh storage).
+    /// Any other graph, a graph with gravity, or planning on `mean − κ·std`: built afresh.
+    fn replan_graph(&mut self, previous: Option<GridGraph>, cell_size_m: f64) -> Result<GridGraph, NavError> {
+        let (w, h) = (self.estimator.width(), self.estimator.height());
+        let reusable = |g: &GridGraph, (id, _): (u64, u64)| {
+            g.id() == id
+                && !g.has_gravity()
+                && (g.width(), g.height()) == (w, h)
+                && g.cell_size_m().to_bits() == cell_size_m.to_bits()
+        };
+        let graph = match (previous, self.written) {
+            (Some(g), Some(written)) if self.optimism_kappa == 0.0 && reusable(&g, written) => {
+                let runs = self.estimator.runs_of(&self.estimator.labels_changed_since(written.1));
+                let (floor, impassable) = (self.floor_j_per_m, &self.impassable);
+                let rewrite = |mean: &[f64]| {
+                    g.rewrite_runs(&runs, |y, x0, cells| {
+                        let k = y * w + x0;
+                        let (mean, blocked) = (&mean[k..k + cells.len()], &impassable[k..k + cells.len()]);
+                        for ((c, &m), &b) in cells.iter_mut().zip(mean).zip(blocked) {
+                            *c = planning_cost(m, b, floor);
+                        }
+                    })
+                };
+                self.estimator.with_mean(rewrite)??
+            }
+            _ => self.plan_graph(cell_size_m)?,
+        };
+        self.written = (self.optimism_kappa == 0.0).then(|| (graph.id(), self.estimator.generation()));
+        Ok(graph)
     }
 
     fn observe(&mut self, batch: &[Measurement]) -> Result<(), NavError> {

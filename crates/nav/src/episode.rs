@@ -232,6 +232,8 @@ pub fn run_fleet(
     let mut replanners: Vec<terrawatt_planners::Replanner> =
         robots.iter().map(|&(_, g)| terrawatt_planners::Replanner::new(g)).collect();
     let mut rest: Vec<Vec<Cell>> = vec![Vec::new(); robots.len()];
+    // The last round's graph, handed back to the estimator, which may rewrite only what changed.
+    let mut previous: Option<GridGraph> = None;
     loop {
         let active: Vec<usize> =
             (0..robots.len()).filter(|&i| episodes[i].cells.last() != Some(&robots[i].1)).collect();
@@ -240,7 +242,7 @@ pub fn run_fleet(
         }
         // The estimator writes the flat graph straight from its model (no planning map in
         // between); the costs as a grid only where a rare branch or a snapshot needs them.
-        let flat = shown.correct(estimator.plan_graph(world.map.cell_size_m())?)?;
+        let flat = shown.correct(estimator.replan_graph(previous.take(), world.map.cell_size_m())?)?;
         let costs = |g: &GridGraph| -> Result<EnergyGrid, NavError> { Ok(EnergyGrid::new(g.costs())?) };
         let graph = world.with_gravity(flat, estimator.gravity())?;
         let mut batch = Vec::new();
@@ -310,6 +312,7 @@ pub fn run_fleet(
         for m in &batch {
             shown.measured(m.cell, m.energy_j_per_m);
         }
+        previous = Some(graph);
         estimator.observe(&batch)?;
     }
     if params.snapshots == Snapshots::Record {

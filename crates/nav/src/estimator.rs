@@ -28,6 +28,29 @@ pub struct MapEstimator {
     model: Model,
     /// The last lattice mean, and the labels measured since (see [`MeanCache`]).
     mean_cache: MeanCache,
+    /// Which labels' estimates changed when ([`MapEstimator::labels_changed_since`]).
+    changes: Changes,
+    /// Each label's cells as runs along the rows, made when first asked for.
+    runs: std::sync::OnceLock<std::collections::BTreeMap<u32, Vec<Run>>>,
+}
+
+/// Cells `x_start..x_end` of row `y`: `(y, x_start, x_end)`.
+type Run = (usize, usize, usize);
+
+/// A count of the changes to the estimate, and the last change of each label that had one.
+#[derive(Debug, Clone, Default)]
+struct Changes {
+    generation: u64,
+    label_at: std::collections::BTreeMap<u32, u64>,
+}
+
+impl Changes {
+    fn changed(&mut self, labels: impl IntoIterator<Item = u32>) {
+        self.generation += 1;
+        for l in labels {
+            self.label_at.insert(l, self.generation);
+        }
+    }
 }
 
 /// The last lattice mean and the labels whose GP changed since it was computed.
@@ -185,7 +208,43 @@ impl MapEstimator {
             labels,
             model,
             mean_cache: MeanCache::default(),
+            changes: Changes::default(),
+            runs: std::sync::OnceLock::new(),
         })
+    }
+
+    /// A count of the changes made to the estimate so far (batches taken in, hyperparameters
+    /// refitted), for [`Self::labels_changed_since`].
+    pub fn generation(&self) -> u64 {
+        self.changes.generation
+    }
+
+    /// The GP labels (the class ids, or 0 for every cell with a distance-only kernel) whose
+    /// estimate may have changed after generation `generation` ([`Self::generation`]), in
+    /// increasing order: the mean of every other label's cells is what it was then, bit for bit.
+    pub fn labels_changed_since(&self, generation: u64) -> Vec<u32> {
+        self.changes.label_at.iter().filter(|&(_, &at)| at > generation).map(|(&l, _)| l).collect()
+    }
+
+    /// The cells of the given labels as runs `(y, x_start, x_end)` along the rows (`x_end` one
+    /// past the last), sorted by row and column.
+    pub fn runs_of(&self, labels: &[u32]) -> Vec<(usize, usize, usize)> {
+        let runs = self.runs.get_or_init(|| {
+            let mut runs: std::collections::BTreeMap<u32, Vec<Run>> = Default::default();
+            for (y, row) in self.labels.chunks(self.width).enumerate() {
+                let mut x = 0;
+                while x < row.len() {
+                    let end = x + row[x..].iter().take_while(|&&l| l == row[x]).count();
+                    runs.entry(row[x]).or_default().push((y, x, end));
+                    x = end;
+                }
+            }
+            runs
+        });
+        let mut out: Vec<(usize, usize, usize)> =
+            labels.iter().filter_map(|l| runs.get(l)).flatten().copied().collect();
+        out.sort_unstable();
+        out
     }
 
     /// Columns of the map.
@@ -252,6 +311,7 @@ impl MapEstimator {
         // Marked before the update: a failed batch leaves the GP unchanged, and a stale mark
         // only costs a recomputation.
         self.mean_cache.touch(&labels);
+        self.changes.changed(labels.iter().copied());
         match &mut self.model {
             Model::Exact(m) => m.add(&points, &labels, &values)?,
             Model::ReducedRank(m) => m.add(&points, &labels, &values)?,
@@ -293,6 +353,7 @@ impl MapEstimator {
                 3,
             )?;
             self.mean_cache.clear();
+            self.changes.changed([label]);
             model.set_hyperparameters(label, hyper)?;
             fitted_at.insert(label, n);
         }
@@ -437,6 +498,29 @@ mod tests {
             "(kernel: {kernel:?}, noise_std: 0.5, default: (mean: 40.0, signal_std: 5.0, length_scale_m: 4.0, offset_std: 3.0))"
         ))
         .unwrap()
+    }
+
+    /// Which labels changed since a generation: those of the batches taken in and of the
+    /// classes refitted since, and no other; and each label's cells as runs.
+    #[test]
+    fn the_labels_changed_since_are_the_measured_and_refitted_ones() {
+        let mut e = MapEstimator::new(&map(), &config(KernelKind::PerClass)).unwrap();
+        assert_eq!((e.generation(), e.labels_changed_since(0)), (0, vec![]));
+        let at = |x, y, v| Measurement { cell: Cell::new(x, y), energy_j_per_m: v };
+        e.add(&(0..5u32).map(|y| at(1, y as usize, 30.0 + f64::from(y))).collect::<Vec<_>>()).unwrap();
+        let g1 = e.generation();
+        assert_eq!(e.labels_changed_since(0), vec![0]);
+        assert_eq!(e.labels_changed_since(g1), Vec::<u32>::new());
+        e.add(&[at(4, 2, 50.0)]).unwrap();
+        assert_eq!(e.labels_changed_since(g1), vec![1]);
+        assert_eq!(e.labels_changed_since(0), vec![0, 1]);
+        let g2 = e.generation();
+        // A refit without new measurements (class 0 has 5, class 1 one: only 0 refits).
+        e.refit(&terrawatt_gp::FitGrid::default_for(8.0), 2, &mut Default::default()).unwrap();
+        assert_eq!(e.labels_changed_since(g2), vec![0]);
+        assert_eq!(e.runs_of(&[1]), (0..5).map(|y| (y, 3, 6)).collect::<Vec<_>>());
+        assert_eq!(e.runs_of(&[1, 0]).len(), 10);
+        assert_eq!(e.runs_of(&[7]), vec![]);
     }
 
     #[test]

@@ -49,6 +49,22 @@ pub enum PlanError {
         /// Its value.
         value: f64,
     },
+    /// A run to rewrite is not a span of a row of the grid.
+    #[error(
+        "the run of row {y} from x = {x_start} to {x_end} is not a span of the {width}×{height} grid (y must be < {height}, x_start <= x_end <= {width})"
+    )]
+    BadRun {
+        /// Its row.
+        y: usize,
+        /// Its first column.
+        x_start: usize,
+        /// One past its last column.
+        x_end: usize,
+        /// Columns of the grid.
+        width: usize,
+        /// Rows of the grid.
+        height: usize,
+    },
     /// A cost array with no row or no column.
     #[error("the cost array is empty ({height} rows × {width} columns)")]
     EmptyGrid {

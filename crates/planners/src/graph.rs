@@ -25,7 +25,10 @@ pub(crate) const MOVES: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1),
 /// elevation layer (then moves are directed). Cells with a non-finite cost are never entered,
 /// and a diagonal move is allowed only when both cells sharing its corner are passable (no
 /// corner cutting).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// A graph can be rewritten in place where its costs changed ([`Self::rewrite_runs`]): it keeps
+/// its cost bounds per [`CHUNK`] cells of a row and which rewrite last changed each chunk, so
+/// that its own bounds and the [`Replanner`](crate::Replanner)'s pass only over what changed.
 pub struct GridGraph {
     width: usize,
     height: usize,
@@ -37,6 +40,77 @@ pub struct GridGraph {
     gravity: Option<(Pages<f64>, f64)>,
     min_cost_j_per_m: f64,
     max_cost_j_per_m: f64,
+    /// Which graph this is: new at every construction and every clone, kept by
+    /// [`Self::rewrite_runs`], so that state derived from a graph (a replanner's bounds) knows
+    /// whether it is still the same one.
+    id: u64,
+    /// How many rewrites it has had.
+    version: u64,
+    /// Per chunk (row-major: `row · chunks_per_row + x / CHUNK`): its finite cost bounds and the
+    /// version that last changed it (0: built so).
+    chunks: Vec<Chunk>,
+}
+
+/// Cells per chunk of a row, the unit in which a graph tracks its changes.
+pub(crate) const CHUNK: usize = 64;
+
+/// A chunk's smallest and largest finite cost (`inf` and `-inf` if none), and the version of
+/// its graph that last changed it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Chunk {
+    lo: f64,
+    hi: f64,
+    pub(crate) changed: u64,
+}
+
+/// A fresh graph identity.
+fn new_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+impl Clone for GridGraph {
+    /// The same graph under a new identity (each copy can be rewritten on its own).
+    fn clone(&self) -> Self {
+        Self {
+            width: self.width,
+            height: self.height,
+            cell_size_m: self.cell_size_m,
+            padded_costs: self.padded_costs.clone(),
+            gravity: self.gravity.clone(),
+            min_cost_j_per_m: self.min_cost_j_per_m,
+            max_cost_j_per_m: self.max_cost_j_per_m,
+            id: new_id(),
+            version: self.version,
+            chunks: self.chunks.clone(),
+        }
+    }
+}
+
+impl PartialEq for GridGraph {
+    /// Equal graphs: the same grid, cell size, costs and elevations, whatever their identity
+    /// and history.
+    fn eq(&self, other: &Self) -> bool {
+        #[allow(clippy::float_cmp, reason = "equality of values, as a derived comparison has it")]
+        let same = (self.width, self.height, self.cell_size_m) == (other.width, other.height, other.cell_size_m)
+            && self.padded_costs == other.padded_costs
+            && self.gravity == other.gravity;
+        same
+    }
+}
+
+impl std::fmt::Debug for GridGraph {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GridGraph")
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("cell_size_m", &self.cell_size_m)
+            .field("padded_costs", &self.padded_costs)
+            .field("gravity", &self.gravity)
+            .field("min_cost_j_per_m", &self.min_cost_j_per_m)
+            .field("max_cost_j_per_m", &self.max_cost_j_per_m)
+            .finish_non_exhaustive()
+    }
 }
 
 /// A legal move out of a cell: the neighbour's (unpadded) index and the horizontal length.
@@ -133,28 +207,117 @@ impl GridGraph {
         if padded_cells.is_none_or(|n| n >= u32::MAX as usize) {
             return Err(PlanError::TooLarge { cells: width.saturating_mul(height) });
         }
-        let (mut min_cost_j_per_m, mut max_cost_j_per_m) = (f64::INFINITY, f64::NEG_INFINITY);
         let mut bad = None;
+        let mut chunks = Vec::with_capacity(height * width.div_ceil(CHUNK));
         let padded_costs = pad_rows(width, height, f64::INFINITY, |y, cells| {
             if bad.is_some() {
                 return;
             }
             row(y, cells);
-            let (all_ok, lo, hi) = finite_bounds(cells, check);
-            if check && !all_ok {
-                bad = cells.iter().position(|&v| !cost_ok(v)).map(|x| (Cell::new(x, y), cells[x]));
-                return;
+            for (k, part) in cells.chunks(CHUNK).enumerate() {
+                let (all_ok, lo, hi) = finite_bounds(part, check);
+                if check && !all_ok {
+                    bad = part.iter().position(|&v| !cost_ok(v)).map(|x| (Cell::new(k * CHUNK + x, y), part[x]));
+                    return;
+                }
+                chunks.push(Chunk { lo, hi, changed: 0 });
             }
-            min_cost_j_per_m = min_cost_j_per_m.min(lo);
-            max_cost_j_per_m = max_cost_j_per_m.max(hi);
         });
         if let Some((cell, value)) = bad {
             return Err(PlanError::BadCost { cell, value });
         }
-        if !min_cost_j_per_m.is_finite() {
-            max_cost_j_per_m = f64::INFINITY;
+        let mut graph = Self {
+            width,
+            height,
+            cell_size_m,
+            padded_costs,
+            gravity: None,
+            min_cost_j_per_m: f64::INFINITY,
+            max_cost_j_per_m: f64::INFINITY,
+            id: new_id(),
+            version: 0,
+            chunks,
+        };
+        graph.fold_bounds();
+        Ok(graph)
+    }
+
+    /// The graph's cost bounds from its chunks' (exact: a minimum and a maximum are the same in
+    /// any order).
+    fn fold_bounds(&mut self) {
+        let (lo, hi) =
+            self.chunks.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| (lo.min(c.lo), hi.max(c.hi)));
+        self.min_cost_j_per_m = lo;
+        self.max_cost_j_per_m = if lo.is_finite() { hi } else { f64::INFINITY };
+    }
+
+    /// The same graph with the costs of `runs` rewritten: each run `(y, x_start, x_end)` is the
+    /// cells `x_start..x_end` of row `y`, whose new costs in J/m `write(y, x_start, cells)`
+    /// writes (every entry of `cells`, as [`Self::from_rows`]' `row` does). The rewritten cells
+    /// are checked as [`Self::from_rows`] checks them; on an error the graph is consumed (it is
+    /// never left half-rewritten). Its identity is kept, and so is every other cell, with no
+    /// pass over them: on a map of which a fraction changed, the cost of that fraction.
+    ///
+    /// ```
+    /// use terrawatt_planners::{Cell, GridGraph};
+    ///
+    /// let graph = GridGraph::from_rows(4, 3, 1.0, |_, cells| cells.fill(10.0))?;
+    /// // Cells 1 and 2 of row 2 become 3 J/m.
+    /// let graph = graph.rewrite_runs(&[(2, 1, 3)], |_, _, cells| cells.fill(3.0))?;
+    /// assert_eq!(graph.cost_j_per_m(Cell::new(2, 2)), Some(3.0));
+    /// assert_eq!(graph.min_cost_j_per_m(), 3.0);
+    /// assert_eq!(graph, GridGraph::from_rows(4, 3, 1.0, |y, c| { c.fill(10.0); if y == 2 { c[1..3].fill(3.0) } })?);
+    /// assert!(graph.rewrite_runs(&[(0, 0, 1)], |_, _, c| c.fill(f64::NAN)).is_err());
+    /// # Ok::<(), terrawatt_planners::PlanError>(())
+    /// ```
+    pub fn rewrite_runs(
+        mut self,
+        runs: &[(usize, usize, usize)],
+        mut write: impl FnMut(usize, usize, &mut [f64]),
+    ) -> Result<Self, PlanError> {
+        let (w, stride, per_row) = (self.width, self.stride(), self.width.div_ceil(CHUNK));
+        let version = self.version + 1;
+        let mut dirty = Vec::new();
+        for &(y, x0, x1) in runs {
+            if y >= self.height || x0 > x1 || x1 > w {
+                return Err(PlanError::BadRun { y, x_start: x0, x_end: x1, width: w, height: self.height });
+            }
+            if x0 == x1 {
+                continue;
+            }
+            let start = (y + 1) * stride + 1;
+            write(y, x0, &mut self.padded_costs[start + x0..start + x1]);
+            dirty.extend((x0 / CHUNK..=(x1 - 1) / CHUNK).map(|k| y * per_row + k));
         }
-        Ok(Self { width, height, cell_size_m, padded_costs, gravity: None, min_cost_j_per_m, max_cost_j_per_m })
+        dirty.sort_unstable();
+        dirty.dedup();
+        for k in dirty {
+            let (y, x0) = (k / per_row, (k % per_row) * CHUNK);
+            let start = (y + 1) * stride + 1;
+            let part = &self.padded_costs[start + x0..start + (x0 + CHUNK).min(w)];
+            let (all_ok, lo, hi) = finite_bounds(part, true);
+            if !all_ok {
+                let x = part.iter().position(|&v| !cost_ok(v)).unwrap_or(0);
+                return Err(PlanError::BadCost { cell: Cell::new(x0 + x, y), value: part[x] });
+            }
+            self.chunks[k] = Chunk { lo, hi, changed: version };
+        }
+        self.version = version;
+        self.fold_bounds();
+        Ok(self)
+    }
+
+    /// Which graph this is, how many rewrites it has had, and its chunks (the last rewrite that
+    /// changed each), for state derived from it.
+    pub(crate) fn history(&self) -> (u64, u64, &[Chunk]) {
+        (self.id, self.version, &self.chunks)
+    }
+
+    /// Which graph this is: new at every construction and clone, kept by
+    /// [`Self::rewrite_runs`]. A caller that keeps what it wrote into a graph (an estimator that
+    /// rewrites only what changed) tells by it that a graph handed back is the one it wrote.
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// Adds the gravity term: `elevation_m` (same shape as the cost field, finite metres) and

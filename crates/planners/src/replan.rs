@@ -47,6 +47,7 @@
 
 use terrawatt_terrain::Cell;
 
+use crate::graph::CHUNK;
 use crate::pages::Pages;
 use crate::search::{
     Field, FrontierKind, Link, NO_LINK, Path, check_endpoint, forward_path, linked, prunable, run_into,
@@ -89,6 +90,8 @@ pub struct Replanner {
     reference: Option<Reference>,
     /// The forward search's state, reused from plan to plan.
     field: Field,
+    /// The bounds per chunk of the graph, against the current reference.
+    chunks: ChunkBounds,
     refresh: bool,
     since: usize,
     stats: ReplanStats,
@@ -147,6 +150,19 @@ fn f32_down(x: f64) -> f32 {
     #[allow(clippy::cast_possible_truncation, reason = "rounded, then corrected downwards")]
     let f = x as f32;
     f32::from_bits(f.to_bits() - u32::from(f64::from(f) > x))
+}
+
+/// `ρ`, the decrease and whether a cell opened, per chunk of the graph (graph.rs `CHUNK`
+/// cells of a row) against the current reference, kept from plan to plan: a graph rewritten in
+/// place ([`GridGraph::rewrite_runs`]) says which chunks changed since, and only those are
+/// passed over again.
+#[derive(Debug, Clone, Default)]
+struct ChunkBounds {
+    /// The graph (identity, version) they are of; `None`: none yet for this reference.
+    of: Option<(u64, u64)>,
+    rho: Vec<f64>,
+    decrease: Vec<f64>,
+    opened: Vec<bool>,
 }
 
 /// The bounds of the module documentation on the current map.
@@ -231,42 +247,36 @@ impl Reference {
     }
 
     /// `ρ` and `B` on `graph`'s costs, or `None` if a cell impassable on the reference map is
-    /// passable now (the reference's field no longer bounds anything there).
-    ///
-    /// One pass over both maps at every plan, in four independent lanes of selects (no branch
-    /// on whether a cell fell, no chain of dependent minima and sums from cell to cell): 3×
-    /// faster than the plain loop on a million cells (1.7–1.9 against 5.2–6.1 ms a pass, timed
-    /// side by side in a scratch test, 2026-12-17: a 1000² uniform random map against the same
-    /// with a third of its cells scaled by 0.9–1.1, where whether a cell fell is a coin flip);
-    /// on the study episode, where whole classes change together and the plain loop's branch
-    /// is predicted, the two are within noise (the search, driving and the rest of a 1000²
-    /// episode: 3.25–3.68 s with the lanes, 3.15–3.39 s with the plain loop, three pairs). A
-    /// minimum is exact in any order; the four partial sums of the decrease round differently
-    /// from one sum, far below [`SLACK`].
-    fn bounds(&self, graph: &GridGraph) -> Option<Bounds> {
-        let (mut rho, mut decrease, mut opened) = ([1.0f64; 4], [0.0f64; 4], false);
-        let mut lane = |k: usize, c: f64, r: f32| {
-            let r = f64::from(r);
-            opened |= c.is_finite() && !r.is_finite();
-            let fall = r - c;
-            let falls = fall > 0.0 && r < f64::INFINITY;
-            decrease[k] += if falls { fall } else { 0.0 };
-            let q = c / r;
-            rho[k] = if falls && q < rho[k] { q } else { rho[k] };
-        };
-        let costs = graph.padded_costs();
-        let n = costs.len().min(self.costs.len());
-        let (costs, reference) = (&costs[..n], &self.costs[..n]);
-        for (c, r) in costs.chunks_exact(4).zip(reference.chunks_exact(4)) {
-            for k in 0..4 {
-                lane(k, c[k], r[k]);
+    /// passable now (the reference's field no longer bounds anything there), from the bounds
+    /// per chunk in `chunks`: computed afresh for a graph they are not of, else only where the
+    /// graph was rewritten since. A minimum is exact in any order; the sum of the chunks'
+    /// decreases rounds differently from one sum over the map, far below [`SLACK`].
+    fn bounds(&self, graph: &GridGraph, chunks: &mut ChunkBounds) -> Option<Bounds> {
+        let (id, version, changes) = graph.history();
+        let since = match chunks.of {
+            Some((of, seen)) if of == id && chunks.rho.len() == changes.len() => Some(seen),
+            _ => {
+                chunks.rho = vec![1.0; changes.len()];
+                chunks.decrease = vec![0.0; changes.len()];
+                chunks.opened = vec![false; changes.len()];
+                None
             }
+        };
+        let (w, stride, per_row) = (graph.width(), graph.stride(), graph.width().div_ceil(CHUNK));
+        let (costs, reference) = (graph.padded_costs(), &self.costs[..]);
+        for (k, chunk) in changes.iter().enumerate() {
+            if since.is_some_and(|seen| chunk.changed <= seen) {
+                continue;
+            }
+            let (y, x0) = (k / per_row, (k % per_row) * CHUNK);
+            let range = (y + 1) * stride + 1 + x0..(y + 1) * stride + 1 + (x0 + CHUNK).min(w);
+            (chunks.rho[k], chunks.decrease[k], chunks.opened[k]) =
+                chunk_bounds(&costs[range.clone()], &reference[range]);
         }
-        for i in n - n % 4..n {
-            lane(0, costs[i], reference[i]);
-        }
-        let rho = rho[0].min(rho[1]).min(rho[2].min(rho[3]));
-        let decrease = (decrease[0] + decrease[1]) + (decrease[2] + decrease[3]);
+        chunks.of = Some((id, version));
+        let rho = chunks.rho.iter().copied().fold(1.0, f64::min);
+        let decrease: f64 = chunks.decrease.iter().sum();
+        let opened = chunks.opened.iter().any(|&o| o);
         (!opened).then_some(Bounds { rho, decrease_j: decrease * graph.cell_size_m() * std::f64::consts::SQRT_2 })
     }
 
@@ -285,6 +295,40 @@ impl Reference {
         // A cell the reverse search never reached has a level, not a path.
         (i == self.goal).then_some(out)
     }
+}
+
+/// `ρ` (at most 1), the sum of the decreases `max(0, r − c)` and whether a cell opened (finite
+/// `c` where `r` is `inf`), for the costs `costs` against the reference costs `reference`.
+///
+/// In four independent lanes of selects (no branch on whether a cell fell, no chain of
+/// dependent minima and sums from cell to cell): 3× faster than the plain loop on a million
+/// cells (1.7–1.9 against 5.2–6.1 ms a pass, timed side by side in a scratch test, 2026-12-17:
+/// a 1000² uniform random map against the same with a third of its cells scaled by 0.9–1.1,
+/// where whether a cell fell is a coin flip); on the study episode, where whole classes change
+/// together and the plain loop's branch is predicted, the two are within noise.
+fn chunk_bounds(costs: &[f64], reference: &[f32]) -> (f64, f64, bool) {
+    let (mut rho, mut decrease, mut opened) = ([1.0f64; 4], [0.0f64; 4], false);
+    let mut lane = |k: usize, c: f64, r: f32| {
+        let r = f64::from(r);
+        opened |= c.is_finite() && !r.is_finite();
+        let fall = r - c;
+        let falls = fall > 0.0 && r < f64::INFINITY;
+        decrease[k] += if falls { fall } else { 0.0 };
+        let q = c / r;
+        rho[k] = if falls && q < rho[k] { q } else { rho[k] };
+    };
+    let n = costs.len().min(reference.len());
+    let (costs, reference) = (&costs[..n], &reference[..n]);
+    for (c, r) in costs.chunks_exact(4).zip(reference.chunks_exact(4)) {
+        for k in 0..4 {
+            lane(k, c[k], r[k]);
+        }
+    }
+    for i in n - n % 4..n {
+        lane(0, costs[i], reference[i]);
+    }
+    let rho = rho[0].min(rho[1]).min(rho[2].min(rho[3]));
+    (rho, (decrease[0] + decrease[1]) + (decrease[2] + decrease[3]), opened)
 }
 
 /// Energy of a path of padded indices on `graph`, if every move is legal there.
@@ -319,7 +363,15 @@ fn priced(graph: &GridGraph, cells: &[usize]) -> Option<f64> {
 impl Replanner {
     /// A replanner to `goal`, with no reference yet.
     pub fn new(goal: Cell) -> Self {
-        Self { goal, reference: None, field: Field::new(0), refresh: false, since: 0, stats: ReplanStats::default() }
+        Self {
+            goal,
+            reference: None,
+            field: Field::new(0),
+            chunks: ChunkBounds::default(),
+            refresh: false,
+            since: 0,
+            stats: ReplanStats::default(),
+        }
     }
 
     /// The goal.
@@ -356,9 +408,12 @@ impl Replanner {
                 &mut self.field,
             )
         } else {
-            let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph));
+            let chunks = &mut self.chunks;
+            let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph, chunks));
             if bounds.is_none() || self.refresh {
                 self.reference = Some(Reference::compute(graph, t, s, self.reference.take(), &mut self.field));
+                // Bounds per chunk are against the reference: none yet for the new one.
+                self.chunks.of = None;
                 self.stats.references += 1;
                 self.stats.reference_expanded += self.reference.as_ref().map_or(0, |r| r.expanded);
                 self.refresh = false;
@@ -469,7 +524,7 @@ mod tests {
                     rho = rho.min(c / r);
                 }
             }
-            match reference.bounds(&after) {
+            match reference.bounds(&after, &mut ChunkBounds::default()) {
                 None => prop_assert!(opened),
                 Some(b) => {
                     prop_assert!(!opened);

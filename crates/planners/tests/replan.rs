@@ -233,3 +233,77 @@ fn plans_on_a_map_of_mapped_arrays_are_dijkstras() {
     }
     assert_eq!(replanner.stats().pruned, 4);
 }
+
+/// Runs of a row to rewrite between plans, each `(y, x_start, length, value)`.
+type Rewrites = Vec<(usize, usize, usize, f64)>;
+
+/// A map's side, costs, rewrites (each with how far the robot moves after it), start and goal.
+type Rewritten = (usize, usize, Vec<f64>, Vec<(Rewrites, usize)>, usize, usize);
+
+fn rewritten_scenario() -> impl Strategy<Value = Rewritten> {
+    // Rows of up to three chunks of 64 cells, so that a rewrite changes some chunks of a row
+    // and not others.
+    (60usize..150, 2usize..5, any::<bool>()).prop_flat_map(|(w, h, ties)| {
+        let run = (0..h, 0..w, 1usize..80, value(ties));
+        (
+            Just(w),
+            Just(h),
+            proptest::collection::vec(value(ties), w * h),
+            proptest::collection::vec((proptest::collection::vec(run, 0..4), 0usize..40), 1..8),
+            0..w * h,
+            0..w * h,
+        )
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 150, ..ProptestConfig::default() })]
+
+    /// On a graph rewritten in place between plans (as the online loop's estimator does), where
+    /// the replanner passes again only over the chunks a rewrite changed, every plan is a fresh
+    /// Dijkstra's on the same costs built afresh, and the rewritten graph is that graph.
+    #[test]
+    fn plans_on_a_rewritten_graph_are_dijkstras((w, h, mut costs, rewrites, start, goal) in rewritten_scenario()) {
+        let goal = Cell::new(goal % w, goal / w);
+        let mut here = Cell::new(start % w, start / w);
+        let mut replanner = Replanner::new(goal);
+        let mut g = graph(w, h, &costs, None);
+        let mut previous: Vec<Cell> = Vec::new();
+        for (runs, advance) in rewrites {
+            let spans: Vec<(usize, usize, usize)> =
+                runs.iter().map(|&(y, x0, len, _)| (y, x0, (x0 + len).min(w))).collect();
+            for &(y, x0, len, v) in &runs {
+                costs[y * w + x0..y * w + (x0 + len).min(w)].fill(v);
+            }
+            let id = g.id();
+            g = g.rewrite_runs(&spans, |y, x0, cells| cells.copy_from_slice(&costs[y * w + x0..y * w + x0 + cells.len()])).unwrap();
+            prop_assert_eq!(g.id(), id, "rewritten in place");
+            let fresh = graph(w, h, &costs, None);
+            prop_assert_eq!(&g, &fresh);
+            prop_assert_eq!(g.min_cost_j_per_m().to_bits(), fresh.min_cost_j_per_m().to_bits());
+            prop_assert_eq!(g.max_cost_j_per_m().to_bits(), fresh.max_cost_j_per_m().to_bits());
+            if let Some(k) = previous.iter().position(|&c| c == here) {
+                here = previous[(k + advance).min(previous.len() - 1)];
+            }
+            let rest: Vec<Cell> = previous.iter().skip_while(|&&c| c != here).copied().collect();
+            let got = replanner.plan(&g, here, &rest);
+            same(&got, &dijkstra(&fresh, here, goal))?;
+            previous = got.map(|p| p.cells).unwrap_or_default();
+        }
+    }
+}
+
+/// A rewrite that is not a span of the grid, or writes a cost a graph refuses, is an error
+/// naming it.
+#[test]
+fn bad_rewrites_are_refused() {
+    let g = || graph(70, 3, &[2.0; 210], None);
+    let e = g().rewrite_runs(&[(3, 0, 1)], |_, _, c| c.fill(1.0)).unwrap_err();
+    assert!(matches!(e, PlanError::BadRun { y: 3, .. }), "{e}");
+    assert!(g().rewrite_runs(&[(0, 5, 71)], |_, _, c| c.fill(1.0)).is_err());
+    assert!(g().rewrite_runs(&[(0, 6, 5)], |_, _, c| c.fill(1.0)).is_err());
+    let e = g().rewrite_runs(&[(1, 60, 70)], |_, _, c| c[7] = -1.0).unwrap_err();
+    assert!(matches!(e, PlanError::BadCost { cell: Cell { x: 67, y: 1 }, .. }), "{e}");
+    // An empty run changes nothing.
+    assert_eq!(g().rewrite_runs(&[(2, 4, 4)], |_, _, c| c.fill(f64::NAN)).unwrap(), g());
+}
