@@ -1,8 +1,10 @@
 //! One replan of the online loop on a million-cell map (docs/benchmarks.md has the numbers and
 //! the command): taking in the batch (`observe`), the planning map (the GP posterior mean over
-//! every cell, `plan_costs`; with the graph on it in one pass, `plan_graph`, as the loop asks
-//! for it) and the search on it (Dijkstra, and the loop's `Replanner` with the reference it
-//! would hold), after the robot has measured a realistic number of cells and then 10 more.
+//! every cell, `plan_costs`; with the graph on it in one pass, `plan_graph`; rewritten in the
+//! last graph where the classes changed, `replan_graph`, as the loop asks for it) and the search
+//! on it (Dijkstra, and the loop's `Replanner` with the reference it would hold, on a fresh
+//! graph and on the rewritten one), after the robot has measured a realistic number of cells and
+//! then 10 more.
 //!
 //! Input: the seeded Voronoi environment of the studies (`families::generate`, informative
 //! prior, seed 0) at 1000 × 1000 cells of 1 m, and the measurements along its optimal path
@@ -127,6 +129,20 @@ fn replan(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // What the loop does since it hands its last graph back: the estimator rewrites only the
+    // cells of the classes the 10 fall in (`replan_graph`), in the graph it wrote before them.
+    group.bench_function("replan_graph_after_10_more", |b| {
+        b.iter_batched(
+            || {
+                let mut e = est.clone();
+                let written = e.replan_graph(None, cell_size_m).expect("valid");
+                e.observe(&next).expect("valid measurements");
+                (e, written)
+            },
+            |(mut e, written)| black_box(e.replan_graph(Some(written), cell_size_m).expect("valid")),
+            BatchSize::LargeInput,
+        )
+    });
     // The same with the reduced-rank GP (`approximation: ReducedRank()`), whose update cost does
     // not grow with n.
     let mut rr_config = s.ours_config();
@@ -153,6 +169,23 @@ fn replan(c: &mut Criterion) {
         b.iter_batched(
             || primed.clone(),
             |mut r| black_box(r.plan(&g, s.start(), &hint).expect("reachable")),
+            BatchSize::LargeInput,
+        )
+    });
+    // The replanner as the loop holds it since the graph is rewritten in place: its bounds per
+    // chunk of the graph before the batch are kept, and only the chunks the rewrite changed are
+    // passed over again.
+    let mut written_est = est.clone();
+    let written = written_est.replan_graph(None, cell_size_m).expect("valid");
+    let mut primed_in_place = terrawatt_planners::Replanner::new(s.goal());
+    let hint_in_place = primed_in_place.plan(&written, s.start(), &[]).expect("reachable").cells;
+    written_est.observe(&next).expect("valid measurements");
+    let rewritten = written_est.replan_graph(Some(written), cell_size_m).expect("valid");
+    assert_eq!(rewritten, g, "the rewritten graph is the fresh one");
+    group.bench_function("replanner_on_the_rewritten_graph", |b| {
+        b.iter_batched(
+            || primed_in_place.clone(),
+            |mut r| black_box(r.plan(&rewritten, s.start(), &hint_in_place).expect("reachable")),
             BatchSize::LargeInput,
         )
     });

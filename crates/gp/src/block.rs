@@ -7,6 +7,78 @@ use rayon::prelude::*;
 
 use crate::{Gp, GpError, Hyperparameters, LatticeForm, Point, Posterior};
 
+/// Each label's runs `(y, x_start, x_end)` along the rows, and per block of rows its merged
+/// column ranges.
+type SpansByLabel = BTreeMap<u32, (Vec<(usize, usize, usize)>, PerBlock)>;
+
+/// Column ranges `(x_start, x_end)` per block of rows.
+type PerBlock = Vec<Vec<(usize, usize)>>;
+
+/// A lattice's labels (row-major, rows of a given width) with where each label's cells lie:
+/// its runs along the rows, and, per block of rows of the lattice fast path, the column ranges
+/// its cells cover there (the runs merged where they overlap or lie less than 32 columns apart,
+/// so that no product is tiny). Made once for a map whose labels do not change
+/// ([`ClassBlockGp::predict_mean_lattice_spans_into`]).
+#[derive(Debug, Clone)]
+pub struct LatticeSpans {
+    width: usize,
+    labels: Vec<u32>,
+    spans: SpansByLabel,
+}
+
+impl LatticeSpans {
+    /// The spans of `labels`, row-major in rows of `width` cells (a last partial row counts as a
+    /// row).
+    pub fn new(width: usize, labels: Vec<u32>) -> Self {
+        let spans = spans_by_label(width, &labels);
+        Self { width, labels, spans }
+    }
+
+    /// The labels, row-major.
+    pub fn labels(&self) -> &[u32] {
+        &self.labels
+    }
+
+    /// The cells of `label` as runs `(y, x_start, x_end)` along the rows (`x_end` one past the
+    /// last), by row and column; none for a label no cell has.
+    pub fn runs(&self, label: u32) -> &[(usize, usize, usize)] {
+        self.spans.get(&label).map_or(&[], |(runs, _)| runs)
+    }
+}
+
+/// [`LatticeSpans`]' spans of `labels` in rows of `width`.
+fn spans_by_label(width: usize, labels: &[u32]) -> SpansByLabel {
+    const GAP: usize = 32;
+    let block_rows = crate::single::LATTICE_BLOCK;
+    let blocks = if width == 0 { 0 } else { labels.len().div_ceil(width).div_ceil(block_rows) };
+    let mut by_label = SpansByLabel::new();
+    for (y, row) in labels.chunks(width.max(1)).enumerate() {
+        let mut x = 0;
+        while x < row.len() {
+            let l = row[x];
+            let end = x + row[x..].iter().take_while(|&&v| v == l).count();
+            let (runs, per_block) = by_label.entry(l).or_insert_with(|| (Vec::new(), vec![Vec::new(); blocks]));
+            runs.push((y, x, end));
+            per_block[y / block_rows].push((x, end));
+            x = end;
+        }
+    }
+    for (_, per_block) in by_label.values_mut() {
+        for runs in per_block.iter_mut() {
+            runs.sort_unstable();
+            let mut merged: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+            for &(lo, hi) in runs.iter() {
+                match merged.last_mut() {
+                    Some(last) if lo <= last.1 + GAP => last.1 = last.1.max(hi),
+                    _ => merged.push((lo, hi)),
+                }
+            }
+            *runs = merged;
+        }
+    }
+    by_label
+}
+
 /// Points with their values (or weights), per class label.
 pub(crate) type ByLabel = BTreeMap<u32, (Vec<Point>, Vec<f64>)>;
 
@@ -233,51 +305,74 @@ impl ClassBlockGp {
         if out.len() != labels.len() {
             return Err(GpError::LengthMismatch { what: "labels and output", left: labels.len(), right: out.len() });
         }
+        self.mean_lattice_into(xs, ys, labels, &spans_by_label(xs.len(), labels), which, out)
+    }
+
+    /// [`Self::predict_mean_lattice_into`] on the labels of `spans`, whose cells were located
+    /// once ([`LatticeSpans::new`]) rather than at every call: the same values, without a pass
+    /// over the labels (a replan of a million-cell map makes one such call). `spans` must have
+    /// rows of `xs.len()` cells.
+    pub fn predict_mean_lattice_spans_into(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        spans: &LatticeSpans,
+        which: impl Fn(u32) -> bool + Sync,
+        out: &mut [f64],
+    ) -> Result<(), GpError> {
+        if spans.width != xs.len() {
+            return Err(GpError::LengthMismatch {
+                what: "lattice row and spans row",
+                left: xs.len(),
+                right: spans.width,
+            });
+        }
+        self.mean_lattice_into(xs, ys, &spans.labels, &spans.spans, which, out)
+    }
+
+    fn mean_lattice_into(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        labels: &[u32],
+        spans: &SpansByLabel,
+        which: impl Fn(u32) -> bool + Sync,
+        out: &mut [f64],
+    ) -> Result<(), GpError> {
+        if labels.len() != xs.len() * ys.len() {
+            return Err(GpError::LengthMismatch {
+                what: "lattice and labels",
+                left: xs.len() * ys.len(),
+                right: labels.len(),
+            });
+        }
+        if out.len() != labels.len() {
+            return Err(GpError::LengthMismatch { what: "labels and output", left: labels.len(), right: out.len() });
+        }
         let w = xs.len();
         let block_rows = crate::single::LATTICE_BLOCK;
         if w == 0 || ys.is_empty() {
             return Ok(());
         }
-        // Each class's mean is needed only on its own cells: per block of rows, the column
-        // ranges its cells cover there (the runs along each row, merged where they overlap or
-        // lie less than `GAP` columns apart, so that no product is tiny). Cells of a class
-        // without data take its prior mean.
-        const GAP: usize = 32;
-        let blocks = ys.len().div_ceil(block_rows);
-        let mut spans: BTreeMap<u32, Vec<Vec<(usize, usize)>>> = BTreeMap::new();
-        for (y, row) in labels.chunks(w).enumerate() {
-            let mut x = 0;
-            while x < row.len() {
-                let l = row[x];
-                let end = x + row[x..].iter().take_while(|&&v| v == l).count();
-                if !which(l) {
-                    // Not asked for: left as it is.
-                } else if self.classes.contains_key(&l) {
-                    spans.entry(l).or_insert_with(|| vec![Vec::new(); blocks])[y / block_rows].push((x, end));
-                } else {
-                    out[y * w + x..y * w + end].fill(self.hyperparameters(l).mean);
+        let mut with_data: Vec<(u32, &PerBlock)> = Vec::new();
+        for (&l, (runs, merged)) in spans {
+            if !which(l) {
+                // Not asked for: left as it is.
+            } else if self.classes.contains_key(&l) {
+                with_data.push((l, merged));
+            } else {
+                // Cells of a class without data take its prior mean.
+                let mean = self.hyperparameters(l).mean;
+                for &(y, lo, hi) in runs {
+                    out[y * w + lo..y * w + hi].fill(mean);
                 }
-                x = end;
-            }
-        }
-        for per_block in spans.values_mut() {
-            for runs in per_block.iter_mut() {
-                runs.sort_unstable();
-                let mut merged: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
-                for &(lo, hi) in runs.iter() {
-                    match merged.last_mut() {
-                        Some(last) if lo <= last.1 + GAP => last.1 = last.1.max(hi),
-                        _ => merged.push((lo, hi)),
-                    }
-                }
-                *runs = merged;
             }
         }
         /// A class with data: its label, GP, row-independent part and column ranges per block.
         type ClassParts<'a> = (u32, &'a Gp, crate::single::LatticeColumns, &'a Vec<Vec<(usize, usize)>>);
-        let columns: Vec<ClassParts<'_>> = spans
+        let columns: Vec<ClassParts<'_>> = with_data
             .par_iter()
-            .filter_map(|(&l, s)| self.classes.get(&l).map(|gp| (l, gp, gp.lattice_columns(xs, ys), s)))
+            .filter_map(|&(l, s)| self.classes.get(&l).map(|gp| (l, gp, gp.lattice_columns(xs, ys), s)))
             .collect();
         // Blocks of rows in parallel, each class's products within a block one after another:
         // every cell is written once, by its class, so the result does not depend on threads.

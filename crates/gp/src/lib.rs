@@ -69,7 +69,7 @@ mod reduced_rank;
 mod single;
 mod upper_state;
 
-pub use block::ClassBlockGp;
+pub use block::{ClassBlockGp, LatticeSpans};
 pub use error::GpError;
 pub use fit::{FitGrid, fit_hyperparameters};
 pub use kernel::{Hyperparameters, MAX_LENGTH_SCALE_M, MAX_STD, MIN_LENGTH_SCALE_M};

@@ -213,6 +213,24 @@ proptest! {
         for (i, (a, b)) in lattice_and_dense_means(&model, w, h, &labels).into_iter().enumerate() {
             prop_assert!(a.is_finite() && relative_eq!(a, b, epsilon = 1e-9, max_relative = 1e-9), "cell ({}, {}) of class {}: {a} vs {b}", i % w, i / w, labels[i]);
         }
+        // With the labels' spans made once: the same values bit for bit, for every subset of
+        // the labels asked for (here the odd ones, and every one); and the runs are exactly
+        // each label's cells.
+        let (xs, ys_l): (Vec<f64>, Vec<f64>) = ((0..w).map(|x| x as f64 + 0.5).collect(), (0..h).map(|y| y as f64 + 0.5).collect());
+        let spans = terrawatt_gp::LatticeSpans::new(w, labels.clone());
+        for which in [|l: u32| l % 2 == 1, |_: u32| true] {
+            let (mut plain, mut cached) = (vec![-1.0; w * h], vec![-1.0; w * h]);
+            model.predict_mean_lattice_into(&xs, &ys_l, &labels, which, &mut plain).unwrap();
+            model.predict_mean_lattice_spans_into(&xs, &ys_l, &spans, which, &mut cached).unwrap();
+            prop_assert!(plain.iter().zip(&cached).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+        for l in 0..6u32 {
+            let mut cells: Vec<usize> = spans.runs(l).iter().flat_map(|&(y, a, b)| (a..b).map(move |x| y * w + x)).collect();
+            cells.sort_unstable();
+            let want: Vec<usize> = (0..w * h).filter(|&i| labels[i] == l).collect();
+            prop_assert_eq!(cells, want);
+        }
+        prop_assert!(model.predict_mean_lattice_spans_into(&xs[1..], &ys_l, &spans, |_| true, &mut vec![0.0; (w - 1) * h]).is_err());
     }
 
     #[test]

@@ -23,19 +23,15 @@ pub struct MapEstimator {
     width: usize,
     height: usize,
     cell_size_m: f64,
-    /// GP label of every cell, row-major: the class id (PerClass) or 0 (DistanceOnly).
-    labels: Vec<u32>,
+    /// GP label of every cell, row-major: the class id (PerClass) or 0 (DistanceOnly), with
+    /// where each label's cells lie (for the lattice mean and [`MapEstimator::runs_of`]).
+    spans: terrawatt_gp::LatticeSpans,
     model: Model,
     /// The last lattice mean, and the labels measured since (see [`MeanCache`]).
     mean_cache: MeanCache,
     /// Which labels' estimates changed when ([`MapEstimator::labels_changed_since`]).
     changes: Changes,
-    /// Each label's cells as runs along the rows, made when first asked for.
-    runs: std::sync::OnceLock<std::collections::BTreeMap<u32, Vec<Run>>>,
 }
-
-/// Cells `x_start..x_end` of row `y`: `(y, x_start, x_end)`.
-type Run = (usize, usize, usize);
 
 /// A count of the changes to the estimate, and the last change of each label that had one.
 #[derive(Debug, Clone, Default)]
@@ -205,11 +201,10 @@ impl MapEstimator {
             width: map.width(),
             height: map.height(),
             cell_size_m: map.cell_size_m(),
-            labels,
+            spans: terrawatt_gp::LatticeSpans::new(map.width(), labels),
             model,
             mean_cache: MeanCache::default(),
             changes: Changes::default(),
-            runs: std::sync::OnceLock::new(),
         })
     }
 
@@ -229,20 +224,7 @@ impl MapEstimator {
     /// The cells of the given labels as runs `(y, x_start, x_end)` along the rows (`x_end` one
     /// past the last), sorted by row and column.
     pub fn runs_of(&self, labels: &[u32]) -> Vec<(usize, usize, usize)> {
-        let runs = self.runs.get_or_init(|| {
-            let mut runs: std::collections::BTreeMap<u32, Vec<Run>> = Default::default();
-            for (y, row) in self.labels.chunks(self.width).enumerate() {
-                let mut x = 0;
-                while x < row.len() {
-                    let end = x + row[x..].iter().take_while(|&&l| l == row[x]).count();
-                    runs.entry(row[x]).or_default().push((y, x, end));
-                    x = end;
-                }
-            }
-            runs
-        });
-        let mut out: Vec<(usize, usize, usize)> =
-            labels.iter().filter_map(|l| runs.get(l)).flatten().copied().collect();
+        let mut out: Vec<(usize, usize, usize)> = labels.iter().flat_map(|&l| self.spans.runs(l)).copied().collect();
         out.sort_unstable();
         out
     }
@@ -305,7 +287,7 @@ impl MapEstimator {
                 return Err(NavError::MeasurementOutside { cell: m.cell, width: self.width, height: self.height });
             }
             points.push(self.centre(m.cell));
-            labels.push(self.labels[y * self.width + x]);
+            labels.push(self.spans.labels()[y * self.width + x]);
             values.push(m.energy_j_per_m);
         }
         // Marked before the update: a failed batch leaves the GP unchanged, and a stale mark
@@ -405,7 +387,7 @@ impl MapEstimator {
                 return Err(NavError::MeasurementOutside { cell: c, width: self.width, height: self.height });
             }
             points.push(self.centre(c));
-            labels.push(self.labels[c.y * self.width + c.x]);
+            labels.push(self.spans.labels()[c.y * self.width + c.x]);
             w.push(wc);
         }
         let (mean_j, var) = match &self.model {
@@ -426,14 +408,14 @@ impl MapEstimator {
             Model::Exact(m) => m,
             Model::ReducedRank(m) => {
                 let (xs, ys) = self.centres();
-                let (mean, var) = m.predict_lattice(&xs, &ys, &self.labels, true)?;
+                let (mean, var) = m.predict_lattice(&xs, &ys, self.spans.labels(), true)?;
                 let variance = var.unwrap_or_else(|| unreachable!("asked for the variance"));
                 return Ok(MapEstimate { mean: Grid::from_array(mean)?, variance: Grid::from_array(variance)? });
             }
         };
         let points: Vec<Point> =
-            (0..self.labels.len()).map(|i| self.centre(Cell::new(i % self.width, i / self.width))).collect();
-        let p = model.predict(&points, &self.labels)?;
+            (0..self.spans.labels().len()).map(|i| self.centre(Cell::new(i % self.width, i / self.width))).collect();
+        let p = model.predict(&points, self.spans.labels())?;
         Ok(MapEstimate {
             mean: Grid::from_vec(self.width, self.height, p.mean)?,
             variance: Grid::from_vec(self.width, self.height, p.variance)?,
@@ -452,8 +434,8 @@ impl MapEstimator {
         let (xs, ys) = self.centres();
         let compute = |which: &(dyn Fn(u32) -> bool + Sync), out: &mut [f64]| -> Result<(), NavError> {
             match &self.model {
-                Model::Exact(m) => m.predict_mean_lattice_into(&xs, &ys, &self.labels, which, out)?,
-                Model::ReducedRank(m) => m.predict_mean_lattice_into(&xs, &ys, &self.labels, which, out)?,
+                Model::Exact(m) => m.predict_mean_lattice_spans_into(&xs, &ys, &self.spans, which, out)?,
+                Model::ReducedRank(m) => m.predict_mean_lattice_into(&xs, &ys, self.spans.labels(), which, out)?,
             }
             Ok(())
         };
@@ -465,7 +447,7 @@ impl MapEstimator {
                 c
             }
             None => {
-                let mut values = vec![0.0; self.labels.len()];
+                let mut values = vec![0.0; self.spans.labels().len()];
                 compute(&|_| true, &mut values)?;
                 CachedMean { values, stale: std::collections::BTreeSet::new() }
             }
@@ -650,8 +632,8 @@ mod tests {
             let full = |e: &MapEstimator| {
                 let (xs, ys) = e.centres();
                 let m = match &e.model {
-                    Model::Exact(m) => m.predict_mean_lattice(&xs, &ys, &e.labels).unwrap(),
-                    Model::ReducedRank(m) => m.predict_lattice(&xs, &ys, &e.labels, false).unwrap().0,
+                    Model::Exact(m) => m.predict_mean_lattice(&xs, &ys, e.spans.labels()).unwrap(),
+                    Model::ReducedRank(m) => m.predict_lattice(&xs, &ys, e.spans.labels(), false).unwrap().0,
                 };
                 m.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
             };
