@@ -295,16 +295,7 @@ impl ClassBlockGp {
         which: impl Fn(u32) -> bool + Sync,
         out: &mut [f64],
     ) -> Result<(), GpError> {
-        if labels.len() != xs.len() * ys.len() {
-            return Err(GpError::LengthMismatch {
-                what: "lattice and labels",
-                left: xs.len() * ys.len(),
-                right: labels.len(),
-            });
-        }
-        if out.len() != labels.len() {
-            return Err(GpError::LengthMismatch { what: "labels and output", left: labels.len(), right: out.len() });
-        }
+        // The lengths are checked there (spans of labels of any length are only runs).
         self.mean_lattice_into(xs, ys, labels, &spans_by_label(xs.len(), labels), which, out)
     }
 

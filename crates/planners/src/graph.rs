@@ -27,7 +27,7 @@ pub(crate) const MOVES: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1),
 /// corner cutting).
 ///
 /// A graph can be rewritten in place where its costs changed ([`Self::rewrite_runs`]): it keeps
-/// its cost bounds per [`CHUNK`] cells of a row and which rewrite last changed each chunk, so
+/// its cost bounds per 64 cells of a row and which rewrite last changed each chunk, so
 /// that its own bounds and the [`Replanner`](crate::Replanner)'s pass only over what changed.
 pub struct GridGraph {
     width: usize,
