@@ -27,9 +27,10 @@ pub struct MapEstimator {
     /// where each label's cells lie (for the lattice mean and [`MapEstimator::runs_of`]).
     spans: terrawatt_gp::LatticeSpans,
     model: Model,
-    /// The last lattice mean, and the labels measured since (see [`MeanCache`]).
+    /// The last lattice mean, and the generation it is of (see [`MeanCache`]).
     mean_cache: MeanCache,
-    /// Which labels' estimates changed when ([`MapEstimator::labels_changed_since`]).
+    /// Which labels' estimates changed when ([`MapEstimator::labels_changed_since`]): what the
+    /// mean cache and a graph rewritten in place recompute.
     changes: Changes,
 }
 
@@ -49,11 +50,11 @@ impl Changes {
     }
 }
 
-/// The last lattice mean and the labels whose GP changed since it was computed.
+/// The last lattice mean and the generation of the estimate it is of ([`Changes`]).
 /// A class's mean depends on its own cells and measurements alone
 /// ([`ClassBlockGp::predict_mean_lattice_into`], [`ReducedRankBlockGp::predict_mean_lattice_into`]),
 /// so [`MapEstimator::mean`] recomputes only the
-/// classes measured since: bit for bit the full computation (tested), a fraction of its work
+/// classes changed since: bit for bit the full computation (tested), a fraction of its work
 /// when a batch falls in one or two classes of several.
 #[derive(Debug, Default)]
 struct MeanCache(std::sync::Mutex<Option<CachedMean>>);
@@ -61,7 +62,7 @@ struct MeanCache(std::sync::Mutex<Option<CachedMean>>);
 #[derive(Debug, Clone)]
 struct CachedMean {
     values: Vec<f64>,
-    stale: std::collections::BTreeSet<u32>,
+    generation: u64,
 }
 
 impl MeanCache {
@@ -72,18 +73,6 @@ impl MeanCache {
             *guard = None;
             guard
         })
-    }
-
-    /// The labels of a batch changed.
-    fn touch(&self, labels: &[u32]) {
-        if let Some(c) = self.lock().as_mut() {
-            c.stale.extend(labels.iter().copied());
-        }
-    }
-
-    /// Every label changed (hyperparameters refitted).
-    fn clear(&self) {
-        *self.lock() = None;
     }
 }
 
@@ -292,7 +281,6 @@ impl MapEstimator {
         }
         // Marked before the update: a failed batch leaves the GP unchanged, and a stale mark
         // only costs a recomputation.
-        self.mean_cache.touch(&labels);
         self.changes.changed(labels.iter().copied());
         match &mut self.model {
             Model::Exact(m) => m.add(&points, &labels, &values)?,
@@ -334,7 +322,6 @@ impl MapEstimator {
                 grid,
                 3,
             )?;
-            self.mean_cache.clear();
             self.changes.changed([label]);
             model.set_hyperparameters(label, hyper)?;
             fitted_at.insert(label, n);
@@ -440,16 +427,18 @@ impl MapEstimator {
             Ok(())
         };
         let mut cache = self.mean_cache.lock();
+        let generation = self.changes.generation;
         let cached = match cache.take() {
             Some(mut c) => {
-                let stale = std::mem::take(&mut c.stale);
-                compute(&|l| stale.contains(&l), &mut c.values)?;
+                let stale = self.labels_changed_since(c.generation);
+                compute(&|l| stale.binary_search(&l).is_ok(), &mut c.values)?;
+                c.generation = generation;
                 c
             }
             None => {
                 let mut values = vec![0.0; self.spans.labels().len()];
                 compute(&|_| true, &mut values)?;
-                CachedMean { values, stale: std::collections::BTreeSet::new() }
+                CachedMean { values, generation }
             }
         };
         let out = f(&cached.values);

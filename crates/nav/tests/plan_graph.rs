@@ -11,20 +11,25 @@ use terrawatt_nav::{ClassPrior, CostEstimator, GpConfig, GpCostEstimator, Kernel
 use terrawatt_planners::GridGraph;
 use terrawatt_terrain::{Cell, ClassId, Grid, TerrainMap};
 
+/// The tests' GP: a prior mean that some low measurements pull below the floor, so that the
+/// clamp is exercised.
+fn config(kernel: KernelKind) -> GpConfig {
+    GpConfig {
+        kernel,
+        noise_std: 0.5,
+        default: ClassPrior { mean: 20.0, signal_std: 15.0, length_scale_m: 3.0, offset_std: 2.0 },
+        classes: BTreeMap::new(),
+        approximation: Default::default(),
+    }
+}
+
 #[test]
 fn the_graph_from_the_mean_is_the_graph_of_the_planning_map() {
     let (w, h) = (23, 17);
     let classes =
         Grid::from_vec(w, h, (0..w * h).map(|i| ClassId(((i % w) / 6 + (i / w) / 5) as u16 % 4)).collect()).unwrap();
     let map = TerrainMap::new(classes, 0.5).unwrap().with_impassable([ClassId(3)]);
-    let config = GpConfig {
-        kernel: KernelKind::PerClass,
-        noise_std: 0.5,
-        // A prior mean below the floor on some cells once measured low: the clamp is exercised.
-        default: ClassPrior { mean: 20.0, signal_std: 15.0, length_scale_m: 3.0, offset_std: 2.0 },
-        classes: BTreeMap::new(),
-        approximation: Default::default(),
-    };
+    let config = config(KernelKind::PerClass);
     let same = |est: &GpCostEstimator| {
         let from_mean = est.plan_graph(0.5).unwrap();
         assert_eq!(from_mean, GridGraph::new(&est.plan_costs().unwrap(), 0.5).unwrap());
@@ -58,13 +63,6 @@ fn graphs_rewritten_where_the_classes_changed_are_the_fresh_ones() {
     let classes =
         Grid::from_vec(w, h, (0..w * h).map(|i| ClassId(((i % w) / 37 + (i / w) / 4) as u16 % 4)).collect()).unwrap();
     let map = TerrainMap::new(classes, 0.5).unwrap().with_impassable([ClassId(3)]);
-    let config = |kernel| GpConfig {
-        kernel,
-        noise_std: 0.5,
-        default: ClassPrior { mean: 20.0, signal_std: 15.0, length_scale_m: 3.0, offset_std: 2.0 },
-        classes: BTreeMap::new(),
-        approximation: Default::default(),
-    };
     let batches: Vec<Vec<Measurement>> = (0..12)
         .map(|b| {
             (0..10)

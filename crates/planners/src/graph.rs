@@ -292,19 +292,26 @@ impl GridGraph {
         dirty.sort_unstable();
         dirty.dedup();
         for k in dirty {
-            let (y, x0) = (k / per_row, (k % per_row) * CHUNK);
-            let start = (y + 1) * stride + 1;
-            let part = &self.padded_costs[start + x0..start + (x0 + CHUNK).min(w)];
+            let (first, span) = self.chunk(k);
+            let part = &self.padded_costs[span];
             let (all_ok, lo, hi) = finite_bounds(part, true);
             if !all_ok {
                 let x = part.iter().position(|&v| !cost_ok(v)).unwrap_or(0);
-                return Err(PlanError::BadCost { cell: Cell::new(x0 + x, y), value: part[x] });
+                return Err(PlanError::BadCost { cell: Cell::new(first.x + x, first.y), value: part[x] });
             }
             self.chunks[k] = Chunk { lo, hi, changed: version };
         }
         self.version = version;
         self.fold_bounds();
         Ok(self)
+    }
+
+    /// Chunk `k`'s first cell and its cells as a range of padded indices.
+    pub(crate) fn chunk(&self, k: usize) -> (Cell, std::ops::Range<usize>) {
+        let per_row = self.width.div_ceil(CHUNK);
+        let (y, x0) = (k / per_row, (k % per_row) * CHUNK);
+        let start = (y + 1) * self.stride() + 1;
+        (Cell::new(x0, y), start + x0..start + (x0 + CHUNK).min(self.width))
     }
 
     /// Which graph this is, how many rewrites it has had, and its chunks (the last rewrite that

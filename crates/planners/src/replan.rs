@@ -47,7 +47,6 @@
 
 use terrawatt_terrain::Cell;
 
-use crate::graph::CHUNK;
 use crate::pages::Pages;
 use crate::search::{
     Field, FrontierKind, Link, NO_LINK, Path, check_endpoint, forward_path, linked, prunable, run_into,
@@ -152,8 +151,8 @@ fn f32_down(x: f64) -> f32 {
     f32::from_bits(f.to_bits() - u32::from(f64::from(f) > x))
 }
 
-/// `ρ`, the decrease and whether a cell opened, per chunk of the graph (graph.rs `CHUNK`
-/// cells of a row) against the current reference, kept from plan to plan: a graph rewritten in
+/// `ρ`, the decrease and whether a cell opened, per chunk of the graph (64 cells of a row,
+/// `GridGraph::chunk`) against the current reference, kept from plan to plan: a graph rewritten in
 /// place ([`GridGraph::rewrite_runs`]) says which chunks changed since, and only those are
 /// passed over again.
 #[derive(Debug, Clone, Default)]
@@ -255,23 +254,22 @@ impl Reference {
         let (id, version, changes) = graph.history();
         let since = match chunks.of {
             Some((of, seen)) if of == id && chunks.rho.len() == changes.len() => Some(seen),
+            // Every chunk is computed below: only the lengths matter.
             _ => {
-                chunks.rho = vec![1.0; changes.len()];
-                chunks.decrease = vec![0.0; changes.len()];
-                chunks.opened = vec![false; changes.len()];
+                chunks.rho.resize(changes.len(), 1.0);
+                chunks.decrease.resize(changes.len(), 0.0);
+                chunks.opened.resize(changes.len(), false);
                 None
             }
         };
-        let (w, stride, per_row) = (graph.width(), graph.stride(), graph.width().div_ceil(CHUNK));
         let (costs, reference) = (graph.padded_costs(), &self.costs[..]);
         for (k, chunk) in changes.iter().enumerate() {
             if since.is_some_and(|seen| chunk.changed <= seen) {
                 continue;
             }
-            let (y, x0) = (k / per_row, (k % per_row) * CHUNK);
-            let range = (y + 1) * stride + 1 + x0..(y + 1) * stride + 1 + (x0 + CHUNK).min(w);
+            let (_, span) = graph.chunk(k);
             (chunks.rho[k], chunks.decrease[k], chunks.opened[k]) =
-                chunk_bounds(&costs[range.clone()], &reference[range]);
+                chunk_bounds(&costs[span.clone()], &reference[span]);
         }
         chunks.of = Some((id, version));
         let rho = chunks.rho.iter().copied().fold(1.0, f64::min);
@@ -495,15 +493,25 @@ mod tests {
     }
 
     proptest! {
-        /// The four-lane bounds are the plain loop's: the same ρ (a minimum), the same
-        /// decrease up to the order of the sum, the same verdict on opened cells.
+        /// The four-lane bounds per chunk are the plain loop's over the whole map: the same ρ
+        /// (a minimum), the same decrease up to the order of the sum, the same verdict on opened
+        /// cells — computed afresh, and kept from the reference's own map across a rewrite of
+        /// some rows into the new one (only the chunks changed are passed over again), on rows
+        /// of one to three chunks.
         #[test]
         fn bounds_in_lanes_are_the_plain_ones(
-            (w, old, new) in (1usize..11, 1usize..6).prop_flat_map(|(w, h)| {
+            (w, old, new, rows) in (1usize..150, 1usize..5).prop_flat_map(|(w, h)| {
                 let cost = || prop_oneof![1 => Just(f64::INFINITY), 6 => 0.5f64..100.0];
-                (Just(w), proptest::collection::vec(cost(), w * h), proptest::collection::vec(cost(), w * h))
+                (
+                    Just(w),
+                    proptest::collection::vec(cost(), w * h),
+                    proptest::collection::vec(cost(), w * h),
+                    proptest::collection::vec(any::<bool>(), h),
+                )
             })
         ) {
+            // Rows not rewritten keep the old costs.
+            let new: Vec<f64> = new.iter().zip(&old).enumerate().map(|(i, (&n, &o))| if rows[i / w] { n } else { o }).collect();
             let (before, after) = (graph(w, &old), graph(w, &new));
             let reference = Reference {
                 width: before.width(),
@@ -524,13 +532,21 @@ mod tests {
                     rho = rho.min(c / r);
                 }
             }
-            match reference.bounds(&after, &mut ChunkBounds::default()) {
-                None => prop_assert!(opened),
-                Some(b) => {
-                    prop_assert!(!opened);
-                    prop_assert_eq!(b.rho, rho);
-                    let plain = decrease * 0.5 * std::f64::consts::SQRT_2;
-                    prop_assert!((b.decrease_j - plain).abs() <= 1e-12 * plain, "{} vs {}", b.decrease_j, plain);
+            // Kept: the bounds of the reference's own map, then that graph's rows rewritten.
+            let mut kept = ChunkBounds::default();
+            prop_assert!(reference.bounds(&before, &mut kept).is_some(), "nothing opened on its own map");
+            let runs: Vec<(usize, usize, usize)> = (0..rows.len()).filter(|&y| rows[y]).map(|y| (y, 0, w)).collect();
+            let rewritten =
+                before.rewrite_runs(&runs, |y, _, cells| cells.copy_from_slice(&new[y * w..(y + 1) * w])).unwrap();
+            for got in [reference.bounds(&after, &mut ChunkBounds::default()), reference.bounds(&rewritten, &mut kept)] {
+                match got {
+                    None => prop_assert!(opened),
+                    Some(b) => {
+                        prop_assert!(!opened);
+                        prop_assert_eq!(b.rho, rho);
+                        let plain = decrease * 0.5 * std::f64::consts::SQRT_2;
+                        prop_assert!((b.decrease_j - plain).abs() <= 1e-12 * plain, "{} vs {}", b.decrease_j, plain);
+                    }
                 }
             }
         }
