@@ -167,13 +167,13 @@ fn scale_episode(size: usize, seed: u64) -> Result<()> {
         .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_owned()))
         .unwrap_or_else(|| "?".into());
     println!(
-        "| map side | replans | measurements at the end | episode | planning maps (posterior mean → graph) | measurements in (append) | search + drive + rest | peak RSS | energy | cells expanded per plan (of which references) |"
+        "| map side | replans | measurements at the end | episode | planning maps (posterior mean → graph) | measurements in (append) | search + drive + rest | peak RSS | energy | cells expanded per plan (of which by references) | cells swept per plan by references (references) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     #[allow(clippy::cast_precision_loss, reason = "counts far below 2^52")]
     let per_plan = |n: usize| n as f64 / b.replans.max(1) as f64;
     println!(
-        "| {} | {} | {} | {:.3} s | {:.3} s | {:.3} s | {:.3} s | {peak} | {:.3} J | {:.0} ({:.0}, {} references) |",
+        "| {} | {} | {} | {:.3} s | {:.3} s | {:.3} s | {:.3} s | {peak} | {:.3} J | {:.0} ({:.0}) | {:.0} ({}) |",
         b.size,
         b.replans,
         b.measured_cells,
@@ -184,6 +184,7 @@ fn scale_episode(size: usize, seed: u64) -> Result<()> {
         b.energy_j,
         per_plan(b.search.expanded + b.search.reference_expanded),
         per_plan(b.search.reference_expanded),
+        per_plan(b.search.reference_swept),
         b.search.references
     );
     Ok(())

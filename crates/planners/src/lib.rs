@@ -40,6 +40,7 @@ pub mod petgraph_visit;
 mod radix_heap;
 mod replan;
 mod search;
+mod sweep;
 
 pub use error::PlanError;
 pub use graph::GridGraph;

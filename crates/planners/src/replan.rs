@@ -3,8 +3,9 @@
 //!
 //! The online loop plans from the robot's cell to a fixed goal every few metres, on a cost map
 //! that the newest measurements have changed slightly. [`Replanner`] keeps a *reference*: the
-//! cost-to-go field `D_ref` to the goal on some earlier map `c_ref` (one reverse Dijkstra, run
-//! as far as the plans need, below). On the current map `c`, every path `P` from `v` to the goal costs at least
+//! cost-to-go field `D_ref` to the goal on some earlier map `c_ref` (by row sweeps, or one reverse
+//! Dijkstra run as far as the plans need, below). On the current map `c`, every path `P` from `v`
+//! to the goal costs at least
 //!
 //! - `ρ · D_ref(v)`, with `ρ = min c/c_ref` over the cells (a move's energy is linear in its two
 //!   cells' costs, so every move costs at least `ρ` times its reference energy), and
@@ -36,22 +37,26 @@
 //! reuses its buffers). The tests compare every plan with [`dijkstra`](crate::dijkstra): same cells,
 //! same cost bits, on maps full of exact ties.
 //!
-//! The reference's reverse Dijkstra stops once every cell whose cost-to-go is below 1.25 times
-//! the start's is settled; the cells it did not settle get that level as their (lower-bound)
-//! cost-to-go. It is kept in `f32` (9 bytes a cell with its links), its costs rounded up and its
-//! cost-to-go rounded down, so that `ρ` and `D_ref` only shrink and `B` only grows: every bound
-//! stays a bound. It is computed on the first plan, whenever a cell has become passable, and
-//! by the ski-rental rule: once the plans since the last reference have together expanded as many
-//! cells as computing it did, the next plan starts with a fresh one (on the 1000² study episode
-//! this costs about as much as the best fixed threshold tried, docs/scale.md).
+//! The reference is computed by Gauss–Seidel sweeps over the rows (`sweep.rs`: the whole
+//! field, the same bits as the reverse Dijkstra; on the study's 1000² planning maps they relax
+//! about two maps' worth of cells at about 5 ns a cell, where the reverse Dijkstra takes about
+//! 75 ns a cell it expands). Where they have not converged after four maps' worth (costs that vary wildly from
+//! cell to cell, whose optimal paths wander north and south), this replanner gives them up and
+//! runs the reverse Dijkstra from then on, stopped once every cell whose cost-to-go is below
+//! 1.25 times the start's is settled; the cells it did not settle get that level as their
+//! (lower-bound) cost-to-go. The reference's path, for the upper bound, follows its field
+//! downhill. It is kept in `f32` (8 bytes a cell), its costs rounded up and its cost-to-go
+//! rounded down, so that `ρ` and `D_ref` only shrink and `B` only grows: every bound stays a
+//! bound. It is computed on the first plan, whenever a cell has become passable, and by the
+//! ski-rental rule: once the plans since the last reference have together expanded as many
+//! cells as computing it did (a swept cell counted as an eighth of an expanded one), the next
+//! plan starts with a fresh one (docs/scale.md, changes 5 and 23).
 
 use terrawatt_terrain::Cell;
 
 use crate::pages::Pages;
-use crate::search::{
-    Field, FrontierKind, Link, NO_LINK, Path, check_endpoint, forward_path, linked, prunable, run_into,
-};
-use crate::{Endpoint, GridGraph, PlanError};
+use crate::search::{Field, FrontierKind, Path, check_endpoint, forward_path, prunable, run_into};
+use crate::{Endpoint, GridGraph, PlanError, sweep};
 
 /// Relative slack of the pruning test: far above the rounding of a sum of `f64` energies along
 /// any path (`≤ cells · 2⁻⁵³ ≈ 2·10⁻⁹` on 16 M cells), far below any energy difference that
@@ -61,6 +66,16 @@ const SLACK: f64 = 1e-6;
 /// The reference settles every cell whose cost-to-go is below this factor times the start's
 /// (the robot mostly approaches the goal, and the cells beyond cannot be on its path).
 const REACH: f64 = 1.25;
+
+/// Cells relaxed by the sweeps in the time a plan's search expands one cell: about 5 ns
+/// against 70 ns on the 1000² study episode (docs/scale.md, change 23). The ski rental prices a
+/// swept reference with it.
+const SWEEP_CELLS_PER_EXPANSION: usize = 8;
+
+/// The sweeps give up after relaxing this many maps' worth of cells (they need about two on a
+/// planning map from a GP's mean, and hundreds on random costs), and the replanner computes its
+/// references by the reverse Dijkstra from then on.
+const SWEEP_BUDGET_MAPS: usize = 4;
 
 /// Plans to one goal, again and again, on changing maps (see the module documentation):
 /// every [`Replanner::plan`] returns exactly what [`dijkstra`](crate::dijkstra) would.
@@ -93,6 +108,8 @@ pub struct Replanner {
     chunks: ChunkBounds,
     refresh: bool,
     since: usize,
+    /// The sweeps gave up on an earlier map: references by the reverse Dijkstra from now on.
+    sweeps_fail: bool,
     stats: ReplanStats,
 }
 
@@ -103,8 +120,13 @@ pub struct ReplanStats {
     pub plans: usize,
     /// Reference fields computed (one partial reverse Dijkstra each).
     pub references: usize,
-    /// Cells expanded by the references' reverse searches, summed.
+    /// Cells expanded by the references' reverse Dijkstras, summed (none where the sweeps
+    /// computed them).
     pub reference_expanded: usize,
+    /// Cells relaxed by the references' sweeps from a neighbour row, summed (about two per
+    /// cell of the map for a reference on a planning map made from a GP's mean), those of
+    /// sweeps that gave up included.
+    pub reference_swept: usize,
     /// Cells expanded by the plans' forward searches, summed.
     pub expanded: usize,
     /// Plans whose search dropped cells by the bounds (the others ran on the radix heap or
@@ -119,8 +141,8 @@ struct Reference {
     height: usize,
     cell_size_m: f64,
     goal: usize,
-    /// Cells its search expanded (what a fresh reference costs).
-    expanded: usize,
+    /// What computing it took (what a fresh one costs).
+    work: Work,
     /// The reference map's costs, each rounded up to the next `f32` (4 bytes a cell, and a
     /// ratio `c/r` or decrease `r − c` computed from them bounds the true one from the safe
     /// side).
@@ -128,7 +150,6 @@ struct Reference {
     /// The cost-to-go to the goal on it, each rounded down to the next `f32` (a lower bound
     /// of a lower bound).
     to_goal_j: Pages<f32>,
-    next: Pages<Link>,
 }
 
 /// `x >= 0` rounded up to an `f32` (`inf` stays `inf`): rounded to the nearest, then one step
@@ -185,57 +206,84 @@ impl Bounds {
 }
 
 impl Reference {
-    /// The reverse Dijkstra from `goal` on `graph`, run until every cell whose cost-to-go is
-    /// below `REACH` times the start's is settled. Every other cell gets that level as its
-    /// (lower-bound) cost-to-go: a Dijkstra settles cells in order of cost, so those it did not
-    /// settle cost at least that much. The search runs in the plans' own `field` (fresh or
-    /// reset), which it leaves as it found it: nothing reached.
-    /// `old`, if given, lends its buffers (no second reference is ever held, and no fresh pages
-    /// are touched).
-    fn compute(graph: &GridGraph, goal: usize, start: usize, old: Option<Self>, field: &mut Field) -> Self {
+    /// The cost-to-go to `goal` on `graph`: by sweeps (`sweep.rs`: the whole field, the same bits
+    /// as the reverse Dijkstra) unless `*sweeps_fail`; where they do not converge within
+    /// [`SWEEP_BUDGET_MAPS`] maps' worth of cells, they set `*sweeps_fail` and the reverse
+    /// Dijkstra runs instead, until every cell whose cost-to-go is below `REACH` times the
+    /// start's is settled. Every other cell then gets that level as its (lower-bound)
+    /// cost-to-go: a Dijkstra settles cells in order of cost, so those it did not settle cost at
+    /// least that much. Both run in the plans' own `field` (fresh or reset), which is left as it
+    /// was found: nothing reached. `old`, if given, lends its buffers (no second reference is
+    /// ever held, and no fresh pages are touched).
+    fn compute(
+        graph: &GridGraph,
+        (goal, start): (usize, usize),
+        old: Option<Self>,
+        field: &mut Field,
+        sweeps_fail: &mut bool,
+        chunks: &mut ChunkBounds,
+    ) -> Self {
         let n = graph.padded_costs().len();
-        // The buckets pop cells in order of cost up to one bucket's width, which is below the
-        // smallest move's energy: once a cell costing more than the level plus that energy is
-        // settled, every unsettled cell costs more than the level.
-        let width_j = graph.min_cost_j_per_m() * graph.cell_size_m();
-        let mut level_j = f64::INFINITY;
-        let stop = |u: usize, g: f64| {
-            if u == start {
-                level_j = g * REACH;
+        let budget = if *sweeps_fail { 0 } else { SWEEP_BUDGET_MAPS * graph.cell_count() };
+        let (work, level_j) = match sweep::cost_to_go(graph, goal, &mut field.cost_j, budget) {
+            Ok(done) => (Work { swept: done.cells, expanded: 0 }, None),
+            Err(tried) => {
+                *sweeps_fail = true;
+                field.cost_j.fill(f64::INFINITY);
+                // The buckets pop cells in order of cost up to one bucket's width, which is
+                // below the smallest move's energy: once a cell costing more than the level
+                // plus that energy is settled, every unsettled cell costs more than the level.
+                let width_j = graph.min_cost_j_per_m() * graph.cell_size_m();
+                let mut level_j = f64::INFINITY;
+                let stop = |u: usize, g: f64| {
+                    if u == start {
+                        level_j = g * REACH;
+                    }
+                    g > level_j + width_j
+                };
+                let expanded =
+                    run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, field);
+                (Work { swept: tried, expanded }, Some(level_j))
             }
-            g > level_j + width_j
         };
-        let expanded = run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, field);
-        let (mut costs, mut to_goal_j, mut next) = match old {
-            Some(old) if old.costs.len() == n => (old.costs, old.to_goal_j, old.next),
-            _ => (Pages::scratch(n), Pages::scratch(n), Pages::scratch(n)),
+        let (mut costs, mut to_goal_j) = match old {
+            Some(old) if old.costs.len() == n => (old.costs, old.to_goal_j),
+            _ => (Pages::scratch(n), Pages::scratch(n)),
         };
-        // Every element written: the costs rounded up, the cost-to-go rounded down (settled
-        // costs are negated, search.rs: back to their values; the others get the level), so
-        // that every bound computed from them errs on the safe side.
-        for (r, &c) in costs.iter_mut().zip(graph.padded_costs()) {
-            *r = f32_up(c);
+        // Every element written: the costs rounded up, the cost-to-go rounded down, so that
+        // every bound computed from them errs on the safe side.
+        reference_costs(graph, &mut costs, chunks);
+        match level_j {
+            // The sweeps' field back to "nothing reached" in the same pass (they set no links).
+            None => {
+                for (out, d) in to_goal_j.iter_mut().zip(field.cost_j.iter_mut()) {
+                    *out = f32_down(*d);
+                    *d = f64::INFINITY;
+                }
+            }
+            // The Dijkstra's settled costs are negated (search.rs): back to their values; the
+            // others get the level (or stay `inf` if the start was never reached).
+            Some(level_j) => {
+                for (out, &d) in to_goal_j.iter_mut().zip(field.cost_j.iter()) {
+                    *out = f32_down(if d.is_sign_negative() {
+                        -d
+                    } else if level_j.is_finite() {
+                        level_j
+                    } else {
+                        d
+                    });
+                }
+                field.clear();
+            }
         }
-        for (out, &d) in to_goal_j.iter_mut().zip(field.cost_j.iter()) {
-            *out = f32_down(if d.is_sign_negative() {
-                -d
-            } else if level_j.is_finite() {
-                level_j
-            } else {
-                d
-            });
-        }
-        next.copy_from_slice(&field.link);
-        field.clear();
         Self {
             width: graph.width(),
             height: graph.height(),
             cell_size_m: graph.cell_size_m(),
             goal,
-            expanded,
+            work,
             costs,
             to_goal_j,
-            next,
         }
     }
 
@@ -278,21 +326,88 @@ impl Reference {
         (!opened).then_some(Bounds { rho, decrease_j: decrease * graph.cell_size_m() * std::f64::consts::SQRT_2 })
     }
 
-    /// The reference field's path from padded `from` to the goal, as padded indices.
+    /// A path from padded `from` to the goal on the reference map, as padded indices: down the
+    /// reference's cost-to-go, each move to the neighbour (legal on the reference map) that
+    /// minimises its cost-to-go plus the move, among those whose cost-to-go is lower. Near
+    /// optimal on the reference map (its costs and cost-to-go are rounded to `f32`); `None`
+    /// where it finds no lower neighbour before the goal (a cell the reverse Dijkstra did not
+    /// settle has a level, not a cost-to-go). Only an upper bound is made of it.
     fn path(&self, from: usize) -> Option<Vec<usize>> {
-        if !self.to_goal_j[from].is_finite() {
+        let (d, c, stride) = (&self.to_goal_j[..], &self.costs[..], self.width + 2);
+        if !d.get(from)?.is_finite() {
             return None;
         }
-        let (next, stride) = (&self.next[..], self.width + 2);
+        let (straight_m, diagonal_m) = (self.cell_size_m, self.cell_size_m * std::f64::consts::SQRT_2);
         let mut out = vec![from];
         let mut i = from;
-        while next[i] != NO_LINK {
-            i = linked(i, next[i], stride);
+        while i != self.goal {
+            let here = f64::from(d[i]);
+            let mut best: Option<(f64, usize)> = None;
+            // Every cell on the path is inside the grid, so its neighbours are inside the padding.
+            let w = stride.cast_signed();
+            for (dy, dx) in [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)] {
+                let j = i.wrapping_add_signed(dy * w + dx);
+                let diagonal = dy != 0 && dx != 0;
+                // No corner cutting: both cells sharing a diagonal's corner passable.
+                let open = !diagonal
+                    || (c[i.wrapping_add_signed(dx)].is_finite() && c[i.wrapping_add_signed(dy * w)].is_finite());
+                let (d_j, c_j) = (f64::from(d[j]), f64::from(c[j]));
+                if !(open && c_j.is_finite() && d_j < here) {
+                    continue;
+                }
+                let length_m = if diagonal { diagonal_m } else { straight_m };
+                let via = d_j + terrawatt_energy::flat_move_energy_j(f64::from(c[i]), c_j, length_m);
+                if best.is_none_or(|(b, _)| via < b) {
+                    best = Some((via, j));
+                }
+            }
+            i = best?.1;
             out.push(i);
         }
-        // A cell the reverse search never reached has a level, not a path.
-        (i == self.goal).then_some(out)
+        Some(out)
     }
+}
+
+/// What computing a reference cost, in cells.
+#[derive(Debug, Clone, Copy)]
+struct Work {
+    /// Cells the sweeps relaxed (all of the reference's, or those before they gave up).
+    swept: usize,
+    /// Cells the reverse Dijkstra expanded (none where the sweeps converged).
+    expanded: usize,
+}
+
+impl Work {
+    /// In cells a plan's search expands in the same time ([`SWEEP_CELLS_PER_EXPANSION`]).
+    fn as_expansions(self) -> usize {
+        self.expanded + self.swept / SWEEP_CELLS_PER_EXPANSION
+    }
+}
+
+/// `graph`'s padded costs rounded up into `reference`, and the bounds per chunk of `graph`
+/// against them into `chunks` (what [`Reference::bounds`] would compute for `graph` afresh),
+/// each chunk while its costs are in the cache: one pass over the map, not two.
+fn reference_costs(graph: &GridGraph, reference: &mut [f32], chunks: &mut ChunkBounds) {
+    let (id, version, changes) = graph.history();
+    let costs = graph.padded_costs();
+    let k = changes.len();
+    chunks.rho.resize(k, 1.0);
+    chunks.decrease.resize(k, 0.0);
+    chunks.opened.resize(k, false);
+    // Up to `done`, the costs are written; the padding between chunks is written with the next.
+    let mut done = 0;
+    for k in 0..k {
+        let (_, span) = graph.chunk(k);
+        for (r, &c) in reference[done..span.end].iter_mut().zip(&costs[done..span.end]) {
+            *r = f32_up(c);
+        }
+        done = span.end;
+        (chunks.rho[k], chunks.decrease[k], chunks.opened[k]) = chunk_bounds(&costs[span.clone()], &reference[span]);
+    }
+    for (r, &c) in reference[done..].iter_mut().zip(&costs[done..]) {
+        *r = f32_up(c);
+    }
+    chunks.of = Some((id, version));
 }
 
 /// `ρ` (at most 1), the sum of the decreases `max(0, r − c)` and whether a cell opened (finite
@@ -368,6 +483,7 @@ impl Replanner {
             chunks: ChunkBounds::default(),
             refresh: false,
             since: 0,
+            sweeps_fail: false,
             stats: ReplanStats::default(),
         }
     }
@@ -409,11 +525,14 @@ impl Replanner {
             let chunks = &mut self.chunks;
             let mut bounds = self.reference.as_ref().filter(|r| r.fits(graph)).and_then(|r| r.bounds(graph, chunks));
             if bounds.is_none() || self.refresh {
-                self.reference = Some(Reference::compute(graph, t, s, self.reference.take(), &mut self.field));
-                // Bounds per chunk are against the reference: none yet for the new one.
-                self.chunks.of = None;
+                let old = self.reference.take();
+                // The bounds per chunk against the new reference, on its own map, are made with it.
+                let fresh =
+                    Reference::compute(graph, (t, s), old, &mut self.field, &mut self.sweeps_fail, &mut self.chunks);
                 self.stats.references += 1;
-                self.stats.reference_expanded += self.reference.as_ref().map_or(0, |r| r.expanded);
+                self.stats.reference_expanded += fresh.work.expanded;
+                self.stats.reference_swept += fresh.work.swept;
+                self.reference = Some(fresh);
                 self.refresh = false;
                 self.since = 0;
                 bounds = Some(Bounds { rho: 1.0, decrease_j: 0.0 });
@@ -445,7 +564,7 @@ impl Replanner {
             // Ski rental: once the plans since the reference have together expanded as many
             // cells as computing it did, the next plan starts with a fresh one.
             self.since += ran;
-            self.refresh = self.since > reference.expanded;
+            self.refresh = self.since > reference.work.as_expansions();
             self.stats.pruned += 1;
             ran
         };
@@ -518,10 +637,9 @@ mod tests {
                 height: before.height(),
                 cell_size_m: 0.5,
                 goal: 0,
-                expanded: 0,
+                work: Work { swept: 0, expanded: 0 },
                 costs: Pages::from_slice(&before.padded_costs().iter().map(|&c| f32_up(c)).collect::<Vec<_>>()),
                 to_goal_j: Pages::from_slice(&[]),
-                next: Pages::from_slice(&[]),
             };
             let (mut rho, mut decrease, mut opened) = (1.0f64, 0.0f64, false);
             for (&c, &r) in after.padded_costs().iter().zip(reference.costs.iter()) {

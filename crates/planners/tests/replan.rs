@@ -307,3 +307,30 @@ fn bad_rewrites_are_refused() {
     // An empty run changes nothing.
     assert_eq!(g().rewrite_runs(&[(2, 4, 4)], |_, _, c| c.fill(f64::NAN)).unwrap(), g());
 }
+
+/// The references are the sweeps' fields where those converge (a smooth map) and reverse
+/// Dijkstras where they do not (costs that vary by 1000× from cell to cell, whose optimal paths
+/// wander north and south): either way every plan is Dijkstra's.
+#[test]
+fn references_are_swept_or_searched_and_plans_are_dijkstras() {
+    let n = 120;
+    let smooth = |x: usize, y: usize| 5.0 + 4.0 * ((x as f64 / 17.0).sin() * (y as f64 / 23.0).cos());
+    // A fixed scramble of the cells, costs 1 to 1000 (log-uniform).
+    let rough = |x: usize, y: usize| 10f64.powf(3.0 * (((x * 7919 + y * 104_729) % 1009) as f64 / 1009.0));
+    for (name, cost, swept) in [("smooth", &smooth as &dyn Fn(usize, usize) -> f64, true), ("rough", &rough, false)] {
+        let goal = Cell::new(n - 1, n / 2);
+        let mut replanner = Replanner::new(goal);
+        let mut here = Cell::new(0, n / 3);
+        for step in 0..6 {
+            let costs = Array2::from_shape_fn((n, n), |(y, x)| cost(x, y) * (1.0 + 0.2 * ((x / 30 + step) % 3) as f64));
+            let g = GridGraph::from_array(costs.view(), 1.0).unwrap();
+            let plan = replanner.plan(&g, here, &[]).unwrap();
+            assert_eq!(plan, dijkstra(&g, here, goal).unwrap(), "{name}, plan {step}");
+            here = plan.cells[plan.cells.len() / 4];
+        }
+        let stats = replanner.stats();
+        assert!(stats.references >= 2, "{name}: {stats:?}");
+        assert!(stats.reference_swept > 0, "{name}: the sweeps were tried: {stats:?}");
+        assert_eq!(stats.reference_expanded == 0, swept, "{name}: {stats:?}");
+    }
+}
