@@ -224,10 +224,11 @@ mod tests {
 
     proptest! {
         /// The sweeps' costs are the reverse Dijkstra's, bit for bit, on maps with walls and
-        /// exact ties.
+        /// exact ties, on rows of up to four blocks (so that a row is relaxed over some of its
+        /// columns only).
         #[test]
         fn sweeps_are_dijkstras_bits(
-            (w, costs, source) in (1usize..12, 1usize..12).prop_flat_map(|(w, h)| (
+            (w, costs, source) in (1usize..70, 1usize..12).prop_flat_map(|(w, h)| (
                 Just(w),
                 proptest::collection::vec(prop_oneof![1 => Just(f64::INFINITY), 1 => Just(3.0), 6 => 0.5f64..100.0], w * h),
                 0..w * h,
