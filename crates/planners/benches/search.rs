@@ -1,7 +1,8 @@
 //! Search benchmarks (docs/benchmarks.md has the numbers and the command).
 //!
 //! Inputs: `EnergyGrid::random_uniform(n, n, 1.0, 100.0, seed = 1)`, the same grid that
-//! `cargo xtask gen-grid` writes for the SciPy comparison script.
+//! `cargo xtask gen-grid` writes for the SciPy comparison script (and, for the replanner's
+//! first plan, a smooth map of sines).
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 #![allow(clippy::cast_precision_loss, reason = "test and benchmark sizes, indices and counts are small")]
@@ -125,5 +126,27 @@ fn from_array_then_plan(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_field, single_pair, special_cases, from_array_then_plan);
+/// A replanner's first plan: its reference (the cost-to-go to the goal over the whole map) and
+/// the plan bounded by it. On smooth costs (a planning map from a GP's mean) the reference is
+/// swept (`sweep.rs`); on the random costs of the benches above the sweeps give up after four
+/// maps' worth of cells and the reverse Dijkstra computes it (the worst case: both).
+fn first_replan(c: &mut Criterion) {
+    let mut group = c.benchmark_group("replanner_first_plan_1000");
+    group.sample_size(10);
+    let n = 1000;
+    let smooth = terrawatt_planners::ndarray::Array2::from_shape_fn((n, n), |(y, x)| {
+        20.0 + 15.0 * ((x as f64 / n as f64 * 7.0).sin() * (y as f64 / n as f64 * 5.0).cos())
+    });
+    let smooth = GridGraph::from_array(smooth.view(), 1.0).expect("valid graph");
+    let (s, t) = (Cell::new(0, 0), Cell::new(n - 1, n - 1));
+    for (name, g) in [("smooth", &smooth), ("random", &graph(n))] {
+        group.bench_function(name, |b| {
+            b.iter(|| terrawatt_planners::Replanner::new(t).plan(black_box(g), s, &[]).expect("reachable"));
+        });
+    }
+    group.bench_function("smooth/dijkstra", |b| b.iter(|| dijkstra(black_box(&smooth), s, t).expect("reachable")));
+    group.finish();
+}
+
+criterion_group!(benches, full_field, single_pair, special_cases, from_array_then_plan, first_replan);
 criterion_main!(benches);
