@@ -118,7 +118,7 @@ pub struct Replanner {
 pub struct ReplanStats {
     /// Plans made.
     pub plans: usize,
-    /// Reference fields computed (one partial reverse Dijkstra each).
+    /// Reference fields computed (swept, or by a partial reverse Dijkstra).
     pub references: usize,
     /// Cells expanded by the references' reverse Dijkstras, summed (none where the sweeps
     /// computed them).
@@ -224,26 +224,19 @@ impl Reference {
         chunks: &mut ChunkBounds,
     ) -> Self {
         let n = graph.padded_costs().len();
-        let budget = if *sweeps_fail { 0 } else { SWEEP_BUDGET_MAPS * graph.cell_count() };
-        let (work, level_j) = match sweep::cost_to_go(graph, goal, &mut field.cost_j, budget) {
-            Ok(done) => (Work { swept: done.cells, expanded: 0 }, None),
-            Err(tried) => {
+        let budget = SWEEP_BUDGET_MAPS * graph.cell_count();
+        let swept = (!*sweeps_fail).then(|| sweep::cost_to_go(graph, goal, &mut field.cost_j, budget));
+        let (work, level_j) = match swept {
+            Some(Ok(done)) => (Work { swept: done.cells, expanded: 0 }, None),
+            Some(Err(cells)) => {
                 *sweeps_fail = true;
                 field.cost_j.fill(f64::INFINITY);
-                // The buckets pop cells in order of cost up to one bucket's width, which is
-                // below the smallest move's energy: once a cell costing more than the level
-                // plus that energy is settled, every unsettled cell costs more than the level.
-                let width_j = graph.min_cost_j_per_m() * graph.cell_size_m();
-                let mut level_j = f64::INFINITY;
-                let stop = |u: usize, g: f64| {
-                    if u == start {
-                        level_j = g * REACH;
-                    }
-                    g > level_j + width_j
-                };
-                let expanded =
-                    run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, field);
-                (Work { swept: tried, expanded }, Some(level_j))
+                let (expanded, level_j) = partial_reverse_dijkstra(graph, (goal, start), field);
+                (Work { swept: cells, expanded }, Some(level_j))
+            }
+            None => {
+                let (expanded, level_j) = partial_reverse_dijkstra(graph, (goal, start), field);
+                (Work { swept: 0, expanded }, Some(level_j))
             }
         };
         let (mut costs, mut to_goal_j) = match old {
@@ -366,6 +359,25 @@ impl Reference {
         }
         Some(out)
     }
+}
+
+/// The reverse Dijkstra from `goal` into `field` (fresh), run until every cell whose cost-to-go
+/// is below `REACH` times `start`'s is settled: the cells expanded, and that level (`inf` if
+/// `start` was never reached).
+fn partial_reverse_dijkstra(graph: &GridGraph, (goal, start): (usize, usize), field: &mut Field) -> (usize, f64) {
+    // The buckets pop cells in order of cost up to one bucket's width, which is below the
+    // smallest move's energy: once a cell costing more than the level plus that energy is
+    // settled, every unsettled cell costs more than the level.
+    let width_j = graph.min_cost_j_per_m() * graph.cell_size_m();
+    let mut level_j = f64::INFINITY;
+    let stop = |u: usize, g: f64| {
+        if u == start {
+            level_j = g * REACH;
+        }
+        g > level_j + width_j
+    };
+    let expanded = run_into::<true, false, false>(graph, goal, None, FrontierKind::Auto, |_, _| true, stop, field);
+    (expanded, level_j)
 }
 
 /// What computing a reference cost, in cells.

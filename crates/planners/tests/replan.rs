@@ -310,7 +310,8 @@ fn bad_rewrites_are_refused() {
 
 /// The references are the sweeps' fields where those converge (a smooth map) and reverse
 /// Dijkstras where they do not (costs that vary by 1000× from cell to cell, whose optimal paths
-/// wander north and south): either way every plan is Dijkstra's.
+/// wander north and south; the sweeps are then not tried again): either way every plan is
+/// Dijkstra's.
 #[test]
 fn references_are_swept_or_searched_and_plans_are_dijkstras() {
     let n = 120;
@@ -332,5 +333,9 @@ fn references_are_swept_or_searched_and_plans_are_dijkstras() {
         assert!(stats.references >= 2, "{name}: {stats:?}");
         assert!(stats.reference_swept > 0, "{name}: the sweeps were tried: {stats:?}");
         assert_eq!(stats.reference_expanded == 0, swept, "{name}: {stats:?}");
+        if !swept {
+            // Given up once for good: one attempt's worth (four maps and the row that went over).
+            assert!(stats.reference_swept <= 4 * n * n + n, "{name}: {stats:?}");
+        }
     }
 }
