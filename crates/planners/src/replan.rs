@@ -40,9 +40,9 @@
 //! The reference is computed by Gauss–Seidel sweeps over the rows (`sweep.rs`: the whole
 //! field, the same bits as the reverse Dijkstra; on the study's 1000² planning maps they relax
 //! about two maps' worth of cells at about 5 ns a cell, where the reverse Dijkstra takes about
-//! 75 ns a cell it expands). Where they have not converged after four maps' worth (costs that vary wildly from
-//! cell to cell, whose optimal paths wander north and south), this replanner gives them up and
-//! runs the reverse Dijkstra from then on, stopped once every cell whose cost-to-go is below
+//! 75 ns a cell it expands). Where they have not converged after four maps' worth (costs that
+//! vary wildly from cell to cell, whose optimal paths wander north and south), this replanner
+//! gives them up and runs the reverse Dijkstra from then on, stopped once every cell whose cost-to-go is below
 //! 1.25 times the start's is settled; the cells it did not settle get that level as their
 //! (lower-bound) cost-to-go. The reference's path, for the upper bound, follows its field
 //! downhill. It is kept in `f32` (8 bytes a cell), its costs rounded up and its cost-to-go

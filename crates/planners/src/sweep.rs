@@ -11,8 +11,8 @@
 //! changes nothing; a down sweep's output is unchanged by another down sweep (its rows were
 //! relaxed in order, and a west-to-east pass after an east-to-west one finds nothing: a path that
 //! turns back along a row is never cheaper), so a sweep that changes nothing after one that did
-//! proves the fixed point. A row is relaxed from its neighbour row only if that row changed since
-//! it last was, which changes nothing either.
+//! proves the fixed point. A row is relaxed from its neighbour row only over the columns where
+//! that row changed since it last was (and one either side), which changes nothing either.
 //!
 //! Why the bits are Dijkstra's: with move energies `w ≥ 0`, the rounded sum `a ⊕ w` is
 //! monotone in `a` and never below it. Dijkstra's costs satisfy `D(v) ≤ D(u) ⊕ w(v, u)` for
@@ -62,8 +62,8 @@ const BLOCK: usize = 16;
 
 /// The cost-to-go to padded `source` on flat `graph` into `cost_j` (padded storage, every cost
 /// `inf`); `Err` with the cells relaxed if the sweeps did not converge within `max_cells` cells
-/// relaxed from a neighbour row (`cost_j` then holds upper bounds, and the caller resets it). `graph` must
-/// have no gravity (its moves are not symmetric).
+/// relaxed from a neighbour row (`cost_j` then holds upper bounds, and the caller resets it).
+/// `graph` must have no gravity (its moves are not symmetric).
 ///
 /// Each row keeps the columns that changed since the row below and the row above were last
 /// relaxed from it, and a row is relaxed only over those columns (and one either side), so a
