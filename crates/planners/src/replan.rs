@@ -185,6 +185,20 @@ struct ChunkBounds {
     opened: Vec<bool>,
 }
 
+impl ChunkBounds {
+    /// Room for `chunks` chunks, each of which the caller then computes.
+    fn resize(&mut self, chunks: usize) {
+        self.rho.resize(chunks, 1.0);
+        self.decrease.resize(chunks, 0.0);
+        self.opened.resize(chunks, false);
+    }
+
+    /// Chunk `k`'s bounds from its costs and its reference costs.
+    fn set(&mut self, k: usize, costs: &[f64], reference: &[f32]) {
+        (self.rho[k], self.decrease[k], self.opened[k]) = chunk_bounds(costs, reference);
+    }
+}
+
 /// The bounds of the module documentation on the current map.
 #[derive(Debug, Clone, Copy)]
 struct Bounds {
@@ -297,9 +311,7 @@ impl Reference {
             Some((of, seen)) if of == id && chunks.rho.len() == changes.len() => Some(seen),
             // Every chunk is computed below: only the lengths matter.
             _ => {
-                chunks.rho.resize(changes.len(), 1.0);
-                chunks.decrease.resize(changes.len(), 0.0);
-                chunks.opened.resize(changes.len(), false);
+                chunks.resize(changes.len());
                 None
             }
         };
@@ -309,8 +321,7 @@ impl Reference {
                 continue;
             }
             let (_, span) = graph.chunk(k);
-            (chunks.rho[k], chunks.decrease[k], chunks.opened[k]) =
-                chunk_bounds(&costs[span.clone()], &reference[span]);
+            chunks.set(k, &costs[span.clone()], &reference[span]);
         }
         chunks.of = Some((id, version));
         let rho = chunks.rho.iter().copied().fold(1.0, f64::min);
@@ -402,19 +413,16 @@ impl Work {
 fn reference_costs(graph: &GridGraph, reference: &mut [f32], chunks: &mut ChunkBounds) {
     let (id, version, changes) = graph.history();
     let costs = graph.padded_costs();
-    let k = changes.len();
-    chunks.rho.resize(k, 1.0);
-    chunks.decrease.resize(k, 0.0);
-    chunks.opened.resize(k, false);
+    chunks.resize(changes.len());
     // Up to `done`, the costs are written; the padding between chunks is written with the next.
     let mut done = 0;
-    for k in 0..k {
+    for k in 0..changes.len() {
         let (_, span) = graph.chunk(k);
         for (r, &c) in reference[done..span.end].iter_mut().zip(&costs[done..span.end]) {
             *r = f32_up(c);
         }
         done = span.end;
-        (chunks.rho[k], chunks.decrease[k], chunks.opened[k]) = chunk_bounds(&costs[span.clone()], &reference[span]);
+        chunks.set(k, &costs[span.clone()], &reference[span]);
     }
     for (r, &c) in reference[done..].iter_mut().zip(&costs[done..]) {
         *r = f32_up(c);
@@ -626,9 +634,9 @@ mod tests {
     proptest! {
         /// The four-lane bounds per chunk are the plain loop's over the whole map: the same ρ
         /// (a minimum), the same decrease up to the order of the sum, the same verdict on opened
-        /// cells — computed afresh, and kept from the reference's own map across a rewrite of
-        /// some rows into the new one (only the chunks changed are passed over again), on rows
-        /// of one to three chunks.
+        /// cells — computed afresh, and kept from the reference's own map (made as its costs
+        /// are rounded) across a rewrite of some rows into the new one (only the chunks changed
+        /// are passed over again), on rows of one to three chunks.
         #[test]
         fn bounds_in_lanes_are_the_plain_ones(
             (w, old, new, rows) in (1usize..150, 1usize..5).prop_flat_map(|(w, h)| {
@@ -662,9 +670,19 @@ mod tests {
                     rho = rho.min(c / r);
                 }
             }
-            // Kept: the bounds of the reference's own map, then that graph's rows rewritten.
+            // Kept: the bounds of the reference's own map as the replanner makes them, with its
+            // rounded costs (the same costs, the same bounds as computed afresh), then that
+            // graph's rows rewritten.
             let mut kept = ChunkBounds::default();
-            prop_assert!(reference.bounds(&before, &mut kept).is_some(), "nothing opened on its own map");
+            let mut written = vec![0.0f32; before.padded_costs().len()];
+            reference_costs(&before, &mut written, &mut kept);
+            prop_assert_eq!(
+                written.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+                reference.costs.iter().map(|r| r.to_bits()).collect::<Vec<_>>()
+            );
+            let mut afresh = ChunkBounds::default();
+            prop_assert!(reference.bounds(&before, &mut afresh).is_some(), "nothing opened on its own map");
+            prop_assert_eq!((&kept.of, &kept.rho, &kept.decrease, &kept.opened), (&afresh.of, &afresh.rho, &afresh.decrease, &afresh.opened));
             let runs: Vec<(usize, usize, usize)> = (0..rows.len()).filter(|&y| rows[y]).map(|y| (y, 0, w)).collect();
             let rewritten =
                 before.rewrite_runs(&runs, |y, _, cells| cells.copy_from_slice(&new[y * w..(y + 1) * w])).unwrap();
@@ -678,6 +696,42 @@ mod tests {
                         prop_assert!((b.decrease_j - plain).abs() <= 1e-12 * plain, "{} vs {}", b.decrease_j, plain);
                     }
                 }
+            }
+        }
+    }
+
+    /// The reference's path (down its field) is a legal path to the goal that costs the
+    /// optimum to within the field's `f32` rounding, for a swept reference and for the partial
+    /// reverse Dijkstra's (from a start it settled), on a map with a wall and a gap.
+    #[test]
+    fn the_reference_path_is_near_optimal() {
+        let (w, h) = (40, 30);
+        let costs: Vec<f64> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if x == 20 && y > 3 {
+                    f64::INFINITY
+                } else {
+                    5.0 + f64::from(u8::try_from((x * 7 + y * 13) % 11).unwrap_or(0))
+                }
+            })
+            .collect();
+        let g = graph(w, &costs);
+        let goal = Cell::new(w - 1, h - 1);
+        let t = g.padded(goal.y * w + goal.x);
+        for sweeps_fail in [false, true] {
+            for start in [Cell::new(0, 0), Cell::new(0, h - 1), Cell::new(19, 29), Cell::new(25, 5)] {
+                let s = g.padded(start.y * w + start.x);
+                let mut field = Field::new(g.padded_costs().len());
+                let mut failed = sweeps_fail;
+                let reference =
+                    Reference::compute(&g, (t, s), None, &mut field, &mut failed, &mut ChunkBounds::default());
+                assert_eq!(reference.work.expanded > 0, sweeps_fail, "{start:?}");
+                let path = reference.path(s).unwrap_or_else(|| panic!("{start:?}: no path"));
+                assert_eq!((path.first(), path.last()), (Some(&s), Some(&t)));
+                let cost = priced(&g, &path).unwrap_or_else(|| panic!("{start:?}: an illegal move"));
+                let optimum = crate::dijkstra(&g, start, goal).unwrap_or_else(|e| panic!("{e}")).cost_j;
+                assert!(cost >= optimum && cost <= optimum * (1.0 + 1e-5), "{start:?}: {cost} against {optimum}");
             }
         }
     }
