@@ -11,6 +11,12 @@
 //! (every cell of it, truth + N(0, 1), 1227 measurements, taken in batches of 10), or with
 //! `TERRAWATT_BENCH_N=5000` cells of more paths across the map added up to that many
 //! measurements.
+//!
+//! Each timed routine hands back, with its result, the copy of the estimator or replanner it
+//! worked on, so that criterion drops it after the timing: the loop keeps one estimator and one
+//! replanner for the whole episode and never frees a copy of either (with n = 5000, dropping the
+//! estimator's copy with its Cholesky factors took about 5 ms; until 2026-12-23 it was
+//! inside `replan_graph_after_10_more`'s time).
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;
@@ -96,7 +102,10 @@ fn replan(c: &mut Criterion) {
                     e.observe(&next).expect("valid measurements");
                     e
                 },
-                |e| black_box(e.plan_costs().expect("valid")),
+                |e| {
+                    let costs = e.plan_costs().expect("valid");
+                    black_box((e, costs))
+                },
                 BatchSize::LargeInput,
             )
         });
@@ -125,7 +134,10 @@ fn replan(c: &mut Criterion) {
                 e.observe(&next).expect("valid measurements");
                 e
             },
-            |e| black_box(e.plan_graph(cell_size_m).expect("valid")),
+            |e| {
+                let graph = e.plan_graph(cell_size_m).expect("valid");
+                black_box((e, graph))
+            },
             BatchSize::LargeInput,
         )
     });
@@ -139,7 +151,10 @@ fn replan(c: &mut Criterion) {
                 e.observe(&next).expect("valid measurements");
                 (e, written)
             },
-            |(mut e, written)| black_box(e.replan_graph(Some(written), cell_size_m).expect("valid")),
+            |(mut e, written)| {
+                let graph = e.replan_graph(Some(written), cell_size_m).expect("valid");
+                black_box((e, graph))
+            },
             BatchSize::LargeInput,
         )
     });
@@ -168,7 +183,10 @@ fn replan(c: &mut Criterion) {
     group.bench_function("replanner", |b| {
         b.iter_batched(
             || primed.clone(),
-            |mut r| black_box(r.plan(&g, s.start(), &hint).expect("reachable")),
+            |mut r| {
+                let plan = r.plan(&g, s.start(), &hint).expect("reachable");
+                black_box((r, plan))
+            },
             BatchSize::LargeInput,
         )
     });
@@ -185,7 +203,10 @@ fn replan(c: &mut Criterion) {
     group.bench_function("replanner_on_the_rewritten_graph", |b| {
         b.iter_batched(
             || primed_in_place.clone(),
-            |mut r| black_box(r.plan(&rewritten, s.start(), &hint_in_place).expect("reachable")),
+            |mut r| {
+                let plan = r.plan(&rewritten, s.start(), &hint_in_place).expect("reachable");
+                black_box((r, plan))
+            },
             BatchSize::LargeInput,
         )
     });
