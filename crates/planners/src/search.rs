@@ -476,20 +476,26 @@ pub fn cost_to_go(graph: &GridGraph, goal: Cell) -> Result<CostToGo, PlanError> 
 pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Result<CostToGo, PlanError> {
     let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
     let field = run::<true, false>(graph, t, None, kind);
+    let (w, stride) = (graph.width(), graph.stride());
     let n = graph.cell_count();
     let mut cost_j = Vec::with_capacity(n);
     let mut next = Vec::with_capacity(n);
-    let (field_cost_j, link) = (&field.cost_j[..], &field.link[..]);
-    for i in 0..n {
-        let p = graph.padded(i);
-        cost_j.push(field_cost_j[p].abs()); // settled costs are negated
+    // A link's target as an offset in the unpadded storage, by direction (`to::*`; the padded
+    // offset of `linked` with the row stride `w`): row by row, without a division per cell.
+    let w_i = w.cast_signed();
+    let step = [1, -1, w_i, -w_i, w_i + 1, 1 - w_i, w_i - 1, -w_i - 1];
+    for y in 0..graph.height() {
+        let p0 = (y + 1) * stride + 1;
+        let (costs, links) = (&field.cost_j[p0..p0 + w], &field.link[p0..p0 + w]);
+        cost_j.extend(costs.iter().map(|c| c.abs())); // settled costs are negated
+        let row = y * w;
         #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
-        next.push(match link[p] {
+        next.extend(links.iter().enumerate().map(|(x, &l)| match l {
             NO_LINK => NONE,
-            l => graph.unpadded(linked(p, l, graph.stride())) as u32,
-        });
+            l => (row + x).wrapping_add_signed(step[usize::from(l)]) as u32,
+        }));
     }
-    Ok(CostToGo { goal, width: graph.width(), cost_j, next })
+    Ok(CostToGo { goal, width: w, cost_j, next })
 }
 
 #[cfg(test)]
