@@ -111,6 +111,14 @@ impl Buckets {
     }
 }
 
+impl Buckets {
+    /// The buckets' inverse width and ring mask, for a search that keeps rings of its own
+    /// (`stripes.rs`).
+    pub(crate) fn ring(&self) -> crate::stripes::Ring {
+        crate::stripes::Ring { inv_width: self.inv_width, mask: self.mask }
+    }
+}
+
 impl Frontier for Buckets {
     #[inline]
     fn push(&mut self, key_j: f64, cell: u32) {

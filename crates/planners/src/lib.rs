@@ -4,7 +4,8 @@
 //! term; no corner cutting; cells with a non-finite cost are never entered), [`Path`] and
 //! [`CostToGo`]. Searches: [`dijkstra`] (single pair, early exit), [`astar`] (admissible,
 //! consistent heuristic: floor cost × octile distance, plus the climb with gravity) and
-//! [`cost_to_go`] (the whole field to a goal); [`Replanner`] returns [`dijkstra`]'s path again and
+//! [`cost_to_go`] (the whole field to a goal, on the threads of the current rayon pool where the
+//! map is large: the same field at any thread count); [`Replanner`] returns [`dijkstra`]'s path again and
 //! again on a map that changes between plans (the online loop), from far fewer cells. They are
 //! the fast path: flat storage indexed by cell (on huge pages where the kernel gives them),
 //! Dinitz/Dial buckets or a radix heap, no hashing, deterministic.
@@ -40,6 +41,7 @@ pub mod petgraph_visit;
 mod radix_heap;
 mod replan;
 mod search;
+mod stripes;
 mod sweep;
 
 pub use error::PlanError;

@@ -8,7 +8,7 @@ use terrawatt_terrain::ndarray::ArrayView2;
 
 use crate::frontier::{Binary, Buckets, Frontier, Radix};
 use crate::pages::Pages;
-use crate::{GridGraph, PlanError};
+use crate::{GridGraph, PlanError, stripes};
 
 /// Which end of a query a cell is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,16 +56,16 @@ const NONE: u32 = u32::MAX;
 pub(crate) type Link = u8;
 
 /// The links' directions (y grows southwards, down the rows).
-mod to {
+pub(crate) mod to {
     use super::Link;
-    pub(super) const EAST: Link = 0;
-    pub(super) const WEST: Link = 1;
-    pub(super) const SOUTH: Link = 2;
-    pub(super) const NORTH: Link = 3;
-    pub(super) const SOUTH_EAST: Link = 4;
-    pub(super) const NORTH_EAST: Link = 5;
-    pub(super) const SOUTH_WEST: Link = 6;
-    pub(super) const NORTH_WEST: Link = 7;
+    pub(crate) const EAST: Link = 0;
+    pub(crate) const WEST: Link = 1;
+    pub(crate) const SOUTH: Link = 2;
+    pub(crate) const NORTH: Link = 3;
+    pub(crate) const SOUTH_EAST: Link = 4;
+    pub(crate) const NORTH_EAST: Link = 5;
+    pub(crate) const SOUTH_WEST: Link = 6;
+    pub(crate) const NORTH_WEST: Link = 7;
 }
 
 /// No link (the source, or a cell not reached).
@@ -264,6 +264,11 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
                             heap.push(f, v as u32);
                         }
                     }
+                } else if REVERSE && g_v.to_bits() == gw[off].to_bits() && g_v > 0.0 && $back < lw[off] {
+                    // An exact tie: a cost-to-go field's link is the first direction (in the
+                    // order of `to`) among the equally cheap next moves, whatever order the
+                    // frontier expanded them in (`stripes.rs` relies on it).
+                    lw[off] = $back;
                 }
             }};
         }
@@ -334,7 +339,7 @@ pub(crate) fn prunable(graph: &GridGraph) -> bool {
 
 /// The Dinitz/Dial buckets for `graph`'s flat edge weights (from a straight move on the
 /// cheapest cell to a diagonal on the dearest), if they apply.
-fn flat_buckets(graph: &GridGraph) -> Option<Buckets> {
+pub(crate) fn flat_buckets(graph: &GridGraph) -> Option<Buckets> {
     let s = graph.cell_size_m();
     Buckets::new(
         graph.min_cost_j_per_m() * s,
@@ -467,15 +472,43 @@ pub fn astar(graph: &GridGraph, start: Cell, goal: Cell) -> Result<Path, PlanErr
 }
 
 /// The optimal cost from every cell to `goal` (one reverse Dijkstra over the whole graph; with
-/// gravity the edges are walked backwards so the field is the cost *to* the goal).
+/// gravity the edges are walked backwards so the field is the cost *to* the goal), on several
+/// threads where the map is large ([`cost_to_go_with`] says when): the same field at any
+/// thread count.
 pub fn cost_to_go(graph: &GridGraph, goal: Cell) -> Result<CostToGo, PlanError> {
     cost_to_go_with(graph, goal, FrontierKind::Auto)
 }
 
-/// [`cost_to_go`] on a chosen priority queue.
+/// [`cost_to_go`] on a chosen priority queue. With [`FrontierKind::Auto`] on a flat graph where
+/// the Dinitz/Dial buckets apply, a map of at least 65 536 cells is searched on the threads of
+/// the current rayon pool (up to 8): the same field, links included, bit for bit, at any thread
+/// count. Where several next moves are equally cheap, the link is the first of them in the
+/// order E, W, S, N, SE, NE, SW, NW (with zero-cost cells, or gravity, among those settled
+/// first).
 pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Result<CostToGo, PlanError> {
     let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
+    let threads = rayon::current_num_threads().min(MAX_THREADS);
+    let striped = (kind == FrontierKind::Auto && graph.cell_count() >= PARALLEL_CELLS && threads > 1)
+        .then(|| flat_buckets(graph).filter(|_| !graph.has_gravity()))
+        .flatten();
+    if let Some(buckets) = striped {
+        let (costs, links) =
+            stripes::cost_to_go(graph, t, buckets.ring(), threads, stripes::stripe_rows(graph.height(), threads));
+        return Ok(cost_to_go_output(graph, goal, &costs, &links));
+    }
     let field = run::<true, false>(graph, t, None, kind);
+    Ok(cost_to_go_output(graph, goal, &field.cost_j, &field.link))
+}
+
+/// Maps from this many cells get their cost-to-go on several threads (below, starting threads
+/// costs more than it saves).
+const PARALLEL_CELLS: usize = 1 << 16;
+
+/// At most this many threads for one cost-to-go field.
+const MAX_THREADS: usize = 8;
+
+/// The output of a reverse search: its padded field's costs (settled ones negated) and links.
+fn cost_to_go_output(graph: &GridGraph, goal: Cell, field_cost_j: &[f64], field_link: &[Link]) -> CostToGo {
     let (w, stride) = (graph.width(), graph.stride());
     let n = graph.cell_count();
     let mut cost_j = Vec::with_capacity(n);
@@ -486,7 +519,7 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
     let step = [1, -1, w_i, -w_i, w_i + 1, 1 - w_i, w_i - 1, -w_i - 1];
     for y in 0..graph.height() {
         let p0 = (y + 1) * stride + 1;
-        let (costs, links) = (&field.cost_j[p0..p0 + w], &field.link[p0..p0 + w]);
+        let (costs, links) = (&field_cost_j[p0..p0 + w], &field_link[p0..p0 + w]);
         cost_j.extend(costs.iter().map(|c| c.abs())); // settled costs are negated
         let row = y * w;
         #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
@@ -495,7 +528,7 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
             l => (row + x).wrapping_add_signed(step[usize::from(l)]) as u32,
         }));
     }
-    Ok(CostToGo { goal, width: w, cost_j, next })
+    CostToGo { goal, width: w, cost_j, next }
 }
 
 #[cfg(test)]

@@ -391,3 +391,50 @@ fn graph_rejects_bad_parameters() {
     let ok = Grid::filled(2, 2, 0.0).unwrap();
     assert!(matches!(g.with_elevation(&ok, -1.0), Err(PlanError::BadMass(_))));
 }
+
+/// A map big enough for `cost_to_go` to run on several threads (≥ 65 536 cells): the same
+/// field, costs and links, in pools of 1, 2 and 3 threads, the binary heap's (which never runs
+/// in parallel) on the same costs, and paths from it that cost what it says.
+#[test]
+fn cost_to_go_is_the_same_at_any_thread_count() {
+    let (w, h) = (300, 260);
+    // Three cost values (exact ties everywhere) and walls with gaps, from a fixed hash.
+    let costs: Vec<f64> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let hash = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+            if (x % 50 == 25 && y % 90 >= 30) || (y % 70 == 35 && x % 110 >= 30) {
+                f64::INFINITY
+            } else {
+                [4.0, 6.0, 10.0][(hash >> 40) as usize % 3]
+            }
+        })
+        .collect();
+    let graph = GridGraph::new(&EnergyGrid::new(Grid::from_vec(w, h, costs).unwrap()).unwrap(), 0.5).unwrap();
+    for goal in [Cell::new(150, 130), Cell::new(3, 2), Cell::new(299, 200)] {
+        let fields: Vec<_> = [1, 2, 3]
+            .into_iter()
+            .map(|threads| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| cost_to_go(&graph, goal).unwrap())
+            })
+            .collect();
+        // `assert!`, not `assert_eq!`: a failure would print 78 000 costs.
+        assert!(fields[1] == fields[0], "2 threads against 1, goal {goal}");
+        assert!(fields[2] == fields[0], "3 threads against 1, goal {goal}");
+        let binary =
+            terrawatt_planners::cost_to_go_with(&graph, goal, terrawatt_planners::FrontierKind::Binary).unwrap();
+        assert!(binary == fields[1], "the binary heap's field, goal {goal}");
+        // (299, 259) is walled in: no path, in the field as in Dijkstra.
+        for start in [Cell::new(0, 0), Cell::new(299, 259), Cell::new(120, 40), Cell::new(200, 250)] {
+            let field_j = fields[1].cost_j(start).unwrap();
+            let Ok(path) = fields[1].path_from(&graph, start) else {
+                assert!(field_j.is_infinite() && dijkstra(&graph, start, goal).is_err(), "from {start} to {goal}");
+                continue;
+            };
+            // Summed from the start rather than folded from the goal: equal up to rounding.
+            assert!(relative_eq!(path.cost_j, field_j, max_relative = 1e-12), "from {start} to {goal}");
+            assert!(relative_eq!(path.cost_j, dijkstra(&graph, start, goal).unwrap().cost_j, max_relative = 1e-12));
+        }
+    }
+}
