@@ -480,7 +480,7 @@ pub fn cost_to_go(graph: &GridGraph, goal: Cell) -> Result<CostToGo, PlanError> 
 }
 
 /// [`cost_to_go`] on a chosen priority queue. With [`FrontierKind::Auto`] on a flat graph where
-/// the Dinitz/Dial buckets apply, a map of at least 65 536 cells is searched on the threads of
+/// the Dinitz/Dial buckets apply, a map of at least 262 144 cells is searched on the threads of
 /// the current rayon pool (up to 8): the same field, links included, bit for bit, at any thread
 /// count. Where several next moves are equally cheap, the link is the first of them in the
 /// order E, W, S, N, SE, NE, SW, NW (with zero-cost cells, or gravity, among those settled
@@ -492,24 +492,31 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
         .then(|| flat_buckets(graph).filter(|_| !graph.has_gravity()))
         .flatten();
     if let Some(buckets) = striped {
-        let (costs, links) =
-            stripes::cost_to_go(graph, t, buckets.ring(), threads, stripes::stripe_rows(graph.height(), threads));
-        return Ok(cost_to_go_output(graph, goal, &costs, &links));
+        let rows = (threads, stripes::stripe_rows(graph.height(), threads));
+        let field = stripes::cost_to_go(graph, t, buckets.ring(), rows, None);
+        return Ok(cost_to_go_output(graph, goal, |y| field.row(y)));
     }
     let field = run::<true, false>(graph, t, None, kind);
-    Ok(cost_to_go_output(graph, goal, &field.cost_j, &field.link))
+    let stride = graph.stride();
+    Ok(cost_to_go_output(graph, goal, |y| {
+        let r = y * stride..(y + 1) * stride;
+        (&field.cost_j[r.clone()], &field.link[r])
+    }))
 }
 
-/// Maps from this many cells get their cost-to-go on several threads (below, starting threads
-/// costs more than it saves).
-const PARALLEL_CELLS: usize = 1 << 16;
+/// Maps from this many cells get their cost-to-go on several threads. Below, waiting for one
+/// another at every bucket costs more than it saves: on the 300² bench map (about 5 000
+/// buckets, nine cells a bucket for each of two threads) 7.3 / 9.3 ms against 6.2 / 6.9 ms
+/// serial; on the 1000² one 59–64 against 82–89 ms (2026-12-23, alternately).
+const PARALLEL_CELLS: usize = 1 << 18;
 
 /// At most this many threads for one cost-to-go field.
 const MAX_THREADS: usize = 8;
 
-/// The output of a reverse search: its padded field's costs (settled ones negated) and links.
-fn cost_to_go_output(graph: &GridGraph, goal: Cell, field_cost_j: &[f64], field_link: &[Link]) -> CostToGo {
-    let (w, stride) = (graph.width(), graph.stride());
+/// The output of a reverse search: its padded field's costs (settled ones negated) and links,
+/// padded row `y` by `row(y)`.
+fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (&'a [f64], &'a [Link])) -> CostToGo {
+    let w = graph.width();
     let n = graph.cell_count();
     let mut cost_j = Vec::with_capacity(n);
     let mut next = Vec::with_capacity(n);
@@ -518,8 +525,8 @@ fn cost_to_go_output(graph: &GridGraph, goal: Cell, field_cost_j: &[f64], field_
     let w_i = w.cast_signed();
     let step = [1, -1, w_i, -w_i, w_i + 1, 1 - w_i, w_i - 1, -w_i - 1];
     for y in 0..graph.height() {
-        let p0 = (y + 1) * stride + 1;
-        let (costs, links) = (&field_cost_j[p0..p0 + w], &field_link[p0..p0 + w]);
+        let (costs, links) = row(y + 1);
+        let (costs, links) = (&costs[1..=w], &links[1..=w]);
         cost_j.extend(costs.iter().map(|c| c.abs())); // settled costs are negated
         let row = y * w;
         #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]

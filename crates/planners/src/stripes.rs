@@ -3,14 +3,20 @@
 //!
 //! Every cell of the lowest non-empty bucket is final, and none of them can improve another
 //! (every move costs more than a bucket's width, `frontier.rs`), so the cells of one bucket can
-//! be expanded in any order and by any thread. Each thread keeps its own ring of buckets and
-//! writes only the cells of its own stripes; a move into another thread's stripe (from the
-//! first or last row of a stripe) is sent to that thread as a message, which it takes in before
-//! the next bucket, since a move always lands in a later bucket. After each bucket the threads
-//! wait for one another and agree on the next non-empty bucket (the least over their rings and
-//! the messages they sent).
+//! be expanded in any order and by any thread. Each thread keeps its own ring of buckets and its
+//! own field over the padded map (on huge pages, `pages.rs`; it writes and reads only the cells
+//! of its own rows); a move into another thread's stripe (from the first or last row of a
+//! stripe) is sent to that thread as a message, which it takes in before the next bucket, since
+//! a move always lands in a later bucket. After each bucket the threads wait for one another
+//! (a short spin, then asleep) and agree on the next non-empty bucket (the least over their
+//! rings and the messages they sent).
 //!
-//! The result does not depend on the number of threads or on the order of anything:
+//! On a loaded machine a thread may not get a core when its partners wait for it, and a wait a
+//! bucket (16 000 buckets on the 1000² bench map) would then cost a context switch each: there,
+//! one thread finishes alone ([`tired`]; the others hand it their fields and buckets).
+//!
+//! The result does not depend on the number of threads, on which thread finishes, or on the
+//! order of anything:
 //!
 //! - the costs are the least rounded path sums folded from the goal, which every exact
 //!   relaxation order reaches (the reverse Dijkstra's bits, `sweep.rs` has the argument);
@@ -20,14 +26,17 @@
 //!   search breaks its ties the same way).
 //!
 //! With one thread this is the serial reverse Dijkstra on the buckets; the tests compare the two
-//! bit for bit, links included, at several thread counts and stripe heights.
+//! bit for bit, links included, at several thread counts and stripe heights, with and without
+//! a thread finishing alone at a given bucket.
 
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
 use terrawatt_energy::flat_move_energy_j;
 
 use crate::GridGraph;
+use crate::pages::Pages;
 use crate::search::{Link, NO_LINK, to};
 
 /// Rows per stripe on a map of `height` rows for `threads` threads: four stripes per thread
@@ -50,17 +59,76 @@ struct Message {
     cost_j: f64,
 }
 
-/// What the threads share: the field (each cell written only by the thread owning its row),
-/// and per thread the buckets it has emptied, its next non-empty bucket after each (by the
-/// parity of the bucket count, so that a thread running one bucket ahead does not overwrite a
-/// value another is about to read) and the messages it sent to each other thread (by parity too).
-struct Shared<'a> {
-    costs: &'a [f64],
-    cost_bits: Vec<AtomicU64>,
-    link: Vec<AtomicU8>,
+/// What the threads share: per thread the buckets it has emptied (`u64::MAX` once it has handed its work over), its
+/// next non-empty bucket after each and whether it asks to finish alone (both by the parity of
+/// the bucket count, so that a thread running one bucket ahead does not overwrite a value
+/// another is about to read), the messages it sent to each other thread (by parity too) and the
+/// field and cells it handed over; and what a thread that stopped spinning sleeps on.
+struct Shared {
     done: Vec<AtomicU64>,
     next: Vec<[AtomicU64; 2]>,
+    alone: Vec<[AtomicBool; 2]>,
+    waits: Vec<[AtomicU64; 2]>,
     outbox: Vec<Vec<[Mutex<Vec<Message>>; 2]>>,
+    handover: Vec<Mutex<Option<Handover>>>,
+    sleepers: AtomicUsize,
+    sleep: Mutex<()>,
+    wake: Condvar,
+}
+
+/// What a thread hands the one that finishes alone: its field and the cells in its ring.
+type Handover = (Part, Vec<u32>);
+
+impl Shared {
+    /// Thread `me` has emptied `round` buckets (or, with `u64::MAX`, handed its work over).
+    fn arrive(&self, me: usize, round: u64) {
+        self.done[me].store(round, Ordering::SeqCst);
+        // A waiter counts itself before it checks, and this checks after the store: either it
+        // sees the store or this sees it (sequentially consistent), so no wake-up is lost.
+        if self.sleepers.load(Ordering::SeqCst) > 0 {
+            let _guard = self.sleep.lock().unwrap_or_else(PoisonError::into_inner);
+            self.wake.notify_all();
+        }
+    }
+
+    /// Until thread `t` has emptied `round` buckets: a short spin (a bucket is a few
+    /// microseconds of work), then asleep, so that a thread whose partner lost its core (a
+    /// loaded machine) waits without taking the core from it.
+    fn wait_for(&self, t: usize, round: u64) {
+        for _ in 0..SPINS {
+            if self.done[t].load(Ordering::Acquire) >= round {
+                return;
+            }
+            std::hint::spin_loop();
+        }
+        let mut guard = self.sleep.lock().unwrap_or_else(PoisonError::into_inner);
+        self.sleepers.fetch_add(1, Ordering::SeqCst);
+        while self.done[t].load(Ordering::SeqCst) < round {
+            guard = self.wake.wait_timeout(guard, Duration::from_millis(1)).unwrap_or_else(PoisonError::into_inner).0;
+        }
+        self.sleepers.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Spins before a waiting thread sleeps (a few microseconds, about a bucket's work).
+const SPINS: u32 = 500;
+
+/// Buckets over which a thread averages its waiting and working time (the weight of the newest
+/// in the running averages is one over this), and after which it may ask to finish alone.
+const WINDOW: u64 = 64;
+
+/// A wait counts at most this long in the averages (a partner preempted once for a few
+/// milliseconds is not a loaded machine).
+const WAIT_CAP_S: f64 = 100e-6;
+
+/// A thread asks that one thread finish alone when, over the last [`WINDOW`] buckets or so, it
+/// waited more than 15 µs a bucket (a bucket is a few microseconds of work, and on two idle
+/// cores a thread waits about one) and more than twice as long as it worked: its partners are
+/// not getting their cores (a loaded machine), where lock-step buckets cost a context switch
+/// each. (A thread with nothing to expand while the buckets' ring lies in other stripes waits
+/// only as long as they work, well under that.)
+fn tired(round: u64, (waited, worked): (f64, f64)) -> bool {
+    round >= WINDOW && waited > 15e-6 && waited > 2.0 * worked
 }
 
 /// The bucket settings: the buckets' inverse width and the ring's mask (a power of two at
@@ -71,45 +139,84 @@ pub(crate) struct Ring {
     pub(crate) mask: u64,
 }
 
+/// One thread's field over the whole padded map, on huge pages: the costs (settled ones
+/// negated) and links of the cells of its own rows; the other rows stay unreached (`inf`) and
+/// are never read (a move into them is a message).
+pub(crate) struct Part {
+    pub(crate) cost_j: Pages<f64>,
+    pub(crate) link: Pages<Link>,
+}
+
+/// The field of [`cost_to_go`]: each padded row in the part of the thread that owned it (or
+/// all in one part, where one thread finished alone).
+pub(crate) struct Striped {
+    parts: Vec<Part>,
+    owner: Vec<usize>,
+    stride: usize,
+}
+
+impl Striped {
+    /// Padded row `y`'s costs and links.
+    pub(crate) fn row(&self, y: usize) -> (&[f64], &[Link]) {
+        let part = if self.parts.len() == 1 { &self.parts[0] } else { &self.parts[self.owner[y]] };
+        let r = y * self.stride..(y + 1) * self.stride;
+        (&part.cost_j[r.clone()], &part.link[r])
+    }
+}
+
 /// The reverse Dijkstra from padded `goal` over the whole of `graph` (flat, with the buckets
 /// `ring`), on `threads >= 1` threads over stripes of `stripe` rows: the padded field's costs
-/// and links (`NO_LINK` where the goal is not reached, and at the goal).
+/// and links (`NO_LINK` where the goal is not reached, and at the goal). `alone_at`: the bucket
+/// count at which a given thread takes over all the work (for the tests; otherwise the one that
+/// waited most does when the threads wait more than they work, [`tired`]).
 pub(crate) fn cost_to_go(
     graph: &GridGraph,
     goal: usize,
     ring: Ring,
-    threads: usize,
-    stripe: usize,
-) -> (Vec<f64>, Vec<Link>) {
-    let n = graph.padded_costs().len();
+    (threads, stripe): (usize, usize),
+    alone_at: Option<(u64, usize)>,
+) -> Striped {
     let threads = threads.max(1);
     let shared = Shared {
-        costs: graph.padded_costs(),
-        cost_bits: (0..n).map(|_| AtomicU64::new(f64::INFINITY.to_bits())).collect(),
-        link: (0..n).map(|_| AtomicU8::new(NO_LINK)).collect(),
         done: (0..threads).map(|_| AtomicU64::new(0)).collect(),
         next: (0..threads).map(|_| [AtomicU64::new(u64::MAX), AtomicU64::new(u64::MAX)]).collect(),
+        alone: (0..threads).map(|_| [AtomicBool::new(false), AtomicBool::new(false)]).collect(),
+        waits: (0..threads).map(|_| [AtomicU64::new(0), AtomicU64::new(0)]).collect(),
         outbox: (0..threads)
             .map(|_| (0..threads).map(|_| [Mutex::new(Vec::new()), Mutex::new(Vec::new())]).collect())
             .collect(),
+        handover: (0..threads).map(|_| Mutex::new(None)).collect(),
+        sleepers: AtomicUsize::new(0),
+        sleep: Mutex::new(()),
+        wake: Condvar::new(),
     };
     let (stride, height) = (graph.stride(), graph.height());
     // The owner of each padded row (the padding rows are never entered: their costs are `inf`).
     let owner: Vec<usize> = (0..height + 2).map(|y| (y.saturating_sub(1) / stripe.max(1)) % threads).collect();
-    let job = Job { shared: &shared, owner: &owner, stride, goal, ring, threads, cell_size_m: graph.cell_size_m() };
-    if threads == 1 {
-        job.run(0);
+    let job = Job {
+        shared: &shared,
+        costs: graph.padded_costs(),
+        owner: &owner,
+        stride,
+        goal,
+        ring,
+        threads,
+        cell_size_m: graph.cell_size_m(),
+        alone_at,
+    };
+    let parts: Vec<Part> = if threads == 1 {
+        job.run(0).into_iter().collect()
     } else {
         std::thread::scope(|scope| {
-            for t in 1..threads {
-                scope.spawn(move || job.run(t));
-            }
-            job.run(0);
-        });
-    }
-    let costs = shared.cost_bits.into_iter().map(|b| f64::from_bits(b.into_inner())).collect();
-    let links = shared.link.into_iter().map(AtomicU8::into_inner).collect();
-    (costs, links)
+            let others: Vec<_> = (1..threads).map(|t| scope.spawn(move || job.run(t))).collect();
+            let first = job.run(0);
+            // A thread that panicked has already made the scope panic; the others' parts
+            // follow thread 0's (only one part is left where one thread finished alone).
+            let rest: Vec<Option<Part>> = others.into_iter().map(|h| h.join().ok().flatten()).collect();
+            first.into_iter().chain(rest.into_iter().flatten()).collect()
+        })
+    };
+    Striped { parts, owner, stride }
 }
 
 /// `u / stride` for `u < 2³²`, from `inv_stride = 1 / stride`, without a division: (u + ½)/stride
@@ -130,20 +237,27 @@ fn row_of(u: usize, inv_stride: f64) -> usize {
 /// One thread's part of [`cost_to_go`].
 #[derive(Clone, Copy)]
 struct Job<'a> {
-    shared: &'a Shared<'a>,
+    shared: &'a Shared,
+    costs: &'a [f64],
     owner: &'a [usize],
     stride: usize,
     goal: usize,
     ring: Ring,
     threads: usize,
     cell_size_m: f64,
+    alone_at: Option<(u64, usize)>,
 }
 
 impl Job<'_> {
     /// Thread `me`'s loop: take in the messages of the last bucket, empty this bucket, send,
-    /// wait for the others, move to the next non-empty bucket.
-    fn run(self, me: usize) {
-        let Shared { costs, cost_bits, link, done, next, outbox } = self.shared;
+    /// wait for the others, move to the next non-empty bucket. Its part of the field, or `None`
+    /// where it handed it to the thread that finished alone.
+    fn run(self, me: usize) -> Option<Part> {
+        let Shared { next, alone, waits, outbox, handover, .. } = self.shared;
+        let costs = self.costs;
+        let n = costs.len();
+        let mut part = Part { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NO_LINK) };
+        let (cost_j, link) = (&mut part.cost_j[..], &mut part.link[..]);
         let (stride, mask) = (self.stride, self.ring.mask);
         #[allow(clippy::cast_possible_truncation, reason = "masked to the ring length")]
         let slot = |k: u64| (k & mask) as usize;
@@ -152,6 +266,7 @@ impl Job<'_> {
         let mut ring: Vec<Vec<u32>> = vec![Vec::new(); slot(u64::MAX) + 1];
         let mut sent: Vec<Vec<Message>> = vec![Vec::new(); self.threads];
         let mut inbox: Vec<Message> = Vec::new();
+        let mut handed: Vec<u32> = Vec::new();
         #[allow(clippy::cast_precision_loss, reason = "padded indices < 2^32")]
         let inv_stride = 1.0 / stride as f64;
         let row_of = |u: usize| row_of(u, inv_stride);
@@ -159,38 +274,43 @@ impl Job<'_> {
         // A move offering a cell owned here (its cost and link `cost`, `link`) the cost `g`
         // with direction `l`: the rule of the module documentation. Whether the cell must enter
         // a bucket.
-        let offer = |cost: &AtomicU64, link: &AtomicU8, g: f64, l: Link| -> bool {
-            let bits = cost.load(Ordering::Relaxed);
-            if g < f64::from_bits(bits) {
-                cost.store(g.to_bits(), Ordering::Relaxed);
-                link.store(l, Ordering::Relaxed);
+        let offer = |cost: &mut f64, link: &mut Link, g: f64, l: Link| -> bool {
+            if g < *cost {
+                (*cost, *link) = (g, l);
                 true
             } else {
-                if g.to_bits() == bits && g > 0.0 && l < link.load(Ordering::Relaxed) {
-                    link.store(l, Ordering::Relaxed);
+                if g.to_bits() == cost.to_bits() && g > 0.0 && l < *link {
+                    *link = l;
                 }
                 false
             }
         };
         let mut k = 0u64;
         if self.owner[row_of(self.goal)] == me {
-            cost_bits[self.goal].store(0.0f64.to_bits(), Ordering::Relaxed);
+            cost_j[self.goal] = 0.0;
             #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
             ring[0].push(self.goal as u32);
         }
         let mut round = 0u64;
+        // Whether this thread works alone (every row is its own).
+        let mut solo = false;
+        // Running averages over about `WINDOW` buckets: the seconds this thread waited (each
+        // wait capped at `WAIT_CAP_S`) and worked.
+        let mut load = (0.0f64, 0.0f64);
+        #[allow(clippy::cast_precision_loss, reason = "a small constant")]
+        let decay = 1.0 / WINDOW as f64;
         loop {
+            let started = Instant::now();
             let parity = usize::from(round % 2 == 1);
             // The messages the others sent while emptying the last bucket.
-            if round > 0 {
+            if round > 0 && !solo {
                 for from in (0..self.threads).filter(|&t| t != me) {
-                    let mut slot_msgs =
-                        outbox[from][me][1 - parity].lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    let mut slot_msgs = outbox[from][me][1 - parity].lock().unwrap_or_else(PoisonError::into_inner);
                     std::mem::swap(&mut *slot_msgs, &mut inbox);
                     drop(slot_msgs);
                     for m in inbox.drain(..) {
                         let v = m.cell as usize;
-                        if offer(&cost_bits[v], &link[v], m.cost_j, m.link) {
+                        if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
                             ring[slot(bucket(m.cost_j).max(k))].push(m.cell);
                         }
                     }
@@ -205,15 +325,16 @@ impl Job<'_> {
                 let u = u as usize;
                 // Every cell ever pushed is inside the grid, so its 3×3 block is inside the padding.
                 let base = u - centre;
-                let (cw, bw, lw) = (&costs[base..base + span], &cost_bits[base..base + span], &link[base..base + span]);
-                let g_u = f64::from_bits(bw[centre].load(Ordering::Relaxed));
+                let (cw, gw, lw) =
+                    (&costs[base..base + span], &mut cost_j[base..base + span], &mut link[base..base + span]);
+                let g_u = gw[centre];
                 if g_u.is_sign_negative() {
                     continue; // settled already
                 }
-                bw[centre].store((-g_u).to_bits(), Ordering::Relaxed);
+                gw[centre] = -g_u;
                 let c_u = cw[centre];
                 let y = row_of(u);
-                let (north_here, south_here) = (self.owner[y - 1] == me, self.owner[y + 1] == me);
+                let (north_here, south_here) = (solo || self.owner[y - 1] == me, solo || self.owner[y + 1] == me);
                 // A macro rather than a closure so the relaxation is always inlined.
                 macro_rules! relax {
                     ($off:expr, $length_m:expr, $link:expr, $mine:expr) => {{
@@ -227,7 +348,7 @@ impl Job<'_> {
                         if !$mine {
                             least_sent = least_sent.min(bucket(g).max(k + 1));
                             sent[self.owner[row_of(v)]].push(Message { cell: v as u32, link: $link, cost_j: g });
-                        } else if offer(&bw[off], &lw[off], g, $link) {
+                        } else if offer(&mut gw[off], &mut lw[off], g, $link) {
                             ring[slot(bucket(g).max(k))].push(v as u32);
                         }
                     }};
@@ -260,30 +381,84 @@ impl Job<'_> {
                     relax!(0, diagonal_m, to::SOUTH_EAST, north_here);
                 }
             }
-            for (to_thread, msgs) in sent.iter_mut().enumerate().filter(|&(t, _)| t != me) {
-                let mut out = outbox[me][to_thread][parity].lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                std::mem::swap(&mut *out, msgs);
-            }
             // The next non-empty bucket of this ring (stale entries included: they cost one
             // empty round at most), or of the messages sent.
             let mine = (1..=mask).map(|d| k + d).find(|&b| !ring[slot(b)].is_empty()).unwrap_or(u64::MAX);
-            next[me][parity].store(mine.min(least_sent), Ordering::Relaxed);
             round += 1;
-            done[me].store(round, Ordering::Release);
-            let mut spins = 0u32;
-            for t in (0..self.threads).filter(|&t| t != me) {
-                while done[t].load(Ordering::Acquire) < round {
-                    spins += 1;
-                    if spins < 4096 {
-                        std::hint::spin_loop();
-                    } else {
-                        std::thread::yield_now();
-                    }
+            if solo {
+                k = mine;
+                if k == u64::MAX {
+                    return Some(part);
                 }
+                continue;
             }
+            for (to_thread, msgs) in sent.iter_mut().enumerate().filter(|&(t, _)| t != me) {
+                let mut out = outbox[me][to_thread][parity].lock().unwrap_or_else(PoisonError::into_inner);
+                std::mem::swap(&mut *out, msgs);
+            }
+            next[me][parity].store(mine.min(least_sent), Ordering::Relaxed);
+            let arrived = Instant::now();
+            let tired = tired(round, load) || self.alone_at.is_some_and(|(r, _)| r == round);
+            alone[me][parity].store(tired, Ordering::Relaxed);
+            waits[me][parity].store(load.0.to_bits(), Ordering::Relaxed);
+            self.shared.arrive(me, round);
+            for t in (0..self.threads).filter(|&t| t != me) {
+                self.shared.wait_for(t, round);
+            }
+            let (w, x) = load;
+            load = (
+                w + (arrived.elapsed().as_secs_f64().min(WAIT_CAP_S) - w) * decay,
+                x + ((arrived - started).as_secs_f64() - x) * decay,
+            );
             k = (0..self.threads).map(|t| next[t][parity].load(Ordering::Relaxed)).min().unwrap_or(u64::MAX);
             if k == u64::MAX {
-                return;
+                return Some(part);
+            }
+            if (0..self.threads).any(|t| alone[t][parity].load(Ordering::Relaxed)) {
+                // One thread finishes alone: the one that waited most (its partners were the
+                // ones without a core to themselves; every thread computes the same from what
+                // they all published). The others hand it their fields and the cells in their
+                // rings, and stop; it copies their rows into its field, takes in every message
+                // of this bucket (whoever it was for) and the cells handed over.
+                let waited = |t: usize| f64::from_bits(waits[t][parity].load(Ordering::Relaxed));
+                let chief = match self.alone_at {
+                    Some((r, chief)) if r == round => chief % self.threads,
+                    _ => (1..self.threads).fold(0, |c, t| if waited(t) > waited(c) { t } else { c }),
+                };
+                if me != chief {
+                    let cells = ring.iter_mut().flat_map(|b| b.drain(..)).collect();
+                    *handover[me].lock().unwrap_or_else(PoisonError::into_inner) = Some((part, cells));
+                    self.shared.arrive(me, u64::MAX);
+                    return None;
+                }
+                solo = true;
+                for (t, theirs) in handover.iter().enumerate().filter(|&(t, _)| t != me) {
+                    self.shared.wait_for(t, u64::MAX);
+                    let Some((theirs, cells)) = theirs.lock().unwrap_or_else(PoisonError::into_inner).take() else {
+                        continue;
+                    };
+                    for y in (0..self.owner.len()).filter(|&y| self.owner[y] == t) {
+                        let r = y * stride..(y + 1) * stride;
+                        cost_j[r.clone()].copy_from_slice(&theirs.cost_j[r.clone()]);
+                        link[r.clone()].copy_from_slice(&theirs.link[r]);
+                    }
+                    handed.extend(cells);
+                }
+                for slots in outbox.iter().flatten() {
+                    let msgs = std::mem::take(&mut *slots[parity].lock().unwrap_or_else(PoisonError::into_inner));
+                    for m in msgs {
+                        let v = m.cell as usize;
+                        if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
+                            ring[slot(bucket(m.cost_j).max(k))].push(m.cell);
+                        }
+                    }
+                }
+                for c in handed.drain(..) {
+                    let cost = cost_j[c as usize];
+                    if !cost.is_sign_negative() {
+                        ring[slot(bucket(cost).max(k))].push(c);
+                    }
+                }
             }
         }
     }
@@ -319,9 +494,9 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
-        /// Any number of threads, any stripe height: the serial search's field bit for bit,
-        /// links included, on maps with walls and with exact ties everywhere (costs from a
-        /// few values) or nowhere.
+        /// Any number of threads, any stripe height, one thread taking over alone at any bucket
+        /// or not: the serial search's field bit for bit, links included, on maps with walls
+        /// and with exact ties everywhere (costs from a few values) or nowhere.
         #[test]
         fn striped_fields_are_the_serial_ones(
             (w, h, costs, goal) in (1usize..24, 1usize..40).prop_flat_map(|(w, h)| (
@@ -334,16 +509,22 @@ mod tests {
             )),
             threads in 1usize..4,
             stripe in 1usize..5,
+            alone_at in proptest::option::of((1u64..40, 0usize..3)),
         ) {
             let g = GridGraph::new(&EnergyGrid::new(Grid::from_vec(w, h, costs).unwrap()).unwrap(), 0.7).unwrap();
             let goal = g.padded(goal);
             prop_assume!(g.padded_costs()[goal].is_finite());
             let ring = crate::search::flat_buckets(&g).unwrap().ring();
-            let (costs, links) = cost_to_go(&g, goal, ring, threads, stripe);
+            let striped = cost_to_go(&g, goal, ring, (threads, stripe), alone_at);
             let (want_costs, want_links) = serial(&g, goal);
             let bits = |v: &[f64]| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>();
-            prop_assert_eq!(bits(&costs), bits(&want_costs));
-            prop_assert_eq!(links, want_links);
+            let stride = g.stride();
+            for y in 0..h + 2 {
+                let (costs, links) = striped.row(y);
+                let r = y * stride..(y + 1) * stride;
+                prop_assert_eq!(bits(costs), bits(&want_costs[r.clone()]), "row {}", y);
+                prop_assert_eq!(links, &want_links[r], "row {}", y);
+            }
         }
     }
 }

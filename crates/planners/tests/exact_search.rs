@@ -392,18 +392,21 @@ fn graph_rejects_bad_parameters() {
     assert!(matches!(g.with_elevation(&ok, -1.0), Err(PlanError::BadMass(_))));
 }
 
-/// A map big enough for `cost_to_go` to run on several threads (≥ 65 536 cells): the same
+/// A map big enough for `cost_to_go` to run on several threads (≥ 262 144 cells): the same
 /// field, costs and links, in pools of 1, 2 and 3 threads, the binary heap's (which never runs
 /// in parallel) on the same costs, and paths from it that cost what it says.
 #[test]
 fn cost_to_go_is_the_same_at_any_thread_count() {
-    let (w, h) = (300, 260);
-    // Three cost values (exact ties everywhere) and walls with gaps, from a fixed hash.
+    let (w, h) = (520, 510);
+    // Three cost values (exact ties everywhere), walls with gaps and one walled-in pocket
+    // around (402, 102), from a fixed hash.
     let costs: Vec<f64> = (0..w * h)
         .map(|i| {
             let (x, y) = (i % w, i / w);
             let hash = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
-            if (x % 50 == 25 && y % 90 >= 30) || (y % 70 == 35 && x % 110 >= 30) {
+            let pocket =
+                (400..=404).contains(&x) && (100..=104).contains(&y) && (x == 400 || x == 404 || y == 100 || y == 104);
+            if (x % 50 == 25 && y % 90 >= 30) || (y % 70 == 35 && x % 110 >= 30) || pocket {
                 f64::INFINITY
             } else {
                 [4.0, 6.0, 10.0][(hash >> 40) as usize % 3]
@@ -411,7 +414,7 @@ fn cost_to_go_is_the_same_at_any_thread_count() {
         })
         .collect();
     let graph = GridGraph::new(&EnergyGrid::new(Grid::from_vec(w, h, costs).unwrap()).unwrap(), 0.5).unwrap();
-    for goal in [Cell::new(150, 130), Cell::new(3, 2), Cell::new(299, 200)] {
+    for goal in [Cell::new(260, 255), Cell::new(3, 2), Cell::new(519, 400)] {
         let fields: Vec<_> = [1, 2, 3]
             .into_iter()
             .map(|threads| {
@@ -419,14 +422,14 @@ fn cost_to_go_is_the_same_at_any_thread_count() {
                 pool.install(|| cost_to_go(&graph, goal).unwrap())
             })
             .collect();
-        // `assert!`, not `assert_eq!`: a failure would print 78 000 costs.
+        // `assert!`, not `assert_eq!`: a failure would print 265 000 costs.
         assert!(fields[1] == fields[0], "2 threads against 1, goal {goal}");
         assert!(fields[2] == fields[0], "3 threads against 1, goal {goal}");
         let binary =
             terrawatt_planners::cost_to_go_with(&graph, goal, terrawatt_planners::FrontierKind::Binary).unwrap();
         assert!(binary == fields[1], "the binary heap's field, goal {goal}");
-        // (299, 259) is walled in: no path, in the field as in Dijkstra.
-        for start in [Cell::new(0, 0), Cell::new(299, 259), Cell::new(120, 40), Cell::new(200, 250)] {
+        // (402, 102) is walled in: no path, in the field as in Dijkstra.
+        for start in [Cell::new(0, 0), Cell::new(402, 102), Cell::new(120, 40), Cell::new(519, 509)] {
             let field_j = fields[1].cost_j(start).unwrap();
             let Ok(path) = fields[1].path_from(&graph, start) else {
                 assert!(field_j.is_infinite() && dijkstra(&graph, start, goal).is_err(), "from {start} to {goal}");
