@@ -59,11 +59,12 @@ struct Message {
     cost_j: f64,
 }
 
-/// What the threads share: per thread the buckets it has emptied (`u64::MAX` once it has handed its work over), its
-/// next non-empty bucket after each and whether it asks to finish alone (both by the parity of
-/// the bucket count, so that a thread running one bucket ahead does not overwrite a value
-/// another is about to read), the messages it sent to each other thread (by parity too) and the
-/// field and cells it handed over; and what a thread that stopped spinning sleeps on.
+/// What the threads share: per thread the buckets it has emptied (`u64::MAX` once it has
+/// handed its work over or panicked), its next non-empty bucket after each and whether it asks
+/// to finish alone (both by the parity of the bucket count, so that a thread running one bucket
+/// ahead does not overwrite a value another is about to read), the messages it sent to each
+/// other thread (by parity too) and the field and cells it handed over; whether a thread
+/// panicked; and what a thread that stopped spinning sleeps on.
 struct Shared {
     done: Vec<AtomicU64>,
     next: Vec<[AtomicU64; 2]>,
@@ -71,6 +72,7 @@ struct Shared {
     waits: Vec<[AtomicU64; 2]>,
     outbox: Vec<Vec<[Mutex<Vec<Message>>; 2]>>,
     handover: Vec<Mutex<Option<Handover>>>,
+    failed: AtomicBool,
     sleepers: AtomicUsize,
     sleep: Mutex<()>,
     wake: Condvar,
@@ -186,6 +188,7 @@ pub(crate) fn cost_to_go(
             .map(|_| (0..threads).map(|_| [Mutex::new(Vec::new()), Mutex::new(Vec::new())]).collect())
             .collect(),
         handover: (0..threads).map(|_| Mutex::new(None)).collect(),
+        failed: AtomicBool::new(false),
         sleepers: AtomicUsize::new(0),
         sleep: Mutex::new(()),
         wake: Condvar::new(),
@@ -210,9 +213,10 @@ pub(crate) fn cost_to_go(
         std::thread::scope(|scope| {
             let others: Vec<_> = (1..threads).map(|t| scope.spawn(move || job.run(t))).collect();
             let first = job.run(0);
-            // A thread that panicked has already made the scope panic; the others' parts
-            // follow thread 0's (only one part is left where one thread finished alone).
-            let rest: Vec<Option<Part>> = others.into_iter().map(|h| h.join().ok().flatten()).collect();
+            // The others' parts follow thread 0's (only one part is left where one thread
+            // finished alone); a thread's panic is passed on, not its part.
+            let rest: Vec<Option<Part>> =
+                others.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect();
             first.into_iter().chain(rest.into_iter().flatten()).collect()
         })
     };
@@ -234,6 +238,21 @@ fn row_of(u: usize, inv_stride: f64) -> usize {
     row
 }
 
+/// Marks its thread failed and arrived for good if it is dropped in a panic.
+struct OnPanic<'a> {
+    shared: &'a Shared,
+    me: usize,
+}
+
+impl Drop for OnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.shared.failed.store(true, Ordering::SeqCst);
+            self.shared.arrive(self.me, u64::MAX);
+        }
+    }
+}
+
 /// One thread's part of [`cost_to_go`].
 #[derive(Clone, Copy)]
 struct Job<'a> {
@@ -253,7 +272,9 @@ impl Job<'_> {
     /// wait for the others, move to the next non-empty bucket. Its part of the field, or `None`
     /// where it handed it to the thread that finished alone.
     fn run(self, me: usize) -> Option<Part> {
-        let Shared { next, alone, waits, outbox, handover, .. } = self.shared;
+        let Shared { next, alone, waits, outbox, handover, failed, .. } = self.shared;
+        // Should this thread panic (a bug), the others stop waiting for it and stop.
+        let _on_panic = OnPanic { shared: self.shared, me };
         let costs = self.costs;
         let n = costs.len();
         let mut part = Part { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NO_LINK) };
@@ -404,6 +425,9 @@ impl Job<'_> {
             self.shared.arrive(me, round);
             for t in (0..self.threads).filter(|&t| t != me) {
                 self.shared.wait_for(t, round);
+            }
+            if failed.load(Ordering::SeqCst) {
+                return None;
             }
             let (w, x) = load;
             load = (
