@@ -71,6 +71,7 @@ struct Shared {
     alone: Vec<[AtomicBool; 2]>,
     waits: Vec<[AtomicU64; 2]>,
     outbox: Vec<Vec<[Mutex<Vec<Message>>; 2]>>,
+    sent: Vec<Vec<[AtomicUsize; 2]>>,
     handover: Vec<Mutex<Option<Handover>>>,
     failed: AtomicBool,
     sleepers: AtomicUsize,
@@ -187,6 +188,9 @@ pub(crate) fn cost_to_go(
         outbox: (0..threads)
             .map(|_| (0..threads).map(|_| [Mutex::new(Vec::new()), Mutex::new(Vec::new())]).collect())
             .collect(),
+        sent: (0..threads)
+            .map(|_| (0..threads).map(|_| [AtomicUsize::new(0), AtomicUsize::new(0)]).collect())
+            .collect(),
         handover: (0..threads).map(|_| Mutex::new(None)).collect(),
         failed: AtomicBool::new(false),
         sleepers: AtomicUsize::new(0),
@@ -273,6 +277,7 @@ impl Job<'_> {
     /// where it handed it to the thread that finished alone.
     fn run(self, me: usize) -> Option<Part> {
         let Shared { next, alone, waits, outbox, handover, failed, .. } = self.shared;
+        let counts = &self.shared.sent;
         // Should this thread panic (a bug), the others stop waiting for it and stop.
         let _on_panic = OnPanic { shared: self.shared, me };
         let costs = self.costs;
@@ -320,12 +325,15 @@ impl Job<'_> {
         let mut load = (0.0f64, 0.0f64);
         #[allow(clippy::cast_precision_loss, reason = "a small constant")]
         let decay = 1.0 / WINDOW as f64;
+        let mut started = Instant::now();
         loop {
-            let started = Instant::now();
             let parity = usize::from(round % 2 == 1);
             // The messages the others sent while emptying the last bucket.
             if round > 0 && !solo {
-                for from in (0..self.threads).filter(|&t| t != me) {
+                // (Where a thread sent nothing it left the slot as this thread last left it: empty.)
+                for from in
+                    (0..self.threads).filter(|&t| t != me && counts[t][me][1 - parity].load(Ordering::Relaxed) > 0)
+                {
                     let mut slot_msgs = outbox[from][me][1 - parity].lock().unwrap_or_else(PoisonError::into_inner);
                     std::mem::swap(&mut *slot_msgs, &mut inbox);
                     drop(slot_msgs);
@@ -414,8 +422,11 @@ impl Job<'_> {
                 continue;
             }
             for (to_thread, msgs) in sent.iter_mut().enumerate().filter(|&(t, _)| t != me) {
-                let mut out = outbox[me][to_thread][parity].lock().unwrap_or_else(PoisonError::into_inner);
-                std::mem::swap(&mut *out, msgs);
+                counts[me][to_thread][parity].store(msgs.len(), Ordering::Relaxed);
+                if !msgs.is_empty() {
+                    let mut out = outbox[me][to_thread][parity].lock().unwrap_or_else(PoisonError::into_inner);
+                    std::mem::swap(&mut *out, msgs);
+                }
             }
             next[me][parity].store(mine.min(least_sent), Ordering::Relaxed);
             let arrived = Instant::now();
@@ -430,10 +441,12 @@ impl Job<'_> {
                 return None;
             }
             let (w, x) = load;
+            let now = Instant::now();
             load = (
-                w + (arrived.elapsed().as_secs_f64().min(WAIT_CAP_S) - w) * decay,
+                w + ((now - arrived).as_secs_f64().min(WAIT_CAP_S) - w) * decay,
                 x + ((arrived - started).as_secs_f64() - x) * decay,
             );
+            started = now;
             k = (0..self.threads).map(|t| next[t][parity].load(Ordering::Relaxed)).min().unwrap_or(u64::MAX);
             if k == u64::MAX {
                 return Some(part);
