@@ -75,15 +75,23 @@ pub(crate) const NO_LINK: Link = Link::MAX;
 /// `stride`. `link` must not be [`NO_LINK`].
 #[inline]
 pub(crate) fn linked(i: usize, link: Link, stride: usize) -> usize {
+    i.wrapping_add_signed(link_offset(link, stride))
+}
+
+/// The index offset from a cell to the neighbour `link` points to, in row-major storage of
+/// row stride `stride`. `link` must not be [`NO_LINK`].
+#[inline]
+fn link_offset(link: Link, stride: usize) -> isize {
+    let s = stride.cast_signed();
     match link {
-        to::EAST => i + 1,
-        to::WEST => i - 1,
-        to::SOUTH => i + stride,
-        to::NORTH => i - stride,
-        to::SOUTH_EAST => i + stride + 1,
-        to::NORTH_EAST => i - stride + 1,
-        to::SOUTH_WEST => i + stride - 1,
-        _ => i - stride - 1, // to::NORTH_WEST
+        to::EAST => 1,
+        to::WEST => -1,
+        to::SOUTH => s,
+        to::NORTH => -s,
+        to::SOUTH_EAST => s + 1,
+        to::NORTH_EAST => 1 - s,
+        to::SOUTH_WEST => s - 1,
+        _ => -s - 1, // to::NORTH_WEST
     }
 }
 
@@ -520,10 +528,10 @@ fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (
     let n = graph.cell_count();
     let mut cost_j = Vec::with_capacity(n);
     let mut next = Vec::with_capacity(n);
-    // A link's target as an offset in the unpadded storage, by direction (`to::*`; the padded
-    // offset of `linked` with the row stride `w`): row by row, without a division per cell.
-    let w_i = w.cast_signed();
-    let step = [1, -1, w_i, -w_i, w_i + 1, 1 - w_i, w_i - 1, -w_i - 1];
+    // A link's target as an offset in the unpadded storage (row stride `w`), by direction: row
+    // by row, without a division per cell.
+    #[allow(clippy::cast_possible_truncation, reason = "the 8 directions")]
+    let step: [isize; 8] = std::array::from_fn(|l| link_offset(l as Link, w));
     for y in 0..graph.height() {
         let (costs, links) = row(y + 1);
         let (costs, links) = (&costs[1..=w], &links[1..=w]);

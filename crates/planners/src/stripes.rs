@@ -43,9 +43,10 @@ use crate::search::{Link, NO_LINK, to};
 /// (a bucket's cells, a ring around the goal, fall on every thread's stripes once the ring is a
 /// few stripes across, wherever the goal is), and at least 32 rows (the first and last row of a
 /// stripe send their moves across as messages). On the 1000² bench map (random costs, the goal
-/// at the centre), two threads took 62–84 ms with stripes of 32 rows, 55–73 ms with 128, 54–68
-/// ms with 256 and 56–67 ms with 500, against 83–115 ms for the serial search (scratch timings
-/// run one after another, 2026-12-23, a slow stretch).
+/// at the centre), two threads of the first version (b43ce3f: one shared field of atomics) took
+/// 62–84 ms with stripes of 32 rows, 55–73 ms with 128, 54–68 ms with 256 and 56–67 ms with
+/// 500, against 83–115 ms for the serial search (scratch timings run one after another,
+/// 2026-12-23, a slow stretch).
 pub(crate) fn stripe_rows(height: usize, threads: usize) -> usize {
     height.div_ceil(4 * threads.max(1)).max(32)
 }
