@@ -243,6 +243,45 @@ fn row_of(u: usize, inv_stride: f64) -> usize {
     row
 }
 
+/// The window offsets (from the north-west neighbour, row stride `stride`) of the eight moves
+/// from a cell, by direction in the order of `to`: E, W, S, N, SE, NE, SW, NW.
+fn moves_in_window(stride: usize) -> [usize; 8] {
+    let (centre, south) = (stride + 1, 2 * stride + 1);
+    [centre + 1, centre - 1, south, 1, south + 1, 2, south - 1, 0]
+}
+
+/// A move's link at the cell it lands on (the direction back), by the move's direction.
+const BACK: [Link; 8] =
+    [to::WEST, to::EAST, to::NORTH, to::SOUTH, to::NORTH_WEST, to::SOUTH_WEST, to::NORTH_EAST, to::SOUTH_EAST];
+
+/// The moves (as bits by direction) into the row above and the row below.
+const NORTHWARD: u32 = 1 << to::NORTH | 1 << to::NORTH_EAST | 1 << to::NORTH_WEST;
+const SOUTHWARD: u32 = 1 << to::SOUTH | 1 << to::SOUTH_EAST | 1 << to::SOUTH_WEST;
+
+/// The moves allowed from a cell whose neighbours `finite` (bits by direction) are passable:
+/// the straight ones, and a diagonal where both cells sharing its corner are passable (no
+/// corner cutting).
+#[inline]
+fn open_moves(finite: u32) -> u32 {
+    let is = |d: Link| finite >> d & 1;
+    let (e, w, s, n) = (is(to::EAST), is(to::WEST), is(to::SOUTH), is(to::NORTH));
+    0b1111
+        | (e & s) << to::SOUTH_EAST
+        | (e & n) << to::NORTH_EAST
+        | (w & s) << to::SOUTH_WEST
+        | (w & n) << to::NORTH_WEST
+}
+
+/// Eight flags as the bits of a byte (flag `i` as bit `i`), without a branch or a shift each:
+/// the flags' bytes as one word, each byte's low bit gathered into the top byte by a multiply.
+#[inline]
+fn bits(flags: [bool; 8]) -> u32 {
+    let word = u64::from_le_bytes(flags.map(u8::from));
+    #[allow(clippy::cast_possible_truncation, reason = "the top byte")]
+    let byte = (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32;
+    byte
+}
+
 /// Marks its thread failed and arrived for good if it is dropped in a panic.
 struct OnPanic<'a> {
     shared: &'a Shared,
@@ -283,9 +322,15 @@ impl Job<'_> {
         let _on_panic = OnPanic { shared: self.shared, me };
         let costs = self.costs;
         let n = costs.len();
-        let mut part = Part { cost_j: Pages::filled(n, f64::INFINITY), link: Pages::filled(n, NO_LINK) };
-        let (cost_j, link) = (&mut part.cost_j[..], &mut part.link[..]);
         let (stride, mask) = (self.stride, self.ring.mask);
+        // Only this thread's rows are ever read (moves into the others' are messages; a thread
+        // that finishes alone copies theirs in first): only they start unreached.
+        let mut part = Part { cost_j: Pages::scratch(n), link: Pages::scratch(n) };
+        let (cost_j, link) = (&mut part.cost_j[..], &mut part.link[..]);
+        for y in (0..self.owner.len()).filter(|&y| self.owner[y] == me) {
+            cost_j[y * stride..(y + 1) * stride].fill(f64::INFINITY);
+            link[y * stride..(y + 1) * stride].fill(NO_LINK);
+        }
         #[allow(clippy::cast_possible_truncation, reason = "masked to the ring length")]
         let slot = |k: u64| (k & mask) as usize;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "keys are >= 0 and < 1e11 units")]
@@ -298,6 +343,10 @@ impl Job<'_> {
         let inv_stride = 1.0 / stride as f64;
         let row_of = |u: usize| row_of(u, inv_stride);
         let (straight_m, diagonal_m) = (self.cell_size_m, self.cell_size_m * std::f64::consts::SQRT_2);
+        // The moves by their direction from the expanded cell (`to`'s order): where they land
+        // in its 3×3 window (from its north-west neighbour) and how long they are.
+        let window = moves_in_window(stride);
+        let lengths = [straight_m, straight_m, straight_m, straight_m, diagonal_m, diagonal_m, diagonal_m, diagonal_m];
         // A move offering a cell owned here (its cost and link `cost`, `link`) the cost `g`
         // with direction `l`: the rule of the module documentation. Whether the cell must enter
         // a bucket.
@@ -363,52 +412,57 @@ impl Job<'_> {
                 }
                 gw[centre] = -g_u;
                 let c_u = cw[centre];
+                // The eight moves at once (branch-free, so that they vectorise): the costs
+                // through each, and as bit masks by direction which are open (a diagonal needs
+                // both cells sharing its corner passable), lower a cost, or tie with it.
+                let c: [f64; 8] = std::array::from_fn(|i| cw[window[i]]);
+                let old: [f64; 8] = std::array::from_fn(|i| gw[window[i]]);
+                let g: [f64; 8] = std::array::from_fn(|i| g_u + flat_move_energy_j(c[i], c_u, lengths[i]));
+                let finite = bits(std::array::from_fn(|i| c[i].is_finite()));
+                let lower = bits(std::array::from_fn(|i| g[i] < old[i]));
+                let same = bits(std::array::from_fn(|i| g[i].to_bits() == old[i].to_bits()));
+                let open = finite & open_moves(finite);
                 let y = row_of(u);
-                let (north_here, south_here) = (solo || self.owner[y - 1] == me, solo || self.owner[y + 1] == me);
-                // A macro rather than a closure so the relaxation is always inlined.
-                macro_rules! relax {
-                    ($off:expr, $length_m:expr, $link:expr, $mine:expr) => {{
-                        let off: usize = $off;
-                        let g = g_u + flat_move_energy_j(cw[off], c_u, $length_m);
-                        let v = base + off;
-                        #[allow(
-                            clippy::cast_possible_truncation,
-                            reason = "GridGraph::new checks the padded size < u32::MAX"
-                        )]
-                        if !$mine {
-                            least_sent = least_sent.min(bucket(g).max(k + 1));
-                            sent[self.owner[row_of(v)]].push(Message { cell: v as u32, link: $link, cost_j: g });
-                        } else if offer(&mut gw[off], &mut lw[off], g, $link) {
-                            ring[slot(bucket(g).max(k))].push(v as u32);
-                        }
-                    }};
+                // Every open move into a row owned elsewhere is a message (this part's costs
+                // there are not kept).
+                let abroad = if solo {
+                    0
+                } else {
+                    (if self.owner[y - 1] == me { 0 } else { NORTHWARD })
+                        | (if self.owner[y + 1] == me { 0 } else { SOUTHWARD })
+                };
+                let (mut home, mut away) = (lower & open & !abroad, open & abroad);
+                while home != 0 {
+                    let i = home.trailing_zeros() as usize;
+                    home &= home - 1;
+                    let off = window[i];
+                    (gw[off], lw[off]) = (g[i], BACK[i]);
+                    #[allow(
+                        clippy::cast_possible_truncation,
+                        reason = "GridGraph::new checks the padded size < u32::MAX"
+                    )]
+                    ring[slot(bucket(g[i]).max(k))].push((base + off) as u32);
                 }
-                let (east, west, south, north) = (centre + 1, centre - 1, centre + stride, 1);
-                let (e, w, s, nn) =
-                    (cw[east].is_finite(), cw[west].is_finite(), cw[south].is_finite(), cw[north].is_finite());
-                if e {
-                    relax!(east, straight_m, to::WEST, true);
+                while away != 0 {
+                    let i = away.trailing_zeros() as usize;
+                    away &= away - 1;
+                    let v = base + window[i];
+                    least_sent = least_sent.min(bucket(g[i]).max(k + 1));
+                    #[allow(
+                        clippy::cast_possible_truncation,
+                        reason = "GridGraph::new checks the padded size < u32::MAX"
+                    )]
+                    sent[self.owner[row_of(v)]].push(Message { cell: v as u32, link: BACK[i], cost_j: g[i] });
                 }
-                if w {
-                    relax!(west, straight_m, to::EAST, true);
-                }
-                if s {
-                    relax!(south, straight_m, to::NORTH, south_here);
-                }
-                if nn {
-                    relax!(north, straight_m, to::SOUTH, north_here);
-                }
-                if e && s && cw[south + 1].is_finite() {
-                    relax!(south + 1, diagonal_m, to::NORTH_WEST, south_here);
-                }
-                if e && nn && cw[north + 1].is_finite() {
-                    relax!(north + 1, diagonal_m, to::SOUTH_WEST, north_here);
-                }
-                if w && s && cw[south - 1].is_finite() {
-                    relax!(south - 1, diagonal_m, to::NORTH_EAST, south_here);
-                }
-                if w && nn && cw[0].is_finite() {
-                    relax!(0, diagonal_m, to::SOUTH_EAST, north_here);
+                // Exact ties (rare with real-valued costs): the smaller direction.
+                let mut tied = same & open & !abroad;
+                while tied != 0 {
+                    let i = tied.trailing_zeros() as usize;
+                    tied &= tied - 1;
+                    let off = window[i];
+                    if g[i] > 0.0 && BACK[i] < lw[off] {
+                        lw[off] = BACK[i];
+                    }
                 }
             }
             // The next non-empty bucket of this ring (stale entries included: they cost one
