@@ -36,6 +36,7 @@
 mod error;
 mod frontier;
 mod graph;
+mod moves;
 mod pages;
 pub mod petgraph_visit;
 mod radix_heap;

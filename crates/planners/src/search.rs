@@ -7,6 +7,7 @@ use terrawatt_terrain::Cell;
 use terrawatt_terrain::ndarray::ArrayView2;
 
 use crate::frontier::{Binary, Buckets, Frontier, Radix};
+use crate::moves::{BACK, Window, each, offers};
 use crate::pages::Pages;
 use crate::{GridGraph, PlanError, stripes};
 
@@ -209,8 +210,6 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
 ) -> usize {
     let costs = graph.padded_costs();
     let stride = graph.stride();
-    let straight_m = graph.cell_size_m();
-    let diagonal_m = straight_m * std::f64::consts::SQRT_2;
     let Field { cost_j, link, touched } = field;
     // Slices once, not a deref at every access.
     let (cost_j, link) = (&mut cost_j[..], &mut link[..]);
@@ -224,11 +223,11 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
     #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
     heap.push(0.0, source as u32);
     let mut expanded = 0usize;
-    // The 3×3 block around an expanded cell, as offsets into a window of the padded storage
-    // that starts at its north-west neighbour: one bounds check per array and expansion, not
-    // one per access.
-    let span = 2 * stride + 3;
-    let (nw, centre) = (0, stride + 1);
+    // The moves from an expanded cell: where they land in its 3×3 window of the padded storage
+    // (from its north-west neighbour; one bounds check per array and expansion) and how long
+    // they are.
+    let window = Window::new(stride, graph.cell_size_m());
+    let (span, centre) = (window.span, window.centre);
     while let Some(u) = heap.pop() {
         let u = u as usize;
         // Every cell ever pushed is inside the grid, so its 3×3 block is inside the padding.
@@ -244,68 +243,39 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
             break;
         }
         let c_u = cw[centre];
-        // A macro rather than a closure so the relaxation is always inlined.
-        macro_rules! relax {
-            ($off:expr, $length_m:expr, $back:expr) => {{
-                let off: usize = $off;
-                let v = base + off;
-                // A settled cell's cost is negated, so `g_v < cost_j[v]` (g_v >= 0) fails for it:
-                // Dijkstra never improves a settled cell anyway (weights are >= 0 and a settled
-                // cost is <= g_u), and A* must not reopen one, or floating-point rounding could
-                // re-link it.
-                let w =
-                    if REVERSE { weight(v, u, cw[off], c_u, $length_m) } else { weight(u, v, c_u, cw[off], $length_m) };
-                let g_v = g_u + w;
-                if g_v < gw[off] {
-                    #[allow(
-                        clippy::cast_possible_truncation,
-                        reason = "GridGraph::new checks the padded size < u32::MAX"
-                    )]
-                    {
-                        if TRACK && gw[off] == f64::INFINITY {
-                            touched.push(v as u32);
-                        }
-                        gw[off] = g_v;
-                        lw[off] = $back; // the direction from `v` to `u`
-                        if keep(v, g_v) {
-                            let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
-                            heap.push(f, v as u32);
-                        }
-                    }
-                } else if REVERSE && g_v.to_bits() == gw[off].to_bits() && g_v > 0.0 && $back < lw[off] {
-                    // An exact tie: a cost-to-go field's link is the first direction (in the
-                    // order of `to`) among the equally cheap next moves, whatever order the
-                    // frontier expanded them in (`stripes.rs` relies on it).
-                    lw[off] = $back;
+        let o = offers(&window, cw, gw, g_u, |d, c_v| {
+            let (v, length_m) = (base + window.at[d], window.length_m[d]);
+            if REVERSE { weight(v, u, c_v, c_u, length_m) } else { weight(u, v, c_u, c_v, length_m) }
+        });
+        // A settled cell's cost is negated, so no offer is below it: Dijkstra never improves a
+        // settled cell anyway (weights are >= 0 and a settled cost is <= g_u), and A* must not
+        // reopen one, or floating-point rounding could re-link it.
+        for d in each(o.lower) {
+            let (off, g_v) = (window.at[d], o.cost_j[d]);
+            let v = base + off;
+            #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
+            {
+                if TRACK && gw[off] == f64::INFINITY {
+                    touched.push(v as u32);
                 }
-            }};
+                gw[off] = g_v;
+                lw[off] = BACK[d]; // the direction from `v` to `u`
+                if keep(v, g_v) {
+                    let f = if ASTAR { g_v + graph.lower_bound_padded_j(v, goal) } else { g_v };
+                    heap.push(f, v as u32);
+                }
+            }
         }
-        let (east, west, south, north) = (centre + 1, centre - 1, centre + stride, nw + 1);
-        let (e, w, s, nn) = (cw[east].is_finite(), cw[west].is_finite(), cw[south].is_finite(), cw[north].is_finite());
-        if e {
-            relax!(east, straight_m, to::WEST);
-        }
-        if w {
-            relax!(west, straight_m, to::EAST);
-        }
-        if s {
-            relax!(south, straight_m, to::NORTH);
-        }
-        if nn {
-            relax!(north, straight_m, to::SOUTH);
-        }
-        // Diagonals only where both corner-sharing cells are passable (no corner cutting).
-        if e && s && cw[south + 1].is_finite() {
-            relax!(south + 1, diagonal_m, to::NORTH_WEST);
-        }
-        if e && nn && cw[north + 1].is_finite() {
-            relax!(north + 1, diagonal_m, to::SOUTH_WEST);
-        }
-        if w && s && cw[south - 1].is_finite() {
-            relax!(south - 1, diagonal_m, to::NORTH_EAST);
-        }
-        if w && nn && cw[nw].is_finite() {
-            relax!(nw, diagonal_m, to::SOUTH_EAST);
+        if REVERSE {
+            // An exact tie: a cost-to-go field's link is the first direction (in the order of
+            // `to`) among the equally cheap next moves, whatever order the frontier expanded
+            // them in (`stripes.rs` relies on it).
+            for d in each(o.same) {
+                let off = window.at[d];
+                if o.cost_j[d] > 0.0 && BACK[d] < lw[off] {
+                    lw[off] = BACK[d];
+                }
+            }
         }
     }
     expanded
@@ -495,7 +465,7 @@ pub fn cost_to_go(graph: &GridGraph, goal: Cell) -> Result<CostToGo, PlanError> 
 /// first).
 pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Result<CostToGo, PlanError> {
     let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
-    let threads = rayon::current_num_threads().min(MAX_THREADS);
+    let threads = rayon::current_num_threads().min(stripes::MAX_THREADS);
     let striped = (kind == FrontierKind::Auto && graph.cell_count() >= PARALLEL_CELLS && threads > 1)
         .then(|| flat_buckets(graph).filter(|_| !graph.has_gravity()))
         .flatten();
@@ -517,9 +487,6 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
 /// buckets, nine cells a bucket for each of two threads) 7.3 / 9.3 ms against 6.2 / 6.9 ms
 /// serial; on the 1000² one 59–64 against 82–89 ms (2026-12-23, alternately).
 const PARALLEL_CELLS: usize = 1 << 18;
-
-/// At most this many threads for one cost-to-go field.
-const MAX_THREADS: usize = 8;
 
 /// The output of a reverse search: its padded field's costs (settled ones negated) and links,
 /// padded row `y` by `row(y)`.

@@ -36,8 +36,9 @@ use std::time::{Duration, Instant};
 use terrawatt_energy::flat_move_energy_j;
 
 use crate::GridGraph;
+use crate::moves::{BACK, NORTHWARD, SOUTHWARD, Window, each, offers};
 use crate::pages::Pages;
-use crate::search::{Link, NO_LINK, to};
+use crate::search::{Link, NO_LINK};
 
 /// Rows per stripe on a map of `height` rows for `threads` threads: four stripes per thread
 /// (a bucket's cells, a ring around the goal, fall on every thread's stripes once the ring is a
@@ -60,19 +61,13 @@ struct Message {
     cost_j: f64,
 }
 
-/// What the threads share: per thread the buckets it has emptied (`u64::MAX` once it has
-/// handed its work over or panicked), its next non-empty bucket after each and whether it asks
-/// to finish alone (both by the parity of the bucket count, so that a thread running one bucket
-/// ahead does not overwrite a value another is about to read), the messages it sent to each
-/// other thread (by parity too) and the field and cells it handed over; whether a thread
-/// panicked; and what a thread that stopped spinning sleeps on.
+/// What the threads share: what each publishes after each bucket ([`Published`]), the
+/// messages each sent to each other thread (by the parity of the bucket count, as in
+/// [`Published`]) and the field and cells it handed over; whether a thread panicked; and what a
+/// thread that stopped spinning sleeps on.
 struct Shared {
-    done: Vec<AtomicU64>,
-    next: Vec<[AtomicU64; 2]>,
-    alone: Vec<[AtomicBool; 2]>,
-    waits: Vec<[AtomicU64; 2]>,
-    outbox: Vec<Vec<[Mutex<Vec<Message>>; 2]>>,
-    sent: Vec<Vec<[AtomicUsize; 2]>>,
+    of: Vec<Published>,
+    outbox: Vec<Vec<[Outbox; 2]>>,
     handover: Vec<Mutex<Option<Handover>>>,
     failed: AtomicBool,
     sleepers: AtomicUsize,
@@ -80,13 +75,54 @@ struct Shared {
     wake: Condvar,
 }
 
+/// What a thread publishes after each bucket, on cache lines of its own (so that a partner
+/// reading them takes one line from it, and no other thread's writes move it): the buckets it
+/// has emptied (`u64::MAX` once it has handed its work over or panicked); its next non-empty
+/// bucket, whether it asks to finish alone, how long it has been waiting, and how many messages
+/// it sent to each thread, all by the parity of the bucket count (so that a thread running one
+/// bucket ahead does not overwrite a value another is about to read).
+#[repr(align(128))]
+struct Published {
+    done: AtomicU64,
+    next: [AtomicU64; 2],
+    alone: [AtomicBool; 2],
+    waits: [AtomicU64; 2],
+    sent: [[AtomicUsize; 2]; MAX_THREADS],
+}
+
+impl Published {
+    fn new() -> Self {
+        Self {
+            done: AtomicU64::new(0),
+            next: [AtomicU64::new(u64::MAX), AtomicU64::new(u64::MAX)],
+            alone: [AtomicBool::new(false), AtomicBool::new(false)],
+            waits: [AtomicU64::new(0), AtomicU64::new(0)],
+            sent: std::array::from_fn(|_| [AtomicUsize::new(0), AtomicUsize::new(0)]),
+        }
+    }
+}
+
+/// A value on cache lines of its own (two 64-byte lines: neighbouring lines are fetched in
+/// pairs).
+#[repr(align(128))]
+struct Line<T>(T);
+
+/// 2^52: between it and 2^53 the doubles are the whole numbers.
+const ROUNDER: f64 = 4_503_599_627_370_496.0;
+
+/// At most this many threads for one cost-to-go field.
+pub(crate) const MAX_THREADS: usize = 8;
+
+/// The messages one thread sent another while emptying a bucket.
+type Outbox = Line<Mutex<Vec<Message>>>;
+
 /// What a thread hands the one that finishes alone: its field and the cells in its ring.
 type Handover = (Part, Vec<u32>);
 
 impl Shared {
     /// Thread `me` has emptied `round` buckets (or, with `u64::MAX`, handed its work over).
     fn arrive(&self, me: usize, round: u64) {
-        self.done[me].store(round, Ordering::SeqCst);
+        self.of[me].done.store(round, Ordering::SeqCst);
         // A waiter counts itself before it checks, and this checks after the store: either it
         // sees the store or this sees it (sequentially consistent), so no wake-up is lost.
         if self.sleepers.load(Ordering::SeqCst) > 0 {
@@ -100,14 +136,14 @@ impl Shared {
     /// loaded machine) waits without taking the core from it.
     fn wait_for(&self, t: usize, round: u64) {
         for _ in 0..SPINS {
-            if self.done[t].load(Ordering::Acquire) >= round {
+            if self.of[t].done.load(Ordering::Acquire) >= round {
                 return;
             }
             std::hint::spin_loop();
         }
         let mut guard = self.sleep.lock().unwrap_or_else(PoisonError::into_inner);
         self.sleepers.fetch_add(1, Ordering::SeqCst);
-        while self.done[t].load(Ordering::SeqCst) < round {
+        while self.of[t].done.load(Ordering::SeqCst) < round {
             guard = self.wake.wait_timeout(guard, Duration::from_millis(1)).unwrap_or_else(PoisonError::into_inner).0;
         }
         self.sleepers.fetch_sub(1, Ordering::SeqCst);
@@ -180,17 +216,11 @@ pub(crate) fn cost_to_go(
     (threads, stripe): (usize, usize),
     alone_at: Option<(u64, usize)>,
 ) -> Striped {
-    let threads = threads.max(1);
+    let threads = threads.clamp(1, MAX_THREADS);
     let shared = Shared {
-        done: (0..threads).map(|_| AtomicU64::new(0)).collect(),
-        next: (0..threads).map(|_| [AtomicU64::new(u64::MAX), AtomicU64::new(u64::MAX)]).collect(),
-        alone: (0..threads).map(|_| [AtomicBool::new(false), AtomicBool::new(false)]).collect(),
-        waits: (0..threads).map(|_| [AtomicU64::new(0), AtomicU64::new(0)]).collect(),
+        of: (0..threads).map(|_| Published::new()).collect(),
         outbox: (0..threads)
-            .map(|_| (0..threads).map(|_| [Mutex::new(Vec::new()), Mutex::new(Vec::new())]).collect())
-            .collect(),
-        sent: (0..threads)
-            .map(|_| (0..threads).map(|_| [AtomicUsize::new(0), AtomicUsize::new(0)]).collect())
+            .map(|_| (0..threads).map(|_| [Line(Mutex::new(Vec::new())), Line(Mutex::new(Vec::new()))]).collect())
             .collect(),
         handover: (0..threads).map(|_| Mutex::new(None)).collect(),
         failed: AtomicBool::new(false),
@@ -243,45 +273,6 @@ fn row_of(u: usize, inv_stride: f64) -> usize {
     row
 }
 
-/// The window offsets (from the north-west neighbour, row stride `stride`) of the eight moves
-/// from a cell, by direction in the order of `to`: E, W, S, N, SE, NE, SW, NW.
-fn moves_in_window(stride: usize) -> [usize; 8] {
-    let (centre, south) = (stride + 1, 2 * stride + 1);
-    [centre + 1, centre - 1, south, 1, south + 1, 2, south - 1, 0]
-}
-
-/// A move's link at the cell it lands on (the direction back), by the move's direction.
-const BACK: [Link; 8] =
-    [to::WEST, to::EAST, to::NORTH, to::SOUTH, to::NORTH_WEST, to::SOUTH_WEST, to::NORTH_EAST, to::SOUTH_EAST];
-
-/// The moves (as bits by direction) into the row above and the row below.
-const NORTHWARD: u32 = 1 << to::NORTH | 1 << to::NORTH_EAST | 1 << to::NORTH_WEST;
-const SOUTHWARD: u32 = 1 << to::SOUTH | 1 << to::SOUTH_EAST | 1 << to::SOUTH_WEST;
-
-/// The moves allowed from a cell whose neighbours `finite` (bits by direction) are passable:
-/// the straight ones, and a diagonal where both cells sharing its corner are passable (no
-/// corner cutting).
-#[inline]
-fn open_moves(finite: u32) -> u32 {
-    let is = |d: Link| finite >> d & 1;
-    let (e, w, s, n) = (is(to::EAST), is(to::WEST), is(to::SOUTH), is(to::NORTH));
-    0b1111
-        | (e & s) << to::SOUTH_EAST
-        | (e & n) << to::NORTH_EAST
-        | (w & s) << to::SOUTH_WEST
-        | (w & n) << to::NORTH_WEST
-}
-
-/// Eight flags as the bits of a byte (flag `i` as bit `i`), without a branch or a shift each:
-/// the flags' bytes as one word, each byte's low bit gathered into the top byte by a multiply.
-#[inline]
-fn bits(flags: [bool; 8]) -> u32 {
-    let word = u64::from_le_bytes(flags.map(u8::from));
-    #[allow(clippy::cast_possible_truncation, reason = "the top byte")]
-    let byte = (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32;
-    byte
-}
-
 /// Marks its thread failed and arrived for good if it is dropped in a panic.
 struct OnPanic<'a> {
     shared: &'a Shared,
@@ -316,8 +307,7 @@ impl Job<'_> {
     /// wait for the others, move to the next non-empty bucket. Its part of the field, or `None`
     /// where it handed it to the thread that finished alone.
     fn run(self, me: usize) -> Option<Part> {
-        let Shared { next, alone, waits, outbox, handover, failed, .. } = self.shared;
-        let counts = &self.shared.sent;
+        let Shared { of, outbox, handover, failed, .. } = self.shared;
         // Should this thread panic (a bug), the others stop waiting for it and stop.
         let _on_panic = OnPanic { shared: self.shared, me };
         let costs = self.costs;
@@ -333,8 +323,12 @@ impl Job<'_> {
         }
         #[allow(clippy::cast_possible_truncation, reason = "masked to the ring length")]
         let slot = |k: u64| (k & mask) as usize;
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "keys are >= 0 and < 1e11 units")]
-        let bucket = |cost_j: f64| (cost_j * self.ring.inv_width) as u64;
+        // A cost's bucket: the nearest whole number of widths, as the bits of its sum with 2^52
+        // (where a sum is rounded to a whole number) less 2^52's; costs are >= 0 and < 10^11
+        // widths. A bucket is one width wide whether its edges are at whole or half widths, and
+        // the cells of the lowest one are final either way (frontier.rs).
+        let inv_width = self.ring.inv_width;
+        let bucket = |cost_j: f64| (cost_j * inv_width + ROUNDER).to_bits() - ROUNDER.to_bits();
         let mut ring: Vec<Vec<u32>> = vec![Vec::new(); slot(u64::MAX) + 1];
         let mut sent: Vec<Vec<Message>> = vec![Vec::new(); self.threads];
         let mut inbox: Vec<Message> = Vec::new();
@@ -342,11 +336,10 @@ impl Job<'_> {
         #[allow(clippy::cast_precision_loss, reason = "padded indices < 2^32")]
         let inv_stride = 1.0 / stride as f64;
         let row_of = |u: usize| row_of(u, inv_stride);
-        let (straight_m, diagonal_m) = (self.cell_size_m, self.cell_size_m * std::f64::consts::SQRT_2);
-        // The moves by their direction from the expanded cell (`to`'s order): where they land
-        // in its 3×3 window (from its north-west neighbour) and how long they are.
-        let window = moves_in_window(stride);
-        let lengths = [straight_m, straight_m, straight_m, straight_m, diagonal_m, diagonal_m, diagonal_m, diagonal_m];
+        // The moves from an expanded cell: where they land in its 3×3 window (from its
+        // north-west neighbour; one bounds check per array and expansion) and how long they are.
+        let window = Window::new(stride, self.cell_size_m);
+        let (span, centre) = (window.span, window.centre);
         // A move offering a cell owned here (its cost and link `cost`, `link`) the cost `g`
         // with direction `l`: the rule of the module documentation. Whether the cell must enter
         // a bucket.
@@ -361,6 +354,14 @@ impl Job<'_> {
                 false
             }
         };
+        // By padded row: the moves from it that go into rows owned by other threads.
+        let rows = self.owner.len();
+        let mut abroad: Vec<u32> = (0..rows)
+            .map(|y| {
+                let foreign = |r: usize| r < rows && self.owner[r] != me;
+                (if y > 0 && foreign(y - 1) { NORTHWARD } else { 0 }) | (if foreign(y + 1) { SOUTHWARD } else { 0 })
+            })
+            .collect();
         let mut k = 0u64;
         if self.owner[row_of(self.goal)] == me {
             cost_j[self.goal] = 0.0;
@@ -382,9 +383,9 @@ impl Job<'_> {
             if round > 0 && !solo {
                 // (Where a thread sent nothing it left the slot as this thread last left it: empty.)
                 for from in
-                    (0..self.threads).filter(|&t| t != me && counts[t][me][1 - parity].load(Ordering::Relaxed) > 0)
+                    (0..self.threads).filter(|&t| t != me && of[t].sent[me][1 - parity].load(Ordering::Relaxed) > 0)
                 {
-                    let mut slot_msgs = outbox[from][me][1 - parity].lock().unwrap_or_else(PoisonError::into_inner);
+                    let mut slot_msgs = outbox[from][me][1 - parity].0.lock().unwrap_or_else(PoisonError::into_inner);
                     std::mem::swap(&mut *slot_msgs, &mut inbox);
                     drop(slot_msgs);
                     for m in inbox.drain(..) {
@@ -397,9 +398,6 @@ impl Job<'_> {
             }
             let mut least_sent = u64::MAX;
             let here = slot(k);
-            // The 3×3 block around an expanded cell, as offsets into a window that starts at
-            // its north-west neighbour (one bounds check per array and expansion).
-            let (span, centre) = (2 * stride + 3, stride + 1);
             while let Some(u) = ring[here].pop() {
                 let u = u as usize;
                 // Every cell ever pushed is inside the grid, so its 3×3 block is inside the padding.
@@ -412,56 +410,33 @@ impl Job<'_> {
                 }
                 gw[centre] = -g_u;
                 let c_u = cw[centre];
-                // The eight moves at once (branch-free, so that they vectorise): the costs
-                // through each, and as bit masks by direction which are open (a diagonal needs
-                // both cells sharing its corner passable), lower a cost, or tie with it.
-                let c: [f64; 8] = std::array::from_fn(|i| cw[window[i]]);
-                let old: [f64; 8] = std::array::from_fn(|i| gw[window[i]]);
-                let g: [f64; 8] = std::array::from_fn(|i| g_u + flat_move_energy_j(c[i], c_u, lengths[i]));
-                let finite = bits(std::array::from_fn(|i| c[i].is_finite()));
-                let lower = bits(std::array::from_fn(|i| g[i] < old[i]));
-                let same = bits(std::array::from_fn(|i| g[i].to_bits() == old[i].to_bits()));
-                let open = finite & open_moves(finite);
-                let y = row_of(u);
+                let o = offers(&window, cw, gw, g_u, |d, c_v| flat_move_energy_j(c_v, c_u, window.length_m[d]));
                 // Every open move into a row owned elsewhere is a message (this part's costs
                 // there are not kept).
-                let abroad = if solo {
-                    0
-                } else {
-                    (if self.owner[y - 1] == me { 0 } else { NORTHWARD })
-                        | (if self.owner[y + 1] == me { 0 } else { SOUTHWARD })
-                };
-                let (mut home, mut away) = (lower & open & !abroad, open & abroad);
-                while home != 0 {
-                    let i = home.trailing_zeros() as usize;
-                    home &= home - 1;
-                    let off = window[i];
-                    (gw[off], lw[off]) = (g[i], BACK[i]);
+                let abroad = abroad[row_of(u)];
+                for d in each(o.lower & !abroad) {
+                    let off = window.at[d];
+                    (gw[off], lw[off]) = (o.cost_j[d], BACK[d]);
                     #[allow(
                         clippy::cast_possible_truncation,
                         reason = "GridGraph::new checks the padded size < u32::MAX"
                     )]
-                    ring[slot(bucket(g[i]).max(k))].push((base + off) as u32);
+                    ring[slot(bucket(o.cost_j[d]).max(k))].push((base + off) as u32);
                 }
-                while away != 0 {
-                    let i = away.trailing_zeros() as usize;
-                    away &= away - 1;
-                    let v = base + window[i];
-                    least_sent = least_sent.min(bucket(g[i]).max(k + 1));
+                for d in each(o.open & abroad) {
+                    let (v, g) = (base + window.at[d], o.cost_j[d]);
+                    least_sent = least_sent.min(bucket(g).max(k + 1));
                     #[allow(
                         clippy::cast_possible_truncation,
                         reason = "GridGraph::new checks the padded size < u32::MAX"
                     )]
-                    sent[self.owner[row_of(v)]].push(Message { cell: v as u32, link: BACK[i], cost_j: g[i] });
+                    sent[self.owner[row_of(v)]].push(Message { cell: v as u32, link: BACK[d], cost_j: g });
                 }
                 // Exact ties (rare with real-valued costs): the smaller direction.
-                let mut tied = same & open & !abroad;
-                while tied != 0 {
-                    let i = tied.trailing_zeros() as usize;
-                    tied &= tied - 1;
-                    let off = window[i];
-                    if g[i] > 0.0 && BACK[i] < lw[off] {
-                        lw[off] = BACK[i];
+                for d in each(o.same & !abroad) {
+                    let off = window.at[d];
+                    if o.cost_j[d] > 0.0 && BACK[d] < lw[off] {
+                        lw[off] = BACK[d];
                     }
                 }
             }
@@ -477,17 +452,17 @@ impl Job<'_> {
                 continue;
             }
             for (to_thread, msgs) in sent.iter_mut().enumerate().filter(|&(t, _)| t != me) {
-                counts[me][to_thread][parity].store(msgs.len(), Ordering::Relaxed);
+                of[me].sent[to_thread][parity].store(msgs.len(), Ordering::Relaxed);
                 if !msgs.is_empty() {
-                    let mut out = outbox[me][to_thread][parity].lock().unwrap_or_else(PoisonError::into_inner);
+                    let mut out = outbox[me][to_thread][parity].0.lock().unwrap_or_else(PoisonError::into_inner);
                     std::mem::swap(&mut *out, msgs);
                 }
             }
-            next[me][parity].store(mine.min(least_sent), Ordering::Relaxed);
+            of[me].next[parity].store(mine.min(least_sent), Ordering::Relaxed);
             let arrived = Instant::now();
             let tired = tired(round, load) || self.alone_at.is_some_and(|(r, _)| r == round);
-            alone[me][parity].store(tired, Ordering::Relaxed);
-            waits[me][parity].store(load.0.to_bits(), Ordering::Relaxed);
+            of[me].alone[parity].store(tired, Ordering::Relaxed);
+            of[me].waits[parity].store(load.0.to_bits(), Ordering::Relaxed);
             self.shared.arrive(me, round);
             for t in (0..self.threads).filter(|&t| t != me) {
                 self.shared.wait_for(t, round);
@@ -502,17 +477,17 @@ impl Job<'_> {
                 x + ((arrived - started).as_secs_f64() - x) * decay,
             );
             started = now;
-            k = (0..self.threads).map(|t| next[t][parity].load(Ordering::Relaxed)).min().unwrap_or(u64::MAX);
+            k = (0..self.threads).map(|t| of[t].next[parity].load(Ordering::Relaxed)).min().unwrap_or(u64::MAX);
             if k == u64::MAX {
                 return Some(part);
             }
-            if (0..self.threads).any(|t| alone[t][parity].load(Ordering::Relaxed)) {
+            if (0..self.threads).any(|t| of[t].alone[parity].load(Ordering::Relaxed)) {
                 // One thread finishes alone: the one that waited most (its partners were the
                 // ones without a core to themselves; every thread computes the same from what
                 // they all published). The others hand it their fields and the cells in their
                 // rings, and stop; it copies their rows into its field, takes in every message
                 // of this bucket (whoever it was for) and the cells handed over.
-                let waited = |t: usize| f64::from_bits(waits[t][parity].load(Ordering::Relaxed));
+                let waited = |t: usize| f64::from_bits(of[t].waits[parity].load(Ordering::Relaxed));
                 let chief = match self.alone_at {
                     Some((r, chief)) if r == round => chief % self.threads,
                     _ => (1..self.threads).fold(0, |c, t| if waited(t) > waited(c) { t } else { c }),
@@ -524,6 +499,7 @@ impl Job<'_> {
                     return None;
                 }
                 solo = true;
+                abroad.fill(0);
                 for (t, theirs) in handover.iter().enumerate().filter(|&(t, _)| t != me) {
                     self.shared.wait_for(t, u64::MAX);
                     let Some((theirs, cells)) = theirs.lock().unwrap_or_else(PoisonError::into_inner).take() else {
@@ -537,7 +513,7 @@ impl Job<'_> {
                     handed.extend(cells);
                 }
                 for slots in outbox.iter().flatten() {
-                    let msgs = std::mem::take(&mut *slots[parity].lock().unwrap_or_else(PoisonError::into_inner));
+                    let msgs = std::mem::take(&mut *slots[parity].0.lock().unwrap_or_else(PoisonError::into_inner));
                     for m in msgs {
                         let v = m.cell as usize;
                         if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {

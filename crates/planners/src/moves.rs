@@ -1,0 +1,156 @@
+//! The eight moves from an expanded cell, relaxed together: the searches' inner step.
+//!
+//! A search expands a cell `u` by offering each of its eight neighbours `v` the cost through
+//! `u`. [`offers`] computes the eight offers at once, without a branch (so that the compiler
+//! vectorises the arithmetic and the comparisons), and returns them with bit masks by direction
+//! (bit `d` for the direction `d` of `search.rs`'s `to`): which moves are open, which offers are
+//! below the neighbour's cost, and which equal it. A search then loops over the set bits only,
+//! in the order of the directions (E, W, S, N, SE, NE, SW, NW), which is the order in which it
+//! relaxed them one by one before (docs/scale.md, change 25): the same pushes in the same order,
+//! so the same results.
+
+use crate::search::{Link, to};
+
+/// Where the eight moves from a cell land in its 3×3 window of the padded storage (offsets from
+/// its north-west neighbour, by direction), and how long they are.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Window {
+    /// The window's length in the padded storage (three rows, less the parts outside the block).
+    pub(crate) span: usize,
+    /// The expanded cell's offset in its window.
+    pub(crate) centre: usize,
+    /// Each move's target, by direction.
+    pub(crate) at: [usize; 8],
+    /// Each move's length in metres, by direction.
+    pub(crate) length_m: [f64; 8],
+}
+
+impl Window {
+    /// The window in padded storage of row stride `stride`, cells of side `cell_size_m`.
+    pub(crate) fn new(stride: usize, cell_size_m: f64) -> Self {
+        let (centre, south) = (stride + 1, 2 * stride + 1);
+        let (s, d) = (cell_size_m, cell_size_m * std::f64::consts::SQRT_2);
+        Self {
+            span: 2 * stride + 3,
+            centre,
+            at: [centre + 1, centre - 1, south, 1, south + 1, 2, south - 1, 0],
+            length_m: [s, s, s, s, d, d, d, d],
+        }
+    }
+}
+
+/// A move's link at the cell it lands on (the direction back to the expanded cell), by the
+/// move's direction.
+pub(crate) const BACK: [Link; 8] =
+    [to::WEST, to::EAST, to::NORTH, to::SOUTH, to::NORTH_WEST, to::SOUTH_WEST, to::NORTH_EAST, to::SOUTH_EAST];
+
+/// The moves into the row above, as bits by direction.
+pub(crate) const NORTHWARD: u32 = 1 << to::NORTH | 1 << to::NORTH_EAST | 1 << to::NORTH_WEST;
+
+/// The moves into the row below, as bits by direction.
+pub(crate) const SOUTHWARD: u32 = 1 << to::SOUTH | 1 << to::SOUTH_EAST | 1 << to::SOUTH_WEST;
+
+/// What the eight moves from a cell offer its neighbours.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Offers {
+    /// The cost through the move, by direction.
+    pub(crate) cost_j: [f64; 8],
+    /// The moves allowed: into a passable cell, and for a diagonal both cells sharing its
+    /// corner passable (no corner cutting).
+    pub(crate) open: u32,
+    /// The open moves whose offer is below the neighbour's cost (never a settled neighbour's:
+    /// its cost is negated).
+    pub(crate) lower: u32,
+    /// The open moves whose offer is bit for bit the neighbour's cost.
+    pub(crate) same: u32,
+}
+
+/// The offers of the moves from a cell settled at `g_u`, in its window of the padded costs `cw`
+/// and tentative costs `gw` (both `window.span` long); `energy(d, c_v)` is the energy of move
+/// `d` between the cell and its neighbour of cost `c_v` (in the search's direction).
+#[inline(always)]
+pub(crate) fn offers(window: &Window, cw: &[f64], gw: &[f64], g_u: f64, energy: impl Fn(usize, f64) -> f64) -> Offers {
+    let c: [f64; 8] = std::array::from_fn(|d| cw[window.at[d]]);
+    let old: [f64; 8] = std::array::from_fn(|d| gw[window.at[d]]);
+    let cost_j: [f64; 8] = std::array::from_fn(|d| g_u + energy(d, c[d]));
+    let finite = bits(std::array::from_fn(|d| c[d].is_finite()));
+    let open = finite & open_moves(finite);
+    Offers {
+        cost_j,
+        open,
+        lower: open & bits(std::array::from_fn(|d| cost_j[d] < old[d])),
+        same: open & bits(std::array::from_fn(|d| cost_j[d].to_bits() == old[d].to_bits())),
+    }
+}
+
+/// The moves allowed from a cell whose neighbours `finite` (bits by direction) are passable:
+/// the straight ones, and a diagonal where both cells sharing its corner are passable.
+#[inline]
+fn open_moves(finite: u32) -> u32 {
+    let is = |d: Link| finite >> d & 1;
+    let (e, w, s, n) = (is(to::EAST), is(to::WEST), is(to::SOUTH), is(to::NORTH));
+    0b1111
+        | (e & s) << to::SOUTH_EAST
+        | (e & n) << to::NORTH_EAST
+        | (w & s) << to::SOUTH_WEST
+        | (w & n) << to::NORTH_WEST
+}
+
+/// Eight flags as the bits of a byte (flag `d` as bit `d`), without a branch or a shift each:
+/// the flags' bytes as one word, each byte's low bit gathered into the top byte by a multiply
+/// (bit `8d` times `2^(56 − 7d)` lands on bit `56 + d`; no two products share a bit, so nothing
+/// carries).
+#[inline]
+fn bits(flags: [bool; 8]) -> u32 {
+    let word = u64::from_le_bytes(flags.map(u8::from));
+    #[allow(clippy::cast_possible_truncation, reason = "the top byte")]
+    let byte = (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32;
+    byte
+}
+
+/// The set bits of `mask`, lowest first.
+#[inline]
+pub(crate) fn each(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let d = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            d
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn bits_are_the_flags(flags in proptest::array::uniform8(any::<bool>())) {
+            let slow = (0..8).filter(|&d| flags[d]).fold(0u32, |m, d| m | 1 << d);
+            prop_assert_eq!(bits(flags), slow);
+            prop_assert_eq!(each(slow).collect::<Vec<_>>(), (0..8).filter(|&d| flags[d]).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn moves_land_where_their_links_point_back_from() {
+        let stride = 7;
+        let window = Window::new(stride, 1.0);
+        let u = window.centre;
+        for (d, (&at, &back)) in window.at.iter().zip(&BACK).enumerate() {
+            assert_eq!(crate::search::linked(at, back, stride), u, "direction {d}");
+            let link = Link::try_from(d).unwrap_or_else(|_| unreachable!("8 directions"));
+            assert_eq!(at, crate::search::linked(u, link, stride), "direction {d}");
+            let expected = if NORTHWARD >> d & 1 == 1 {
+                0
+            } else if SOUTHWARD >> d & 1 == 1 {
+                2
+            } else {
+                1
+            };
+            assert_eq!(at / stride, expected, "direction {d}");
+        }
+    }
+}
