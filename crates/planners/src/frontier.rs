@@ -122,8 +122,10 @@ impl Buckets {
 impl Frontier for Buckets {
     #[inline]
     fn push(&mut self, key_j: f64, cell: u32) {
+        // Through `i64`, whose conversion is shorter than `u64`'s: the same whole number for
+        // keys >= 0 and < 1e11 units.
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "keys are >= 0 and < 1e11 units")]
-        let k = ((key_j * self.inv_width) as u64).max(self.current);
+        let k = ((key_j * self.inv_width) as i64 as u64).max(self.current);
         debug_assert!(k - self.current <= self.mask, "key beyond the ring");
         #[allow(clippy::cast_possible_truncation, reason = "masked to the ring length")]
         self.ring[(k & self.mask) as usize].push(cell);

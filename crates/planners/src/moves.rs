@@ -39,6 +39,18 @@ impl Window {
     }
 }
 
+impl Window {
+    /// The values of a window's eight neighbours of its centre, by direction: three slices of
+    /// three (three bounds checks, then fixed indices).
+    #[inline(always)]
+    fn around(&self, values: &[f64]) -> [f64; 8] {
+        let s = self.centre - 1; // the row stride
+        let (n, m, o) = (&values[..3], &values[s..s + 3], &values[2 * s..2 * s + 3]);
+        // E, W, S, N, SE, NE, SW, NW (the order of `to`, and of `at`).
+        [m[2], m[0], o[1], n[1], o[2], n[2], o[0], n[0]]
+    }
+}
+
 /// A move's link at the cell it lands on (the direction back to the expanded cell), by the
 /// move's direction.
 pub(crate) const BACK: [Link; 8] =
@@ -61,7 +73,8 @@ pub(crate) struct Offers {
     /// The open moves whose offer is below the neighbour's cost (never a settled neighbour's:
     /// its cost is negated).
     pub(crate) lower: u32,
-    /// The open moves whose offer is bit for bit the neighbour's cost.
+    /// The open moves whose offer equals the neighbour's cost (bit for bit where the offer is
+    /// above 0).
     pub(crate) same: u32,
 }
 
@@ -70,17 +83,18 @@ pub(crate) struct Offers {
 /// `d` between the cell and its neighbour of cost `c_v` (in the search's direction).
 #[inline(always)]
 pub(crate) fn offers(window: &Window, cw: &[f64], gw: &[f64], g_u: f64, energy: impl Fn(usize, f64) -> f64) -> Offers {
-    let c: [f64; 8] = std::array::from_fn(|d| cw[window.at[d]]);
-    let old: [f64; 8] = std::array::from_fn(|d| gw[window.at[d]]);
+    let (c, old) = (window.around(cw), window.around(gw));
     let cost_j: [f64; 8] = std::array::from_fn(|d| g_u + energy(d, c[d]));
-    let finite = bits(std::array::from_fn(|d| c[d].is_finite()));
+    // A graph's costs are finite and >= 0, or `inf` (impassable): `< inf` is `is_finite` there,
+    // in one comparison that vectorises.
+    let finite = bits(std::array::from_fn(|d| c[d] < f64::INFINITY));
     let open = finite & open_moves(finite);
-    Offers {
-        cost_j,
-        open,
-        lower: open & bits(std::array::from_fn(|d| cost_j[d] < old[d])),
-        same: open & bits(std::array::from_fn(|d| cost_j[d].to_bits() == old[d].to_bits())),
-    }
+    // Offers are >= 0 and not NaN, so `==` is bit equality but for an offer of 0 to a settled
+    // cell of cost 0 (stored as -0.0), which a search's tie rule rejects (ties count only
+    // above 0).
+    #[allow(clippy::float_cmp, reason = "exact ties, as above")]
+    let same = bits(std::array::from_fn(|d| cost_j[d] == old[d]));
+    Offers { cost_j, open, lower: open & bits(std::array::from_fn(|d| cost_j[d] < old[d])), same: open & same }
 }
 
 /// The moves allowed from a cell whose neighbours `finite` (bits by direction) are passable:
@@ -131,6 +145,52 @@ mod tests {
             let slow = (0..8).filter(|&d| flags[d]).fold(0u32, |m, d| m | 1 << d);
             prop_assert_eq!(bits(flags), slow);
             prop_assert_eq!(each(slow).collect::<Vec<_>>(), (0..8).filter(|&d| flags[d]).collect::<Vec<_>>());
+        }
+    }
+
+    /// A cost of a graph (finite and >= 0, or impassable) or a tentative cost (unreached,
+    /// settled and negated, or reached), from a small set so that ties occur.
+    fn cost() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(f64::INFINITY), (1u32..6).prop_map(f64::from)]
+    }
+
+    fn tentative() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(f64::INFINITY), (0u32..12).prop_map(|g| -f64::from(g)), (1u32..12).prop_map(f64::from)]
+    }
+
+    proptest! {
+        /// The masks against the moves taken one at a time, as the searches did before.
+        #[test]
+        fn offers_are_the_moves_one_by_one(
+            stride in 3usize..6,
+            costs in proptest::collection::vec(cost(), 17),
+            tentatives in proptest::collection::vec(tentative(), 17),
+            g_u in (0u32..4).prop_map(f64::from),
+        ) {
+            let window = Window::new(stride, 1.0);
+            let (cw, gw) = (&costs[..window.span], &tentatives[..window.span]);
+            let energy = |d: usize, c_v: f64| 0.5 * (c_v + cw[window.centre]) * window.length_m[d];
+            let o = offers(&window, cw, gw, g_u, energy);
+            let passable = |d: usize| cw[window.at[d]].is_finite();
+            for d in 0..8 {
+                let corner = match d {
+                    4 => passable(0) && passable(2),
+                    5 => passable(0) && passable(3),
+                    6 => passable(1) && passable(2),
+                    7 => passable(1) && passable(3),
+                    _ => true,
+                };
+                let open = passable(d) && corner;
+                let g = g_u + energy(d, cw[window.at[d]]);
+                prop_assert_eq!(o.open >> d & 1 == 1, open, "open {}", d);
+                prop_assert_eq!(o.lower >> d & 1 == 1, open && g < gw[window.at[d]], "lower {}", d);
+                let tie = open && g > 0.0 && g.to_bits() == gw[window.at[d]].to_bits();
+                prop_assert!(o.same >> d & 1 == 1 || !tie, "same {}", d);
+                prop_assert!(o.same >> d & 1 == 0 || (open && (tie || g == 0.0)), "same {}", d);
+                if open {
+                    prop_assert_eq!(o.cost_j[d].to_bits(), g.to_bits(), "cost {}", d);
+                }
+            }
         }
     }
 
