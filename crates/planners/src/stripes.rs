@@ -102,11 +102,6 @@ impl Published {
     }
 }
 
-/// A value on cache lines of its own (two 64-byte lines: neighbouring lines are fetched in
-/// pairs).
-#[repr(align(128))]
-struct Line<T>(T);
-
 /// 2^52: between it and 2^53 the doubles are the whole numbers.
 const ROUNDER: f64 = 4_503_599_627_370_496.0;
 
@@ -114,7 +109,46 @@ const ROUNDER: f64 = 4_503_599_627_370_496.0;
 pub(crate) const MAX_THREADS: usize = 8;
 
 /// The messages one thread sent another while emptying a bucket.
-type Outbox = Line<Mutex<Vec<Message>>>;
+/// The first [`INLINE`] in atomics on the outbox's own cache lines (written before the sender's
+/// `done`, read after it, so without a lock), the rest (rare) behind a lock.
+#[repr(align(128))]
+struct Outbox {
+    inline: [[AtomicU64; 2]; INLINE],
+    more: Mutex<Vec<Message>>,
+}
+
+/// Messages per outbox without a lock (a bucket sends one or two on the bench map).
+const INLINE: usize = 6;
+
+impl Outbox {
+    fn new() -> Self {
+        Self { inline: std::array::from_fn(|_| [AtomicU64::new(0), AtomicU64::new(0)]), more: Mutex::new(Vec::new()) }
+    }
+
+    /// Puts `msgs` in the box (and empties `msgs`); the sender publishes their count.
+    fn fill(&self, msgs: &mut Vec<Message>) {
+        for (slot, m) in self.inline.iter().zip(msgs.iter()) {
+            slot[0].store(u64::from(m.cell) | u64::from(m.link) << 32, Ordering::Relaxed);
+            slot[1].store(m.cost_j.to_bits(), Ordering::Relaxed);
+        }
+        if msgs.len() > INLINE {
+            self.more.lock().unwrap_or_else(PoisonError::into_inner).extend_from_slice(&msgs[INLINE..]);
+        }
+        msgs.clear();
+    }
+
+    /// The `count` messages in the box, into `into`.
+    fn take(&self, count: usize, into: &mut Vec<Message>) {
+        #[allow(clippy::cast_possible_truncation, reason = "a cell index and a link, packed by `fill`")]
+        into.extend(self.inline.iter().take(count).map(|slot| {
+            let w = slot[0].load(Ordering::Relaxed);
+            Message { cell: w as u32, link: (w >> 32) as Link, cost_j: f64::from_bits(slot[1].load(Ordering::Relaxed)) }
+        }));
+        if count > INLINE {
+            into.append(&mut self.more.lock().unwrap_or_else(PoisonError::into_inner));
+        }
+    }
+}
 
 /// What a thread hands the one that finishes alone: its field and the cells in its ring.
 type Handover = (Part, Vec<u32>);
@@ -156,6 +190,9 @@ const SPINS: u32 = 500;
 /// Buckets over which a thread averages its waiting and working time (the weight of the newest
 /// in the running averages is one over this), and after which it may ask to finish alone.
 const WINDOW: u64 = 64;
+
+/// Buckets between two readings of the clock (outside waits) for [`tired`]'s averages.
+const BLOCK: u64 = 16;
 
 /// A wait counts at most this long in the averages (a partner preempted once for a few
 /// milliseconds is not a loaded machine).
@@ -219,9 +256,7 @@ pub(crate) fn cost_to_go(
     let threads = threads.clamp(1, MAX_THREADS);
     let shared = Shared {
         of: (0..threads).map(|_| Published::new()).collect(),
-        outbox: (0..threads)
-            .map(|_| (0..threads).map(|_| [Line(Mutex::new(Vec::new())), Line(Mutex::new(Vec::new()))]).collect())
-            .collect(),
+        outbox: (0..threads).map(|_| (0..threads).map(|_| [Outbox::new(), Outbox::new()]).collect()).collect(),
         handover: (0..threads).map(|_| Mutex::new(None)).collect(),
         failed: AtomicBool::new(false),
         sleepers: AtomicUsize::new(0),
@@ -371,23 +406,21 @@ impl Job<'_> {
         let mut round = 0u64;
         // Whether this thread works alone (every row is its own).
         let mut solo = false;
-        // Running averages over about `WINDOW` buckets: the seconds this thread waited (each
-        // wait capped at `WAIT_CAP_S`) and worked.
+        // Running averages over about `WINDOW` buckets of the seconds a bucket this thread waited
+        // (each wait capped at `WAIT_CAP_S`) and worked, updated every `BLOCK` buckets (the
+        // clock is read there and around waits, not at every bucket): the block's start and the
+        // seconds waited in it.
         let mut load = (0.0f64, 0.0f64);
-        #[allow(clippy::cast_precision_loss, reason = "a small constant")]
-        let decay = 1.0 / WINDOW as f64;
-        let mut started = Instant::now();
+        #[allow(clippy::cast_precision_loss, reason = "small constants")]
+        let (decay, per_round) = (BLOCK as f64 / WINDOW as f64, 1.0 / BLOCK as f64);
+        let (mut block, mut waited) = (Instant::now(), 0.0f64);
         loop {
             let parity = usize::from(round % 2 == 1);
             // The messages the others sent while emptying the last bucket.
             if round > 0 && !solo {
-                // (Where a thread sent nothing it left the slot as this thread last left it: empty.)
-                for from in
-                    (0..self.threads).filter(|&t| t != me && of[t].sent[me][1 - parity].load(Ordering::Relaxed) > 0)
-                {
-                    let mut slot_msgs = outbox[from][me][1 - parity].0.lock().unwrap_or_else(PoisonError::into_inner);
-                    std::mem::swap(&mut *slot_msgs, &mut inbox);
-                    drop(slot_msgs);
+                for from in (0..self.threads).filter(|&t| t != me) {
+                    let count = of[from].sent[me][1 - parity].load(Ordering::Relaxed);
+                    outbox[from][me][1 - parity].take(count, &mut inbox);
                     for m in inbox.drain(..) {
                         let v = m.cell as usize;
                         if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
@@ -453,30 +486,31 @@ impl Job<'_> {
             }
             for (to_thread, msgs) in sent.iter_mut().enumerate().filter(|&(t, _)| t != me) {
                 of[me].sent[to_thread][parity].store(msgs.len(), Ordering::Relaxed);
-                if !msgs.is_empty() {
-                    let mut out = outbox[me][to_thread][parity].0.lock().unwrap_or_else(PoisonError::into_inner);
-                    std::mem::swap(&mut *out, msgs);
-                }
+                outbox[me][to_thread][parity].fill(msgs);
             }
             of[me].next[parity].store(mine.min(least_sent), Ordering::Relaxed);
-            let arrived = Instant::now();
             let tired = tired(round, load) || self.alone_at.is_some_and(|(r, _)| r == round);
             of[me].alone[parity].store(tired, Ordering::Relaxed);
             of[me].waits[parity].store(load.0.to_bits(), Ordering::Relaxed);
             self.shared.arrive(me, round);
-            for t in (0..self.threads).filter(|&t| t != me) {
-                self.shared.wait_for(t, round);
+            let others = |t: &usize| *t != me;
+            if !(0..self.threads).filter(others).all(|t| of[t].done.load(Ordering::Acquire) >= round) {
+                let idle = Instant::now();
+                for t in (0..self.threads).filter(others) {
+                    self.shared.wait_for(t, round);
+                }
+                waited += idle.elapsed().as_secs_f64().min(WAIT_CAP_S);
             }
             if failed.load(Ordering::SeqCst) {
                 return None;
             }
-            let (w, x) = load;
-            let now = Instant::now();
-            load = (
-                w + ((now - arrived).as_secs_f64().min(WAIT_CAP_S) - w) * decay,
-                x + ((arrived - started).as_secs_f64() - x) * decay,
-            );
-            started = now;
+            if round.is_multiple_of(BLOCK) {
+                let now = Instant::now();
+                let (w, x) = load;
+                let worked = ((now - block).as_secs_f64() - waited).max(0.0);
+                load = (w + (waited * per_round - w) * decay, x + (worked * per_round - x) * decay);
+                (block, waited) = (now, 0.0);
+            }
             k = (0..self.threads).map(|t| of[t].next[parity].load(Ordering::Relaxed)).min().unwrap_or(u64::MAX);
             if k == u64::MAX {
                 return Some(part);
@@ -512,13 +546,15 @@ impl Job<'_> {
                     }
                     handed.extend(cells);
                 }
-                for slots in outbox.iter().flatten() {
-                    let msgs = std::mem::take(&mut *slots[parity].0.lock().unwrap_or_else(PoisonError::into_inner));
-                    for m in msgs {
-                        let v = m.cell as usize;
-                        if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
-                            ring[slot(bucket(m.cost_j).max(k))].push(m.cell);
-                        }
+                for (from, boxes) in outbox.iter().enumerate() {
+                    for (to_thread, slots) in boxes.iter().enumerate().filter(|&(t, _)| t != from) {
+                        slots[parity].take(of[from].sent[to_thread][parity].load(Ordering::Relaxed), &mut inbox);
+                    }
+                }
+                for m in inbox.drain(..) {
+                    let v = m.cell as usize;
+                    if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
+                        ring[slot(bucket(m.cost_j).max(k))].push(m.cell);
                     }
                 }
                 for c in handed.drain(..) {
