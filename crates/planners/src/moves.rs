@@ -83,12 +83,19 @@ pub(crate) struct Offers {
 /// `d` between the cell and its neighbour of cost `c_v` (in the search's direction).
 #[inline(always)]
 pub(crate) fn offers(window: &Window, cw: &[f64], gw: &[f64], g_u: f64, energy: impl Fn(usize, f64) -> f64) -> Offers {
-    let (c, old) = (window.around(cw), window.around(gw));
-    let cost_j: [f64; 8] = std::array::from_fn(|d| g_u + energy(d, c[d]));
+    let c = window.around(cw);
     // A graph's costs are finite and >= 0, or `inf` (impassable): `< inf` is `is_finite` there,
     // in one comparison that vectorises.
     let finite = bits(std::array::from_fn(|d| c[d] < f64::INFINITY));
     let open = finite & open_moves(finite);
+    // A loop, not `array::from_fn`, whose closure is not inlined where the energy calls `hypot`
+    // (gravity).
+    let mut cost_j = [0.0; 8];
+    #[allow(clippy::needless_range_loop, reason = "a plain counted loop, unrolled and vectorised")]
+    for d in 0..8 {
+        cost_j[d] = g_u + energy(d, c[d]);
+    }
+    let old = window.around(gw);
     // Offers are >= 0 and not NaN, so `==` is bit equality but for an offer of 0 to a settled
     // cell of cost 0 (stored as -0.0), which a search's tie rule rejects (ties count only
     // above 0).
