@@ -37,9 +37,7 @@ impl Window {
             length_m: [s, s, s, s, d, d, d, d],
         }
     }
-}
 
-impl Window {
     /// The values of a window's eight neighbours of its centre, by direction: three slices of
     /// three (three bounds checks, then fixed indices).
     #[inline(always)]
@@ -102,6 +100,18 @@ pub(crate) fn offers(window: &Window, cw: &[f64], gw: &[f64], g_u: f64, energy: 
     #[allow(clippy::float_cmp, reason = "exact ties, as above")]
     let same = bits(std::array::from_fn(|d| cost_j[d] == old[d]));
     Offers { cost_j, open, lower: open & bits(std::array::from_fn(|d| cost_j[d] < old[d])), same: open & same }
+}
+
+/// A reverse search's rule for an exact tie: an offer of `cost_j` equal to a cell's cost,
+/// through the move whose link at the cell is `back`, keeps the smaller of `back` and the cell's
+/// `link` (ties count only above 0, so the goal's own cost of 0 never re-links it). A cost-to-go
+/// field's link is then the first direction, in the order of `to`, among the equally cheap next
+/// moves, whatever order the frontier expanded them in (`stripes.rs` relies on it).
+#[inline]
+pub(crate) fn break_tie(cost_j: f64, back: Link, link: &mut Link) {
+    if cost_j > 0.0 && back < *link {
+        *link = back;
+    }
 }
 
 /// The moves allowed from a cell whose neighbours `finite` (bits by direction) are passable:

@@ -7,7 +7,7 @@ use terrawatt_terrain::Cell;
 use terrawatt_terrain::ndarray::ArrayView2;
 
 use crate::frontier::{Binary, Buckets, Frontier, Radix};
-use crate::moves::{BACK, Window, each, offers};
+use crate::moves::{BACK, Window, break_tie, each, offers};
 use crate::pages::Pages;
 use crate::{GridGraph, PlanError, stripes};
 
@@ -267,14 +267,8 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
             }
         }
         if REVERSE {
-            // An exact tie: a cost-to-go field's link is the first direction (in the order of
-            // `to`) among the equally cheap next moves, whatever order the frontier expanded
-            // them in (`stripes.rs` relies on it).
             for d in each(o.same) {
-                let off = window.at[d];
-                if o.cost_j[d] > 0.0 && BACK[d] < lw[off] {
-                    lw[off] = BACK[d];
-                }
+                break_tie(o.cost_j[d], BACK[d], &mut lw[window.at[d]]);
             }
         }
     }

@@ -4,8 +4,8 @@
 //! Every cell of the lowest non-empty bucket is final, and none of them can improve another
 //! (every move costs more than a bucket's width, `frontier.rs`), so the cells of one bucket can
 //! be expanded in any order and by any thread. Each thread keeps its own ring of buckets and its
-//! own field over the padded map (on huge pages, `pages.rs`; it writes and reads only the cells
-//! of its own rows); a move into another thread's stripe (from the first or last row of a
+//! own field over the padded map (on huge pages, `pages.rs`; it writes only the cells of its
+//! own rows, and uses only theirs); a move into another thread's stripe (from the first or last row of a
 //! stripe) is sent to that thread as a message, which it takes in before the next bucket, since
 //! a move always lands in a later bucket. After each bucket the threads wait for one another
 //! (a short spin, then asleep) and agree on the next non-empty bucket (the least over their
@@ -36,7 +36,7 @@ use std::time::{Duration, Instant};
 use terrawatt_energy::flat_move_energy_j;
 
 use crate::GridGraph;
-use crate::moves::{BACK, NORTHWARD, SOUTHWARD, Window, each, offers};
+use crate::moves::{BACK, NORTHWARD, SOUTHWARD, Window, break_tie, each, offers};
 use crate::pages::Pages;
 use crate::search::{Link, NO_LINK};
 
@@ -108,8 +108,7 @@ const ROUNDER: f64 = 4_503_599_627_370_496.0;
 /// At most this many threads for one cost-to-go field.
 pub(crate) const MAX_THREADS: usize = 8;
 
-/// The messages one thread sent another while emptying a bucket.
-/// The first [`INLINE`] in atomics on the outbox's own cache lines (written before the sender's
+/// The messages one thread sent another while emptying a bucket: the first [`INLINE`] in atomics on the outbox's own cache lines (written before the sender's
 /// `done`, read after it, so without a lock), the rest (rare) behind a lock.
 #[repr(align(128))]
 struct Outbox {
@@ -187,8 +186,8 @@ impl Shared {
 /// Spins before a waiting thread sleeps (a few microseconds, about a bucket's work).
 const SPINS: u32 = 500;
 
-/// Buckets over which a thread averages its waiting and working time (the weight of the newest
-/// in the running averages is one over this), and after which it may ask to finish alone.
+/// Buckets over which a thread averages its waiting and working time (each [`BLOCK`] of buckets
+/// weighs `BLOCK / WINDOW` in the running averages), and after which it may ask to finish alone.
 const WINDOW: u64 = 64;
 
 /// Buckets between two readings of the clock (outside waits) for [`tired`]'s averages.
@@ -217,8 +216,9 @@ pub(crate) struct Ring {
 }
 
 /// One thread's field over the whole padded map, on huge pages: the costs (settled ones
-/// negated) and links of the cells of its own rows; the other rows stay unreached (`inf`) and
-/// are never read (a move into them is a message).
+/// negated) and links of the cells of its own rows. The other rows are never written and hold
+/// whatever the memory held: an expansion next to them reads them with its other neighbours
+/// but drops what it computes there (a move into them is a message).
 pub(crate) struct Part {
     pub(crate) cost_j: Pages<f64>,
     pub(crate) link: Pages<Link>,
@@ -348,7 +348,7 @@ impl Job<'_> {
         let costs = self.costs;
         let n = costs.len();
         let (stride, mask) = (self.stride, self.ring.mask);
-        // Only this thread's rows are ever read (moves into the others' are messages; a thread
+        // Only this thread's rows are ever used (moves into the others' are messages; a thread
         // that finishes alone copies theirs in first): only they start unreached.
         let mut part = Part { cost_j: Pages::scratch(n), link: Pages::scratch(n) };
         let (cost_j, link) = (&mut part.cost_j[..], &mut part.link[..]);
@@ -383,8 +383,8 @@ impl Job<'_> {
                 (*cost, *link) = (g, l);
                 true
             } else {
-                if g.to_bits() == cost.to_bits() && g > 0.0 && l < *link {
-                    *link = l;
+                if g.to_bits() == cost.to_bits() {
+                    break_tie(g, l, link);
                 }
                 false
             }
@@ -467,10 +467,7 @@ impl Job<'_> {
                 }
                 // Exact ties (rare with real-valued costs): the smaller direction.
                 for d in each(o.same & !abroad) {
-                    let off = window.at[d];
-                    if o.cost_j[d] > 0.0 && BACK[d] < lw[off] {
-                        lw[off] = BACK[d];
-                    }
+                    break_tie(o.cost_j[d], BACK[d], &mut lw[window.at[d]]);
                 }
             }
             // The next non-empty bucket of this ring (stale entries included: they cost one

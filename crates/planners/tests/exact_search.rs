@@ -9,7 +9,7 @@ use approx::relative_eq;
 use petgraph::visit::EdgeRef;
 use proptest::prelude::*;
 use terrawatt_energy::{EnergyGrid, STANDARD_GRAVITY_M_PER_S2};
-use terrawatt_planners::{Endpoint, GridGraph, PlanError, astar, cost_to_go, dijkstra};
+use terrawatt_planners::{Endpoint, FrontierKind, GridGraph, PlanError, astar, cost_to_go, cost_to_go_with, dijkstra};
 use terrawatt_terrain::{Cell, Grid};
 
 /// A small world: costs (J/m, inf = impassable), optional (elevation, mass), cell size.
@@ -281,6 +281,24 @@ proptest! {
             (None, Err(PlanError::Unreachable { .. })) => {}
             other => return Err(TestCaseError::fail(format!("astar disagree: {other:?}"))),
         }
+    }
+}
+
+/// Where a cell has several equally cheap next moves, a cost-to-go field links it to the first
+/// in the order E, W, S, N, SE, NE, SW, NW (as `cost_to_go_with` documents), on every frontier
+/// that computes a field. On uniform costs the cell (0, 0) reaches the goal (2, 1) as cheaply
+/// east then south-east as south-east then east (the same two sums, added in either order).
+#[test]
+fn a_tie_links_to_the_first_direction() {
+    let graph = GridGraph::new(&EnergyGrid::uniform(5, 4, 10.0).unwrap(), 1.0).unwrap();
+    let (start, goal) = (Cell::new(0, 0), Cell::new(2, 1));
+    for kind in [FrontierKind::Auto, FrontierKind::Binary, FrontierKind::Radix] {
+        let field = cost_to_go_with(&graph, goal, kind).unwrap();
+        let path = field.path_from(&graph, start).unwrap();
+        assert_eq!(path.cells, vec![start, Cell::new(1, 0), goal], "{kind:?}");
+        // The other way costs exactly as much: a tie, not a cheaper move.
+        let other = graph.path_energy_j(&[start, Cell::new(1, 1), goal]).unwrap().0;
+        assert_eq!(other.to_bits(), path.cost_j.to_bits(), "{kind:?}");
     }
 }
 
