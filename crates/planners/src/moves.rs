@@ -68,8 +68,8 @@ pub(crate) struct Offers {
     /// The moves allowed: into a passable cell, and for a diagonal both cells sharing its
     /// corner passable (no corner cutting).
     pub(crate) open: u32,
-    /// The open moves whose offer is below the neighbour's cost (never a settled neighbour's:
-    /// its cost is negated).
+    /// The open moves whose offer is below the neighbour's cost (without `REOPEN`, never a
+    /// settled neighbour's: its cost is negated).
     pub(crate) lower: u32,
     /// The open moves whose offer equals the neighbour's cost (bit for bit where the offer is
     /// above 0).
@@ -79,8 +79,19 @@ pub(crate) struct Offers {
 /// The offers of the moves from a cell settled at `g_u`, in its window of the padded costs `cw`
 /// and tentative costs `gw` (both `window.span` long); `energy(d, c_v)` is the energy of move
 /// `d` between the cell and its neighbour of cost `c_v` (in the search's direction).
+///
+/// With `REOPEN`, an expanded neighbour's cost counts by its magnitude: an offer below it
+/// reopens it, and one equal to it is a tie (the wide buckets of `stripes.rs`, where a cell may
+/// be expanded before its cost is final). Without, an expanded neighbour is never offered less
+/// and never ties (Dijkstra's order, where it is final).
 #[inline(always)]
-pub(crate) fn offers(window: &Window, cw: &[f64], gw: &[f64], g_u: f64, energy: impl Fn(usize, f64) -> f64) -> Offers {
+pub(crate) fn offers<const REOPEN: bool>(
+    window: &Window,
+    cw: &[f64],
+    gw: &[f64],
+    g_u: f64,
+    energy: impl Fn(usize, f64) -> f64,
+) -> Offers {
     let c = window.around(cw);
     // A graph's costs are finite and >= 0, or `inf` (impassable): `< inf` is `is_finite` there,
     // in one comparison that vectorises.
@@ -93,7 +104,7 @@ pub(crate) fn offers(window: &Window, cw: &[f64], gw: &[f64], g_u: f64, energy: 
     for d in 0..8 {
         cost_j[d] = g_u + energy(d, c[d]);
     }
-    let old = window.around(gw);
+    let old = if REOPEN { window.around(gw).map(f64::abs) } else { window.around(gw) };
     // Offers are >= 0 and not NaN, so `==` is bit equality but for an offer of 0 to a settled
     // cell of cost 0 (stored as -0.0), which a search's tie rule rejects (ties count only
     // above 0).
@@ -176,18 +187,25 @@ mod tests {
     }
 
     proptest! {
-        /// The masks against the moves taken one at a time, as the searches did before.
+        /// The masks against the moves taken one at a time, as the searches did before (with
+        /// `reopen`, against an expanded neighbour's cost by its magnitude).
         #[test]
         fn offers_are_the_moves_one_by_one(
             stride in 3usize..6,
             costs in proptest::collection::vec(cost(), 17),
             tentatives in proptest::collection::vec(tentative(), 17),
             g_u in (0u32..4).prop_map(f64::from),
+            reopen: bool,
         ) {
             let window = Window::new(stride, 1.0);
-            let (cw, gw) = (&costs[..window.span], &tentatives[..window.span]);
+            let cw = &costs[..window.span];
             let energy = |d: usize, c_v: f64| 0.5 * (c_v + cw[window.centre]) * window.length_m[d];
-            let o = offers(&window, cw, gw, g_u, energy);
+            let (o, gw) = if reopen {
+                let o = offers::<true>(&window, cw, &tentatives[..window.span], g_u, energy);
+                (o, tentatives[..window.span].iter().map(|g| g.abs()).collect::<Vec<_>>())
+            } else {
+                (offers::<false>(&window, cw, &tentatives[..window.span], g_u, energy), tentatives[..window.span].to_vec())
+            };
             let passable = |d: usize| cw[window.at[d]].is_finite();
             for d in 0..8 {
                 let corner = match d {

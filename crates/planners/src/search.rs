@@ -243,7 +243,7 @@ fn search<const REVERSE: bool, const ASTAR: bool, const TRACK: bool, F: Frontier
             break;
         }
         let c_u = cw[centre];
-        let o = offers(&window, cw, gw, g_u, |d, c_v| {
+        let o = offers::<false>(&window, cw, gw, g_u, |d, c_v| {
             let (v, length_m) = (base + window.at[d], window.length_m[d]);
             if REVERSE { weight(v, u, c_v, c_u, length_m) } else { weight(u, v, c_u, c_v, length_m) }
         });
@@ -465,7 +465,8 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
         .flatten();
     if let Some(buckets) = striped {
         let rows = (threads, stripes::stripe_rows(graph.height(), threads));
-        let field = stripes::cost_to_go(graph, t, buckets.ring(), rows, None);
+        let ring = buckets.ring().widened(stripes::widening(graph));
+        let field = stripes::cost_to_go(graph, t, ring, rows, None);
         return Ok(cost_to_go_output(graph, goal, |y| field.row(y)));
     }
     let field = run::<true, false>(graph, t, None, kind);

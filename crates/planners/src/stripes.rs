@@ -1,18 +1,27 @@
-//! A full cost-to-go field on several threads: the Dinitz/Dial buckets of a reverse Dijkstra,
-//! emptied in lock-step by threads that each own every `T`-th stripe of rows ([`stripe_rows`]).
+//! A full cost-to-go field on several threads: the buckets of a reverse search, emptied in
+//! lock-step by threads that each own every `T`-th stripe of rows ([`stripe_rows`]).
 //!
-//! Every cell of the lowest non-empty bucket is final, and none of them can improve another
-//! (every move costs more than a bucket's width, `frontier.rs`), so the cells of one bucket can
-//! be expanded in any order and by any thread. Each thread keeps its own ring of buckets and its
-//! own field over the padded map (on huge pages, `pages.rs`; it writes only the cells of its
-//! own rows, and uses only theirs); a move into another thread's stripe (from the first or last row of a
-//! stripe) is sent to that thread as a message, which it takes in before the next bucket, since
-//! a move always lands in a later bucket. After each bucket the threads wait for one another
-//! (a short spin, then asleep) and agree on the next non-empty bucket (the least over their
-//! rings and the messages they sent).
+//! The buckets are Δ-stepping's (Meyer & Sanders, "Δ-stepping: a parallelizable shortest path
+//! algorithm", J. Algorithms 49(1), 2003): a bucket spans [`widening`] widths of the serial
+//! search's Dinitz/Dial buckets (one width is the cheapest move, `frontier.rs`). A move lighter
+//! than a bucket may land in its own bucket, even on a cell already expanded there, so a cell
+//! is expanded whenever it is popped with a cost it was not yet expanded at (the sign of its
+//! cost says whether it was, as in the serial search), and an offer below an expanded cell's
+//! cost reopens it ([`offers`] with `REOPEN`). A bucket is emptied when no cell in it can
+//! improve: every cell then holds its final cost, since the cells of lower buckets are final
+//! and were expanded at their final costs. With a widening of 1 no move lands in its own
+//! bucket, and this is the Dinitz/Dial order of the serial search.
+//!
+//! Each thread keeps its own ring of buckets and its own field over the padded map (on huge
+//! pages, `pages.rs`; it writes only the cells of its own rows, and uses only theirs); a move
+//! into another thread's stripe (from the first or last row of a stripe) is sent to that thread
+//! as a message, which it takes in before the next round (which may be the same bucket again,
+//! where a message lands in it). After each bucket the threads wait for one another (a short
+//! spin, then asleep) and agree on the next non-empty bucket (the least over their rings and
+//! the messages they sent).
 //!
 //! On a loaded machine a thread may not get a core when its partners wait for it, and a wait a
-//! bucket (16 000 buckets on the 1000² bench map) would then cost a context switch each: there,
+//! bucket (about 1 600 buckets on the 1000² bench map) would then cost a context switch each: there,
 //! one thread finishes alone ([`tired`]; the others hand it their fields and buckets).
 //!
 //! The result does not depend on the number of threads, on which thread finishes, or on the
@@ -21,13 +30,17 @@
 //! - the costs are the least rounded path sums folded from the goal, which every exact
 //!   relaxation order reaches (the reverse Dijkstra's bits, `sweep.rs` has the argument);
 //! - a cell's link is the first direction, in the order of `search.rs`'s `to`, among its
-//!   equally cheap next moves: every such neighbour is settled in an earlier bucket and offers
-//!   the cell exactly its final cost, and a tie keeps the smaller direction (the serial reverse
-//!   search breaks its ties the same way).
+//!   equally cheap next moves: every such neighbour (its cost is below the cell's: moves cost
+//!   more than the rounding of a sum) is expanded at its final cost, and then offers the cell
+//!   exactly the cell's final cost; a tie, with an expanded cell too, keeps the smaller
+//!   direction (the serial reverse search breaks its ties the same way), and a link set by a
+//!   strictly lower offer is one of those neighbours' (a neighbour offering the final cost from
+//!   a cost not yet final would offer it from its final one too: the rounded sum is monotone).
 //!
-//! With one thread this is the serial reverse Dijkstra on the buckets; the tests compare the two
-//! bit for bit, links included, at several thread counts and stripe heights, with and without
-//! a thread finishing alone at a given bucket.
+//! With one thread and a widening of 1 this is the serial reverse Dijkstra on the buckets; the
+//! tests compare the two bit for bit, links included, at several thread counts, stripe heights
+//! and widenings (up to a bucket for most of a map, where cells are expanded last in, first out), with and
+//! without a thread finishing alone at a given bucket.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, PoisonError};
@@ -50,6 +63,32 @@ use crate::search::{Link, NO_LINK};
 /// 2026-12-23, a slow stretch).
 pub(crate) fn stripe_rows(height: usize, threads: usize) -> usize {
     height.div_ceil(4 * threads.max(1)).max(32)
+}
+
+/// How many of the narrowest buckets (one width is the cheapest move, `frontier.rs`) one bucket
+/// of the threads spans: the ratio of a low quantile of the graph's costs to the least (the
+/// 10th percentile of a sample of about 4096 cells taken at a fixed stride, so the same for
+/// the same map), floored, from 1 to 16. A bucket is then about as wide as the cheapest
+/// tenth of the moves, and moves lighter than it (which may improve a cell of their own bucket
+/// after it was expanded, and expand it again) are rare.
+///
+/// Measured on 1000² maps of random costs (2026-12-24, expansions against the million cells of
+/// the narrow buckets, two threads): costs uniform in 1–100 (this rule gives 10) 1.00005 times
+/// as many at 8, 1.003 at 16, with 2 472 and 1 476 rounds against about 16 400; on smooth costs
+/// (25–95 J/m, the rule gives 1) 1.008 at 2, 1.17 at 4 and 2.1 at 8, and on costs uniform in
+/// 40–60 1.10 at 2 and 1.73 at 4: there, wider buckets only cost.
+pub(crate) fn widening(graph: &GridGraph) -> u32 {
+    let costs = graph.padded_costs();
+    let mut sample: Vec<f64> =
+        costs.iter().step_by((costs.len() / 4096).max(1)).copied().filter(|c| c.is_finite()).collect();
+    let at = sample.len() / 10;
+    if sample.is_empty() {
+        return 1;
+    }
+    let (_, low, _) = sample.select_nth_unstable_by(at, f64::total_cmp);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "clamped to 1–16 (NaN gives 0)")]
+    let ratio = (*low / graph.min_cost_j_per_m()).clamp(1.0, 16.0) as u32;
+    ratio.max(1)
 }
 
 /// A move into another thread's stripe: the cell, its cost through the move, and the move's
@@ -215,7 +254,18 @@ pub(crate) struct Ring {
     pub(crate) mask: u64,
 }
 
-/// One thread's field over the whole padded map, on huge pages: the costs (settled ones
+impl Ring {
+    /// Buckets `factor` times as wide, in a ring long enough for them (a move spans at most
+    /// `mask - 1` of the narrow buckets, so at most `(mask + 1) / factor + 1` of the wide ones).
+    pub(crate) fn widened(self, factor: u32) -> Self {
+        #[allow(clippy::cast_possible_truncation, reason = "the ring's length is at most 2^17")]
+        let len = self.mask as usize + 1;
+        let wide = (len.div_ceil(factor.max(1) as usize) + 2).next_power_of_two();
+        Self { inv_width: self.inv_width / f64::from(factor.max(1)), mask: wide as u64 - 1 }
+    }
+}
+
+/// One thread's field over the whole padded map, on huge pages: the costs (expanded ones
 /// negated) and links of the cells of its own rows. The other rows are never written and hold
 /// whatever the memory held: an expansion next to them reads them with its other neighbours
 /// but drops what it computes there (a move into them is a message).
@@ -379,11 +429,11 @@ impl Job<'_> {
         // with direction `l`: the rule of the module documentation. Whether the cell must enter
         // a bucket.
         let offer = |cost: &mut f64, link: &mut Link, g: f64, l: Link| -> bool {
-            if g < *cost {
+            if g < cost.abs() {
                 (*cost, *link) = (g, l);
                 true
             } else {
-                if g.to_bits() == cost.to_bits() {
+                if g.to_bits() == cost.abs().to_bits() {
                     break_tie(g, l, link);
                 }
                 false
@@ -439,11 +489,11 @@ impl Job<'_> {
                     (&costs[base..base + span], &mut cost_j[base..base + span], &mut link[base..base + span]);
                 let g_u = gw[centre];
                 if g_u.is_sign_negative() {
-                    continue; // settled already
+                    continue; // expanded at this cost already
                 }
                 gw[centre] = -g_u;
                 let c_u = cw[centre];
-                let o = offers(&window, cw, gw, g_u, |d, c_v| flat_move_energy_j(c_v, c_u, window.length_m[d]));
+                let o = offers::<true>(&window, cw, gw, g_u, |d, c_v| flat_move_energy_j(c_v, c_u, window.length_m[d]));
                 // Every open move into a row owned elsewhere is a message (this part's costs
                 // there are not kept).
                 let abroad = abroad[row_of(u)];
@@ -458,7 +508,7 @@ impl Job<'_> {
                 }
                 for d in each(o.open & abroad) {
                     let (v, g) = (base + window.at[d], o.cost_j[d]);
-                    least_sent = least_sent.min(bucket(g).max(k + 1));
+                    least_sent = least_sent.min(bucket(g).max(k));
                     #[allow(
                         clippy::cast_possible_truncation,
                         reason = "GridGraph::new checks the padded size < u32::MAX"
@@ -593,6 +643,25 @@ mod tests {
         }
     }
 
+    /// The widening rule: about the 10th percentile over the least cost where costs spread
+    /// widely, 1 where they do not (a bucket as wide as the cheapest move already holds a tenth
+    /// of them).
+    #[test]
+    fn buckets_widen_only_where_the_cheapest_moves_are_rare() {
+        let graph = |energy: EnergyGrid| GridGraph::new(&energy, 0.5).unwrap();
+        let spread = graph(EnergyGrid::random_uniform(300, 200, 1.0, 100.0, 7).unwrap());
+        assert!((9..=11).contains(&widening(&spread)), "{}", widening(&spread));
+        let narrow = graph(EnergyGrid::random_uniform(300, 200, 40.0, 60.0, 7).unwrap());
+        assert_eq!(widening(&narrow), 1);
+        let uniform = graph(EnergyGrid::new(Grid::from_vec(50, 40, vec![3.0; 2000]).unwrap()).unwrap());
+        assert_eq!(widening(&uniform), 1);
+        let huge = graph(EnergyGrid::random_uniform(100, 100, 0.01, 1000.0, 7).unwrap());
+        assert_eq!(widening(&huge), 16, "at most 16");
+        let walls =
+            graph(EnergyGrid::new(Grid::from_vec(3, 1, vec![f64::INFINITY, 2.0, f64::INFINITY]).unwrap()).unwrap());
+        assert_eq!(widening(&walls), 1);
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
         /// Any number of threads, any stripe height, one thread taking over alone at any bucket
@@ -611,11 +680,12 @@ mod tests {
             threads in 1usize..4,
             stripe in 1usize..5,
             alone_at in proptest::option::of((1u64..40, 0usize..3)),
+            wide in prop_oneof![Just(1u32), 2u32..5, Just(16), Just(1000)],
         ) {
             let g = GridGraph::new(&EnergyGrid::new(Grid::from_vec(w, h, costs).unwrap()).unwrap(), 0.7).unwrap();
             let goal = g.padded(goal);
             prop_assume!(g.padded_costs()[goal].is_finite());
-            let ring = crate::search::flat_buckets(&g).unwrap().ring();
+            let ring = crate::search::flat_buckets(&g).unwrap().ring().widened(wide);
             let striped = cost_to_go(&g, goal, ring, (threads, stripe), alone_at);
             let (want_costs, want_links) = serial(&g, goal);
             let bits = |v: &[f64]| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>();

@@ -412,12 +412,19 @@ fn graph_rejects_bad_parameters() {
 
 /// A map big enough for `cost_to_go` to run on several threads (≥ 262 144 cells): the same
 /// field, costs and links, in pools of 1, 2 and 3 threads, the binary heap's (which never runs
-/// in parallel) on the same costs, and paths from it that cost what it says.
+/// in parallel) on the same costs, and paths from it that cost what it says; with three cost
+/// values (the threads' buckets as wide as the serial search's) and with whole costs from 1 to
+/// 100 (about ten times as wide: moves that land in their own bucket).
 #[test]
 fn cost_to_go_is_the_same_at_any_thread_count() {
+    cost_to_go_on_threads(|hash| [4.0, 6.0, 10.0][(hash >> 40) as usize % 3]);
+    cost_to_go_on_threads(|hash| 1.0 + ((hash >> 40) % 100) as f64);
+}
+
+fn cost_to_go_on_threads(cost: impl Fn(u64) -> f64) {
     let (w, h) = (520, 510);
-    // Three cost values (exact ties everywhere), walls with gaps and one walled-in pocket
-    // around (402, 102), from a fixed hash.
+    // Costs from a fixed hash (exact ties everywhere), walls with gaps and one walled-in pocket
+    // around (402, 102).
     let costs: Vec<f64> = (0..w * h)
         .map(|i| {
             let (x, y) = (i % w, i / w);
@@ -427,7 +434,7 @@ fn cost_to_go_is_the_same_at_any_thread_count() {
             if (x % 50 == 25 && y % 90 >= 30) || (y % 70 == 35 && x % 110 >= 30) || pocket {
                 f64::INFINITY
             } else {
-                [4.0, 6.0, 10.0][(hash >> 40) as usize % 3]
+                cost(hash)
             }
         })
         .collect();
