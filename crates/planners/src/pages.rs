@@ -11,10 +11,12 @@
 //! where the kernel declines (or on other systems) the pages are simply small. Smaller arrays
 //! live in a plain `Vec`.
 //!
-//! A dropped mapping is kept as the one spare (`SPARE`) and handed to the next array of the
-//! same mapped size: the online loop builds a new graph of the same map at every replan, whose
-//! fresh huge pages the kernel would otherwise zero (and fault in) each time. The spare holds at
-//! most one array's memory, which the array it came from held until then.
+//! A dropped mapping is kept as a spare (`SPARES`) and handed to the next array of the same
+//! mapped size: the online loop builds a new graph of the same map at every replan, and a full
+//! cost-to-go takes two threads' fields and its output (three arrays of a map's size, and one
+//! of half of it), whose fresh huge pages the kernel would otherwise zero (and fault in) each
+//! time. The spares are the last mappings dropped, up to [`SPARE_BYTES`] in all, and always
+//! the last one whatever its size: memory the arrays they came from held until then.
 //!
 //! Measured on the 1000² study episode (docs/scale.md, changes 10 and 13).
 
@@ -29,8 +31,14 @@ use memmap2::{MmapMut, MmapOptions};
 /// which an array gets its own mapping.
 const HUGE_PAGE: usize = 2 << 20;
 
-/// The last dropped mapping, for the next array of its size (see the module documentation).
-static SPARE: Mutex<Option<MmapMut>> = Mutex::new(None);
+/// The last dropped mappings, latest last, for the next arrays of their sizes (see the module
+/// documentation).
+static SPARES: Mutex<Vec<MmapMut>> = Mutex::new(Vec::new());
+
+/// The spares kept beyond the last one dropped, in bytes: the arrays of a full cost-to-go on a
+/// 1000² map (about 34 MB) fit; on a 4000² map only the last one is kept, as when one spare was
+/// (its arrays are 64–128 MB each, and a 4000² episode runs within 2 GB).
+const SPARE_BYTES: usize = 64 << 20;
 
 /// A fixed-length array of plain values (see the module documentation).
 pub(crate) struct Pages<T: Pod> {
@@ -101,8 +109,8 @@ impl<T: Pod> Pages<T> {
         // pages never touched take no memory.
         let len = bytes.checked_next_multiple_of(HUGE_PAGE)?.checked_add(HUGE_PAGE)?;
         let spare = {
-            let mut slot = SPARE.lock().unwrap_or_else(PoisonError::into_inner);
-            slot.take_if(|m| m.len() == len)
+            let mut spares = SPARES.lock().unwrap_or_else(PoisonError::into_inner);
+            spares.iter().rposition(|m| m.len() == len).map(|i| spares.remove(i))
         };
         let (map, fresh) = match spare {
             Some(map) => (map, false),
@@ -123,10 +131,21 @@ impl<T: Pod> Pages<T> {
 }
 
 impl<T: Pod> Drop for Pages<T> {
-    /// A mapping becomes the spare (replacing an older one, which is unmapped).
+    /// A mapping becomes the latest spare; the oldest beyond [`SPARE_BYTES`] are unmapped
+    /// (outside the lock).
     fn drop(&mut self) {
         if let Mem::Mapped { map, .. } = std::mem::replace(&mut self.mem, Mem::Heap(Vec::new())) {
-            let old = SPARE.lock().unwrap_or_else(PoisonError::into_inner).replace(map);
+            let old: Vec<MmapMut> = {
+                let mut spares = SPARES.lock().unwrap_or_else(PoisonError::into_inner);
+                spares.push(map);
+                let mut kept = 0;
+                let keep = spares.iter().rev().skip(1).take_while(|m| {
+                    kept += m.len();
+                    kept <= SPARE_BYTES
+                });
+                let first_kept = spares.len() - 1 - keep.count();
+                spares.drain(..first_kept).collect()
+            };
             drop(old);
         }
     }
@@ -206,6 +225,39 @@ mod tests {
             scratch.fill(1.0);
             assert!(scratch.iter().all(|&v| v.to_bits() == 1f64.to_bits()));
         }
+    }
+
+    /// The spares of a mapped length `len`.
+    fn spares_of(len: usize) -> Vec<usize> {
+        let spares = SPARES.lock().unwrap_or_else(PoisonError::into_inner);
+        spares.iter().filter(|m| m.len() == len).map(|m| m.as_ptr().addr()).collect()
+    }
+
+    /// Several dropped mappings are kept, the latest first handed out, up to `SPARE_BYTES`
+    /// beyond the last one (arrays of sizes no other test maps, never written: no memory).
+    #[test]
+    fn the_last_mappings_are_kept_up_to_a_bound() {
+        let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
+        let n = 5 * HUGE_PAGE / 4 + 3;
+        let len = (n * 4).next_multiple_of(HUGE_PAGE) + HUGE_PAGE;
+        let (a, b) = (Pages::<u32>::scratch(n), Pages::<u32>::scratch(n));
+        let (at_a, at_b) = (a.as_ptr().addr(), b.as_ptr().addr());
+        drop(a);
+        drop(b);
+        let (c, d) = (Pages::<u32>::scratch(n), Pages::<u32>::scratch(n));
+        assert_eq!((c.as_ptr().addr(), d.as_ptr().addr()), (at_b, at_a), "the latest first");
+        assert!(spares_of(len).is_empty());
+        drop((c, d));
+        // Three of 40 MiB: the last, and one more within the 64 MiB beyond it.
+        let big = 40 << 20;
+        let arrays: Vec<Pages<u8>> = (0..3).map(|_| Pages::scratch(big)).collect();
+        let at: Vec<usize> = arrays.iter().map(|a| a.as_ptr().addr()).collect();
+        drop(arrays);
+        let kept = spares_of(big + HUGE_PAGE);
+        assert_eq!(kept.len(), 2);
+        assert!(kept.contains(&at[1]) && kept.contains(&at[2]), "the two dropped last");
+        let again: Vec<Pages<u8>> = (0..2).map(|_| Pages::scratch(big)).collect();
+        assert_eq!(again.iter().map(|a| a.as_ptr().addr()).collect::<Vec<_>>(), [at[2], at[1]]);
     }
 
     /// Below a huge page an array is a `Vec`; from one up it is mapped, aligned to 2 MiB, and

@@ -45,8 +45,8 @@ pub struct Path {
 pub struct CostToGo {
     goal: Cell,
     width: usize,
-    cost_j: Vec<f64>,
-    next: Vec<u32>,
+    cost_j: Pages<f64>,
+    next: Pages<u32>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -488,8 +488,9 @@ const PARALLEL_CELLS: usize = 1 << 18;
 fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (&'a [f64], &'a [Link])) -> CostToGo {
     let w = graph.width();
     let n = graph.cell_count();
-    let mut cost_j = Vec::with_capacity(n);
-    let mut next = Vec::with_capacity(n);
+    // Every value is written below, row by row.
+    let mut cost_j = Pages::scratch(n);
+    let mut next = Pages::scratch(n);
     // A link's target as an offset in the unpadded storage (row stride `w`), by direction: row
     // by row, without a division per cell.
     #[allow(clippy::cast_possible_truncation, reason = "the 8 directions")]
@@ -497,13 +498,18 @@ fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (
     for y in 0..graph.height() {
         let (costs, links) = row(y + 1);
         let (costs, links) = (&costs[1..=w], &links[1..=w]);
-        cost_j.extend(costs.iter().map(|c| c.abs())); // settled costs are negated
         let row = y * w;
-        #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
-        next.extend(links.iter().enumerate().map(|(x, &l)| match l {
-            NO_LINK => NONE,
-            l => (row + x).wrapping_add_signed(step[usize::from(l)]) as u32,
-        }));
+        for (out, c) in cost_j[row..row + w].iter_mut().zip(costs) {
+            *out = c.abs(); // settled costs are negated
+        }
+        for (x, (out, &l)) in next[row..row + w].iter_mut().zip(links).enumerate() {
+            #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
+            let to = match l {
+                NO_LINK => NONE,
+                l => (row + x).wrapping_add_signed(step[usize::from(l)]) as u32,
+            };
+            *out = to;
+        }
     }
     CostToGo { goal, width: w, cost_j, next }
 }
