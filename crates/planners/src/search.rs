@@ -452,20 +452,24 @@ pub fn cost_to_go(graph: &GridGraph, goal: Cell) -> Result<CostToGo, PlanError> 
 }
 
 /// [`cost_to_go`] on a chosen priority queue. With [`FrontierKind::Auto`] on a flat graph where
-/// the Dinitz/Dial buckets apply, a map of at least 262 144 cells is searched on the threads of
-/// the current rayon pool (up to 8): the same field, links included, bit for bit, at any thread
+/// the Dinitz/Dial buckets apply, a map of at least 262 144 cells (fewer where the threads'
+/// buckets are wider, down to 16 384: `stripes::widening`) is searched on the threads of the
+/// current rayon pool (up to 8): the same field, links included, bit for bit, at any thread
 /// count. Where several next moves are equally cheap, the link is the first of them in the
 /// order E, W, S, N, SE, NE, SW, NW (with zero-cost cells, or gravity, among those settled
 /// first).
 pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Result<CostToGo, PlanError> {
     let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
     let threads = rayon::current_num_threads().min(stripes::MAX_THREADS);
-    let striped = (kind == FrontierKind::Auto && graph.cell_count() >= PARALLEL_CELLS && threads > 1)
-        .then(|| flat_buckets(graph).filter(|_| !graph.has_gravity()))
-        .flatten();
-    if let Some(buckets) = striped {
+    let n = graph.cell_count();
+    let striped = (kind == FrontierKind::Auto && n >= PARALLEL_CELLS / 16 && threads > 1 && !graph.has_gravity())
+        .then(|| flat_buckets(graph))
+        .flatten()
+        .map(|buckets| (buckets, stripes::widening(graph)))
+        .filter(|&(_, wide)| n * wide as usize >= PARALLEL_CELLS);
+    if let Some((buckets, wide)) = striped {
         let rows = (threads, stripes::stripe_rows(graph.height(), threads));
-        let ring = buckets.ring().widened(stripes::widening(graph));
+        let ring = buckets.ring().widened(wide);
         let field = stripes::cost_to_go(graph, t, ring, rows, None);
         return Ok(cost_to_go_output(graph, goal, |y| field.row(y)));
     }
@@ -477,10 +481,14 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
     }))
 }
 
-/// Maps from this many cells get their cost-to-go on several threads. Below, waiting for one
-/// another at every bucket costs more than it saves: on the 300² bench map (about 5 000
-/// buckets, nine cells a bucket for each of two threads) 7.3 / 9.3 ms against 6.2 / 6.9 ms
-/// serial; on the 1000² one 59–64 against 82–89 ms (2026-12-23, alternately).
+/// Maps from this many cells, divided by the threads' widening, get their cost-to-go on
+/// several threads. Below, waiting for one another at every bucket costs more than it saves:
+/// with buckets one width wide, on the 300² bench map (about 5 000 buckets, nine cells a
+/// bucket for each of two threads) 7.3 / 9.3 ms against 6.2 / 6.9 ms serial; on the 1000² one
+/// 59–64 against 82–89 ms (2026-12-23, alternately). The widening cuts the buckets as many
+/// times: with the bench maps' widening of 10, two threads took 44–47 ns a cell against 58–60
+/// serial on the 150² map, 34–50 against 64–75 on the 300² one (the best of many calls, three
+/// alternating runs each, 2026-12-24).
 const PARALLEL_CELLS: usize = 1 << 18;
 
 /// The output of a reverse search: its padded field's costs (settled ones negated) and links,
