@@ -493,7 +493,12 @@ const PARALLEL_CELLS: usize = 1 << 18;
 
 /// The output of a reverse search: its padded field's costs (settled ones negated) and links,
 /// padded row `y` by `row(y)`.
-fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (&'a [f64], &'a [Link])) -> CostToGo {
+fn cost_to_go_output<'a>(
+    graph: &GridGraph,
+    goal: Cell,
+    row: impl Fn(usize) -> (&'a [f64], &'a [Link]) + Sync,
+) -> CostToGo {
+    use rayon::prelude::*;
     let w = graph.width();
     let n = graph.cell_count();
     // Every value is written below, row by row.
@@ -503,14 +508,14 @@ fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (
     // by row, without a division per cell.
     #[allow(clippy::cast_possible_truncation, reason = "the 8 directions")]
     let step: [isize; 8] = std::array::from_fn(|l| link_offset(l as Link, w));
-    for y in 0..graph.height() {
+    let convert = |y: usize, (out_costs, out_next): (&mut [f64], &mut [u32])| {
         let (costs, links) = row(y + 1);
         let (costs, links) = (&costs[1..=w], &links[1..=w]);
         let row = y * w;
-        for (out, c) in cost_j[row..row + w].iter_mut().zip(costs) {
+        for (out, c) in out_costs.iter_mut().zip(costs) {
             *out = c.abs(); // settled costs are negated
         }
-        for (x, (out, &l)) in next[row..row + w].iter_mut().zip(links).enumerate() {
+        for (x, (out, &l)) in out_next.iter_mut().zip(links).enumerate() {
             #[allow(clippy::cast_possible_truncation, reason = "GridGraph::new checks the padded size < u32::MAX")]
             let to = match l {
                 NO_LINK => NONE,
@@ -518,6 +523,11 @@ fn cost_to_go_output<'a>(graph: &GridGraph, goal: Cell, row: impl Fn(usize) -> (
             };
             *out = to;
         }
+    };
+    if n >= PARALLEL_CELLS && w > 0 {
+        cost_j.par_chunks_mut(w).zip(next.par_chunks_mut(w)).enumerate().for_each(|(y, rows)| convert(y, rows));
+    } else {
+        cost_j.chunks_mut(w.max(1)).zip(next.chunks_mut(w.max(1))).enumerate().for_each(|(y, rows)| convert(y, rows));
     }
     CostToGo { goal, width: w, cost_j, next }
 }
