@@ -21,8 +21,8 @@
 //! the messages they sent).
 //!
 //! On a loaded machine a thread may not get a core when its partners wait for it, and a wait a
-//! bucket (about 1 600 buckets on the 1000² bench map) would then cost a context switch each: there,
-//! one thread finishes alone ([`tired`]; the others hand it their fields and buckets).
+//! bucket (about 1 600 buckets on the 1000² bench map) would then cost a context switch each:
+//! there, one thread finishes alone ([`tired`]; the others hand it their fields and buckets).
 //!
 //! The result does not depend on the number of threads, on which thread finishes, or on the
 //! order of anything:
@@ -39,8 +39,8 @@
 //!
 //! With one thread and a widening of 1 this is the serial reverse Dijkstra on the buckets; the
 //! tests compare the two bit for bit, links included, at several thread counts, stripe heights
-//! and widenings (up to a bucket for most of a map, where cells are expanded last in, first out), with and
-//! without a thread finishing alone at a given bucket.
+//! and widenings (up to a bucket for most of a map, where cells are expanded last in, first
+//! out), with and without a thread finishing alone at a given bucket.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, PoisonError};
@@ -73,7 +73,7 @@ pub(crate) fn stripe_rows(height: usize, threads: usize) -> usize {
 /// after it was expanded, and expand it again) are rare.
 ///
 /// Measured on 1000² maps of random costs (2026-12-24, expansions against the million cells of
-/// the narrow buckets, two threads): costs uniform in 1–100 (this rule gives 10) 1.00005 times
+/// the narrow buckets, two threads): costs uniform in 1–100 (this rule gives 10) 1.0005 times
 /// as many at 8, 1.003 at 16, with 2 472 and 1 476 rounds against about 16 400; on smooth costs
 /// (25–95 J/m, the rule gives 1) 1.008 at 2, 1.17 at 4 and 2.1 at 8, and on costs uniform in
 /// 40–60 1.10 at 2 and 1.73 at 4: there, wider buckets only cost.
