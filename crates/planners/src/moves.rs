@@ -71,8 +71,8 @@ pub(crate) struct Offers {
     /// The open moves whose offer is below the neighbour's cost (without `REOPEN`, never a
     /// settled neighbour's: its cost is negated).
     pub(crate) lower: u32,
-    /// The open moves whose offer equals the neighbour's cost (bit for bit where the offer is
-    /// above 0).
+    /// The open moves whose offer equals the neighbour's cost (with `REOPEN`, its magnitude;
+    /// bit for bit where the offer is above 0).
     pub(crate) same: u32,
 }
 

@@ -462,11 +462,14 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
     let t = graph.padded(check_endpoint(graph, goal, Endpoint::Goal)?);
     let threads = rayon::current_num_threads().min(stripes::MAX_THREADS);
     let n = graph.cell_count();
-    let striped = (kind == FrontierKind::Auto && n >= PARALLEL_CELLS / 16 && threads > 1 && !graph.has_gravity())
-        .then(|| flat_buckets(graph))
-        .flatten()
-        .map(|buckets| (buckets, stripes::widening(graph)))
-        .filter(|&(_, wide)| n * wide as usize >= PARALLEL_CELLS);
+    let striped = (kind == FrontierKind::Auto
+        && n >= PARALLEL_CELLS / stripes::MAX_WIDENING as usize
+        && threads > 1
+        && !graph.has_gravity())
+    .then(|| flat_buckets(graph))
+    .flatten()
+    .map(|buckets| (buckets, stripes::widening(graph)))
+    .filter(|&(_, wide)| n * wide as usize >= PARALLEL_CELLS);
     if let Some((buckets, wide)) = striped {
         let rows = (threads, stripes::stripe_rows(graph.height(), threads));
         let ring = buckets.ring().widened(wide);

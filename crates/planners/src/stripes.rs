@@ -68,7 +68,7 @@ pub(crate) fn stripe_rows(height: usize, threads: usize) -> usize {
 /// How many of the narrowest buckets (one width is the cheapest move, `frontier.rs`) one bucket
 /// of the threads spans: the ratio of a low quantile of the graph's costs to the least (the
 /// 10th percentile of a sample of about 4096 cells taken at a fixed stride, so the same for
-/// the same map), floored, from 1 to 16. A bucket is then about as wide as the cheapest
+/// the same map), floored, from 1 to [`MAX_WIDENING`]. A bucket is then about as wide as the cheapest
 /// tenth of the moves, and moves lighter than it (which may improve a cell of their own bucket
 /// after it was expanded, and expand it again) are rare.
 ///
@@ -81,15 +81,18 @@ pub(crate) fn widening(graph: &GridGraph) -> u32 {
     let costs = graph.padded_costs();
     let mut sample: Vec<f64> =
         costs.iter().step_by((costs.len() / 4096).max(1)).copied().filter(|c| c.is_finite()).collect();
-    let at = sample.len() / 10;
     if sample.is_empty() {
         return 1;
     }
+    let at = sample.len() / 10;
     let (_, low, _) = sample.select_nth_unstable_by(at, f64::total_cmp);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "clamped to 1–16 (NaN gives 0)")]
-    let ratio = (*low / graph.min_cost_j_per_m()).clamp(1.0, 16.0) as u32;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "clamped (NaN, for 0/0, gives 0)")]
+    let ratio = (*low / graph.min_cost_j_per_m()).clamp(1.0, f64::from(MAX_WIDENING)) as u32;
     ratio.max(1)
 }
+
+/// The most [`widening`] gives.
+pub(crate) const MAX_WIDENING: u32 = 16;
 
 /// A move into another thread's stripe: the cell, its cost through the move, and the move's
 /// direction from the cell.
@@ -255,12 +258,13 @@ pub(crate) struct Ring {
 }
 
 impl Ring {
-    /// Buckets `factor` times as wide, in a ring long enough for them (a move spans at most
-    /// `mask - 1` of the narrow buckets, so at most `(mask + 1) / factor + 1` of the wide ones).
+    /// Buckets `factor` times as wide, in a ring long enough for them: a move spans at most
+    /// `mask - 1` narrow widths, so it lands at most `⌈(mask - 1) / factor⌉ + 1` wide buckets
+    /// ahead (one more for the rounding to whole buckets); with a factor of 1, the same ring.
     pub(crate) fn widened(self, factor: u32) -> Self {
         #[allow(clippy::cast_possible_truncation, reason = "the ring's length is at most 2^17")]
-        let len = self.mask as usize + 1;
-        let wide = (len.div_ceil(factor.max(1) as usize) + 2).next_power_of_two();
+        let spanned = self.mask as usize - 1;
+        let wide = (spanned.div_ceil(factor.max(1) as usize) + 2).next_power_of_two();
         Self { inv_width: self.inv_width / f64::from(factor.max(1)), mask: wide as u64 - 1 }
     }
 }
@@ -414,6 +418,13 @@ impl Job<'_> {
         // the cells of the lowest one are final either way (frontier.rs).
         let inv_width = self.ring.inv_width;
         let bucket = |cost_j: f64| (cost_j * inv_width + ROUNDER).to_bits() - ROUNDER.to_bits();
+        // The bucket a cost enters while bucket `k` is emptied (its own, or `k` if that is
+        // lower), within the ring's reach of `k`.
+        let at = |cost_j: f64, k: u64| {
+            let b = bucket(cost_j).max(k);
+            debug_assert!(b - k <= mask, "bucket {b} beyond the ring from {k}");
+            b
+        };
         let mut ring: Vec<Vec<u32>> = vec![Vec::new(); slot(u64::MAX) + 1];
         let mut sent: Vec<Vec<Message>> = vec![Vec::new(); self.threads];
         let mut inbox: Vec<Message> = Vec::new();
@@ -474,7 +485,7 @@ impl Job<'_> {
                     for m in inbox.drain(..) {
                         let v = m.cell as usize;
                         if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
-                            ring[slot(bucket(m.cost_j).max(k))].push(m.cell);
+                            ring[slot(at(m.cost_j, k))].push(m.cell);
                         }
                     }
                 }
@@ -504,11 +515,11 @@ impl Job<'_> {
                         clippy::cast_possible_truncation,
                         reason = "GridGraph::new checks the padded size < u32::MAX"
                     )]
-                    ring[slot(bucket(o.cost_j[d]).max(k))].push((base + off) as u32);
+                    ring[slot(at(o.cost_j[d], k))].push((base + off) as u32);
                 }
                 for d in each(o.open & abroad) {
                     let (v, g) = (base + window.at[d], o.cost_j[d]);
-                    least_sent = least_sent.min(bucket(g).max(k));
+                    least_sent = least_sent.min(at(g, k));
                     #[allow(
                         clippy::cast_possible_truncation,
                         reason = "GridGraph::new checks the padded size < u32::MAX"
@@ -601,13 +612,13 @@ impl Job<'_> {
                 for m in inbox.drain(..) {
                     let v = m.cell as usize;
                     if offer(&mut cost_j[v], &mut link[v], m.cost_j, m.link) {
-                        ring[slot(bucket(m.cost_j).max(k))].push(m.cell);
+                        ring[slot(at(m.cost_j, k))].push(m.cell);
                     }
                 }
                 for c in handed.drain(..) {
                     let cost = cost_j[c as usize];
                     if !cost.is_sign_negative() {
-                        ring[slot(bucket(cost).max(k))].push(c);
+                        ring[slot(at(cost, k))].push(c);
                     }
                 }
             }
@@ -660,6 +671,22 @@ mod tests {
         let walls =
             graph(EnergyGrid::new(Grid::from_vec(3, 1, vec![f64::INFINITY, 2.0, f64::INFINITY]).unwrap()).unwrap());
         assert_eq!(widening(&walls), 1);
+    }
+
+    /// A widened ring reaches as far as the narrow one (the kernel's debug assertion checks
+    /// every push against it), and a widening of 1 leaves it as it was.
+    #[test]
+    fn widened_rings_reach_a_move_ahead() {
+        for len in [4u64, 8, 256, 1 << 17] {
+            let ring = Ring { inv_width: 0.25, mask: len - 1 };
+            assert_eq!(ring.widened(1).mask, ring.mask);
+            for factor in [2, 3, 10, 16, 1000] {
+                let wide = ring.widened(factor);
+                assert!((wide.mask + 1).is_power_of_two());
+                assert!(wide.mask > (len - 2).div_ceil(u64::from(factor)), "{len} {factor}");
+                assert!(wide.inv_width.to_bits() == (0.25 / f64::from(factor)).to_bits());
+            }
+        }
     }
 
     proptest! {
