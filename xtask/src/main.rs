@@ -9,9 +9,8 @@
 //!   (lengths and logged energies of ours and the shortest path beside the paper's), written to
 //!   `results/field/` with one figure per pair; `--check` also fails if a field saving moved more
 //!   than 0.1 pp from `fixtures/expected/field.ron` or ours stopped being longer and cheaper than
-//!   the shortest path. Last, on the real BorealTC data (`--data-dir`, default
-//!   `../shared/data/borealtc`; skipped with a message when missing outside CI, or with
-//!   `--no-real-data`): the calibration report of path-energy predictions per family, written to
+//!   the shortest path. Last, on the real BorealTC data (`--data-dir`, default the
+//!   repository's `data/borealtc`; skipped with `--no-real-data`): the calibration report of path-energy predictions per family, written to
 //!   `results/calibration/`, `--check`ed against `fixtures/expected/calibration.ron`, and the
 //!   committed summaries of the real-measurement studies regenerated and compared byte for byte
 //!   ([`real`]). `--expected FILE`, `--field-expected FILE`, `--calibration-expected FILE` and
@@ -35,12 +34,12 @@
 //!   with one line counting both runners' tests, `tests: N passed, N failed, N skipped`.
 //!
 //! - `scale-episode --size N [--seed S]`: one "ours" episode corner to corner on the studies'
-//!   Voronoi world of side N (`terrawatt_experiments::scale`), printed as a table row: replans,
+//!   Voronoi world of side N (`terrawatt_studies::scale`), printed as a table row: replans,
 //!   measurements, the time in the planning maps, in the appends and in the rest, peak memory.
 //!
 //! The `xtask` alias builds in release mode (`.cargo/config.toml`): these are compute jobs.
 //! Arguments are typed flags parsed by clap, as the CLI's are; every file is written
-//! atomically (`terrawatt_experiments::output::write_atomically`).
+//! atomically (`terrawatt_outputs::write_atomically`).
 
 #![allow(clippy::print_stdout, clippy::print_stderr, reason = "xtask is an edge that prints")]
 
@@ -49,7 +48,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use terrawatt_experiments::bless_or_check;
-use terrawatt_experiments::output::write_atomically;
+use terrawatt_outputs::write_atomically;
 
 mod real;
 mod test;
@@ -128,7 +127,7 @@ pub struct ReproduceArgs {
     /// The calibration report's expectation (default fixtures/expected/calibration.ron).
     #[arg(long, value_name = "FILE")]
     calibration_expected: Option<PathBuf>,
-    /// The BorealTC data (default ../shared/data/borealtc beside the checkout).
+    /// The BorealTC data (default the repository's data/borealtc).
     #[arg(long, value_name = "DIR", conflicts_with = "no_real_data")]
     data_dir: Option<PathBuf>,
     /// Skip the report and checks on real data.
@@ -161,7 +160,7 @@ fn main() -> std::process::ExitCode {
 /// One "ours" episode on a `--size`² Voronoi world with its time split, as a Markdown table row
 /// (docs/benchmarks.md), and the process's peak memory.
 fn scale_episode(size: usize, seed: u64) -> Result<()> {
-    let b = terrawatt_experiments::scale::ours_episode(size, seed)?;
+    let b = terrawatt_studies::scale::ours_episode(size, seed)?;
     let peak = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_owned()))
@@ -442,7 +441,7 @@ fn slope_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
     let out = results.join("slope");
     write_tables(&out, &text, &report.table.csv(), &report.table.json()?)?;
     for (name, png) in report.figures()? {
-        terrawatt_experiments::figures::save(&out.join(name), &png)?;
+        terrawatt_figures::save(&out.join(name), &png)?;
     }
     let expected_path = args.slope_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/slope.ron"));
     bless_or_check(&report, &expected_path, args.bless, args.check)
@@ -472,14 +471,14 @@ fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
         write_atomically(&dir.join(name), |w| Ok(w.write_all(text.as_bytes())?))?;
     }
     for (name, png) in field_figures(&field, &report.runs)? {
-        terrawatt_experiments::figures::save(&dir.join(name), &png)?;
+        terrawatt_figures::save(&dir.join(name), &png)?;
     }
     let expected_path = args.field_expected.clone().unwrap_or_else(|| root.join("fixtures/expected/field.ron"));
     bless_or_check(&report, &expected_path, args.bless, args.check)
 }
 
 /// One figure per scenario (truth + the four trajectories) and the initialisation figure, in
-/// `results/figures/` ([`terrawatt_experiments::figures::table_figures`]).
+/// `results/figures/` ([`terrawatt_figures::table_figures`]).
 fn figures(
     root: &std::path::Path,
     results: &std::path::Path,
@@ -489,8 +488,8 @@ fn figures(
     let dir = results.join("figures");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let init = root.join("fixtures/init/scenario.ron");
-    for (name, png) in terrawatt_experiments::figures::table_figures(scenarios, episodes, &init)? {
-        terrawatt_experiments::figures::save(&dir.join(name), &png)?;
+    for (name, png) in terrawatt_experiments::table_figures(scenarios, episodes, &init)? {
+        terrawatt_figures::save(&dir.join(name), &png)?;
     }
     eprintln!("figures in {}", dir.display());
     Ok(())

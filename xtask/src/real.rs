@@ -8,17 +8,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use terrawatt_experiments::bless_or_check;
-use terrawatt_experiments::calibration::{self, CalibrationReport, REPORT_SEEDS, REPORT_SIZE};
-use terrawatt_experiments::output::Outputs;
+use terrawatt_outputs::Outputs;
+use terrawatt_studies::calibration::{self, CalibrationReport, REPORT_SEEDS, REPORT_SIZE};
 
 use crate::ReproduceArgs;
 
 /// The presets whose committed summaries `--check` regenerates.
 const REAL_PRESETS: [&str; 2] = ["real-informative", "real-uninformative"];
 
-/// Where the data is: `--data-dir`, else `../shared/data/borealtc` beside the checkout.
-/// `None` with `--no-real-data`, or when the default folder is missing outside CI (said on
-/// stderr); an error when a given folder is missing, or the default one under CI.
+/// Where the data is: `--data-dir`, else the repository's `data/borealtc`. `None` with
+/// `--no-real-data`; an error when the folder is missing.
 fn data_dir(args: &ReproduceArgs, root: &Path) -> Result<Option<PathBuf>> {
     if args.no_real_data {
         return Ok(None);
@@ -29,23 +28,19 @@ fn data_dir(args: &ReproduceArgs, root: &Path) -> Result<Option<PathBuf>> {
         }
         return Ok(Some(d));
     }
-    let d = root.join("../shared/data/borealtc");
-    if d.is_dir() {
-        Ok(Some(d))
-    } else if std::env::var_os("CI").is_some() {
-        bail!("CI: the BorealTC data is missing at {}", d.display())
-    } else {
-        eprintln!("skipped the real-data report and checks: no BorealTC data at {} (give --data-dir)", d.display());
-        Ok(None)
+    let d = root.join("data/borealtc");
+    if !d.is_dir() {
+        bail!("the repository's BorealTC data is missing at {} (give --data-dir, or --no-real-data)", d.display());
     }
+    Ok(Some(d))
 }
 
 /// Runs the calibration report and, with `--check`, the real-study summaries.
 pub fn real_data(args: &ReproduceArgs, root: &Path, results: &Path) -> Result<()> {
     let Some(data) = data_dir(args, root)? else { return Ok(()) };
-    terrawatt_experiments::borealtc::load_study_series(&data)?;
+    let series = terrawatt_borealtc::load_study_series(&data)?;
     let t0 = std::time::Instant::now();
-    let rows = calibration::run_all(REPORT_SIZE, &REPORT_SEEDS)?;
+    let rows = calibration::run_all(REPORT_SIZE, &REPORT_SEEDS, &series)?;
     let coverages = calibration::coverages(&rows);
     let summary = calibration::summary_markdown(&coverages, REPORT_SIZE, &REPORT_SEEDS);
     let dir = results.join("calibration");
@@ -72,14 +67,14 @@ pub fn real_data(args: &ReproduceArgs, root: &Path, results: &Path) -> Result<()
         return Ok(());
     }
     for name in REAL_PRESETS {
-        check_study(root, name)?;
+        check_study(root, name, &series)?;
     }
     Ok(())
 }
 
 /// Regenerates a committed study summary from its manifest's seeds and size and compares it
 /// byte for byte.
-fn check_study(root: &Path, name: &str) -> Result<()> {
+fn check_study(root: &Path, name: &str, series: &[terrawatt_borealtc::ClassSeries]) -> Result<()> {
     #[derive(serde::Deserialize)]
     struct Manifest {
         size: usize,
@@ -90,11 +85,11 @@ fn check_study(root: &Path, name: &str) -> Result<()> {
     let text =
         std::fs::read_to_string(&manifest_path).with_context(|| format!("reading {}", manifest_path.display()))?;
     let m: Manifest = serde_json::from_str(&text).with_context(|| format!("parsing {}", manifest_path.display()))?;
-    let preset = terrawatt_experiments::study::preset(name)?;
+    let preset = terrawatt_studies::study::preset(name)?;
     let seeds: Vec<u64> = (m.seeds[0]..m.seeds[1]).collect();
     let t0 = std::time::Instant::now();
-    let rows = terrawatt_experiments::study::run_study(preset, &seeds, m.size, &|| {})?;
-    let got = terrawatt_experiments::study::summary_markdown(&rows);
+    let rows = terrawatt_studies::study::run_study(preset, &seeds, m.size, Some(series), &|| {})?;
+    let got = terrawatt_studies::study::summary_markdown(&rows);
     let committed_path = dir.join("summary.md");
     let committed =
         std::fs::read_to_string(&committed_path).with_context(|| format!("reading {}", committed_path.display()))?;

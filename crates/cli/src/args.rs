@@ -1,7 +1,7 @@
 //! Typed values of the command line: `--seeds A..B` and `--shard K/N`, parsed by clap so that a
 //! malformed one is a usage error naming the option (exit 2) before any work.
 
-use terrawatt_experiments::study::{SeedRange, Shard};
+use terrawatt_experiments::{SeedRange, Shard};
 
 fn whole(text: &str, what: &str) -> Result<u64, String> {
     text.trim().parse().map_err(|_| format!("{what} {text:?} is not a whole number"))

@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use terrawatt_experiments::borealtc::{Derivation, all_metres, metres_csv, read_dataset, summary_markdown};
-use terrawatt_experiments::output::Outputs;
+use terrawatt_borealtc::{Derivation, all_metres, metres_csv, read_dataset, summary_markdown};
+use terrawatt_outputs::Outputs;
 
 /// Datasets `terrawatt data` reads.
 #[derive(Debug, Subcommand)]
@@ -20,9 +20,10 @@ pub enum DataCommand {
 /// Arguments of `terrawatt data borealtc`.
 #[derive(Debug, Args)]
 pub struct BorealtcArgs {
-    /// The dataset's folder: one folder per terrain holding `pro_XX.csv` files.
-    #[arg(long, value_name = "DIR", default_value = "../shared/data/borealtc")]
-    dir: PathBuf,
+    /// The dataset's folder: one folder per terrain holding `pro_XX.csv` files [default: the
+    /// repository's data/borealtc, found from where terrawatt was built]
+    #[arg(long, value_name = "DIR")]
+    dir: Option<PathBuf>,
     /// Output directory.
     #[arg(long, value_name = "OUT")]
     out: PathBuf,
@@ -65,11 +66,12 @@ pub fn run(command: &DataCommand) -> Result<()> {
     for f in ["qq.png", "acf.png"] {
         outputs.plan_in_dir(&args.out.join(f), "--out")?;
     }
-    let files = read_dataset(&args.dir)?;
+    let dir = terrawatt_borealtc::data_dir(args.dir.as_deref()).context("--dir")?;
+    let files = read_dataset(&dir)?;
     let (metres, _) = all_metres(&files, &d);
     outputs.write_bytes(&csv_path, metres_csv(&metres)?.as_bytes())?;
     outputs.write_bytes(&md_path, summary_markdown(&files, &d).as_bytes())?;
-    for (name, png) in terrawatt_experiments::borealtc::figures(&metres)? {
+    for (name, png) in terrawatt_studies::borealtc_figures::figures(&metres)? {
         outputs.write_bytes(&args.out.join(name), &png)?;
     }
     outputs.commit()?;

@@ -137,7 +137,7 @@ fn parse_range(text: &str) -> Result<terrawatt_energy::occupancy::OccupancyScale
 
 /// Where the class map lies in the ROS world frame: a map_server class map's origin, else the
 /// lower-left corner at the world origin (docs/ros2.md).
-pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_experiments::ros2::GridPlacement> {
+pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_ros::GridPlacement> {
     let is_ros =
         inputs.classes.extension().is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"));
     let origin = if is_ros {
@@ -147,7 +147,7 @@ pub fn map_frame(inputs: &GpInputs, height: usize) -> Result<terrawatt_experimen
     } else {
         (0.0, 0.0, 0.0)
     };
-    Ok(terrawatt_experiments::ros2::GridPlacement { resolution_m: inputs.cell_size, origin, height })
+    Ok(terrawatt_ros::GridPlacement { resolution_m: inputs.cell_size, origin, height })
 }
 
 /// The given scale, else the one spanning `grid`'s finite values.
@@ -347,12 +347,12 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         let mean_scale = scale_or_spanning(nav2_scale, &mean, "--mcap")?;
         let std_scale = scale_or_spanning(None, &std, "--mcap")?;
         let frame = map_frame(&args.inputs, mean.height())?;
-        let mut file = terrawatt_experiments::ros2::McapFile::new()?;
+        let mut file = terrawatt_ros::McapFile::new()?;
         for (topic, grid, scale) in
             [("/terrawatt/energy_mean", &mean, mean_scale), ("/terrawatt/energy_std", &std, std_scale)]
         {
             let values = scale.values(grid).context("--mcap")?;
-            let msg = terrawatt_experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?;
+            let msg = terrawatt_ros::nav_msgs::occupancy_grid(&values, &frame, "map", 0)?;
             file.write(topic, "nav_msgs/msg/OccupancyGrid", 0, &msg)?;
         }
         let nan_where_impassable =
@@ -363,12 +363,12 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
             ("energy_std_j_per_m", &nan_where_impassable(&std)),
             ("class", &class),
         ];
-        let msg = terrawatt_experiments::ros2::grid_map(&layers, &frame, "map", 0)?;
+        let msg = terrawatt_ros::grid_map_msgs::grid_map(&layers, &frame, "map", 0)?;
         file.write("/terrawatt/grid_map", "grid_map_msgs/msg/GridMap", 0, &msg)?;
         outputs.write_bytes(path, &file.finish()?)?;
     }
     if let Some(png) = &args.png {
-        let bytes = terrawatt_experiments::figures::scenario_figure(
+        let bytes = terrawatt_figures::scenario_figure(
             "posterior mean energy per metre",
             &masked(&posterior.mean),
             args.inputs.cell_size,
@@ -378,12 +378,8 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
     }
     if let Some(png) = &args.std_png {
         let std = masked(&posterior.variance.map(|v| v.sqrt()));
-        let bytes = terrawatt_experiments::figures::scenario_figure(
-            "posterior standard deviation",
-            &std,
-            args.inputs.cell_size,
-            &[],
-        )?;
+        let bytes =
+            terrawatt_figures::scenario_figure("posterior standard deviation", &std, args.inputs.cell_size, &[])?;
         outputs.write_bytes(png, &bytes)?;
     }
     let report = match &path_cells {

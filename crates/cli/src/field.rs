@@ -6,7 +6,7 @@ use anyhow::Result;
 use clap::Args;
 use terrawatt_experiments::field::{Field, FieldReport, field_figures};
 
-use terrawatt_experiments::output::Outputs;
+use terrawatt_outputs::Outputs;
 
 /// Arguments of `terrawatt field`.
 #[derive(Debug, Args)]
@@ -24,7 +24,7 @@ pub struct FieldArgs {
     /// Also run every pair once per sensor-noise seed A..B (half-open): mean saving with a 95%
     /// bootstrap interval in table.md, per seed in seeds.csv.
     #[arg(long, value_name = "A..B", value_parser = crate::args::seed_range)]
-    seeds: Option<terrawatt_experiments::study::SeedRange>,
+    seeds: Option<terrawatt_experiments::SeedRange>,
     #[command(flatten)]
     limits: crate::limits::CellLimit,
     #[command(flatten)]

@@ -44,7 +44,7 @@ pub struct SeedLimit {
 impl SeedLimit {
     /// Checks the `n` seeds a run of `range` (given with `option`) would take: the whole range,
     /// or one shard's part of it.
-    pub fn check(&self, range: &terrawatt_experiments::study::SeedRange, n: u64, option: &str) -> Result<()> {
+    pub fn check(&self, range: &terrawatt_experiments::SeedRange, n: u64, option: &str) -> Result<()> {
         if n > self.max_seeds {
             bail!(
                 "{option} {range} gives {n} seeds to this run, more than --max-seeds {}; raise --max-seeds or split the range with --shard K/N",

@@ -94,10 +94,9 @@ fn report(e: &anyhow::Error) -> String {
     for cause in e.chain() {
         let mut text = cause.to_string();
         if let Some(io) = cause.downcast_ref::<std::io::Error>() {
-            text = terrawatt_experiments::output::io_message(io);
+            text = terrawatt_outputs::io_message(io);
         }
-        let text =
-            terrawatt_experiments::output::cut(&terrawatt_experiments::output::one_line(&strip_os_error(&text)), 1000);
+        let text = terrawatt_outputs::cut(&terrawatt_outputs::one_line(&strip_os_error(&text)), 1000);
         if text.is_empty() || out.contains(&text) {
             continue;
         }

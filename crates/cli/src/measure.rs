@@ -99,7 +99,7 @@ struct Row {
 
 /// Reads `--bag` with the topic options.
 fn read_bag(args: &MeasureArgs, bag: &std::path::Path) -> Result<Vec<terrawatt_energy::telemetry::Sample>> {
-    use terrawatt_experiments::rosbag::{BagOptions, Clock, PoseSource, PowerSource};
+    use terrawatt_ros::{BagOptions, Clock, PoseSource, PowerSource};
     let power = match (&args.power_topic, &args.voltage_topic, &args.current_topic) {
         (Some(t), _, _) => PowerSource::Battery(t.clone()),
         (None, Some(v), Some(c)) => PowerSource::Separate { voltage: v.clone(), current: c.clone() },
@@ -125,7 +125,7 @@ fn read_bag(args: &MeasureArgs, bag: &std::path::Path) -> Result<Vec<terrawatt_e
         other => bail!("--discharge-current {other:?} is not negative or positive"),
     };
     let options = BagOptions { power, pose, clock, discharge_negative, max_gap_s: args.max_gap_s };
-    let (samples, report) = terrawatt_experiments::rosbag::read_bag(bag, &options).context("reading --bag")?;
+    let (samples, report) = terrawatt_ros::read_bag(bag, &options).context("reading --bag")?;
     eprintln!(
         "--bag {}: {} power samples, {} poses; {} samples without a pose (outside the poses or in a gap of them) and {} with a repeated time dropped",
         bag.display(),

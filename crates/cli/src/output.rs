@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use anyhow::Result;
-pub use terrawatt_experiments::output::Outputs;
+pub use terrawatt_outputs::Outputs;
 
 /// Writes rows as CSV under the header `columns` (the rows' fields, in order), which is written
 /// even when there are no rows.

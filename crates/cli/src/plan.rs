@@ -209,7 +209,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         outputs.write(out, |w| Ok(serde_json::to_writer_pretty(w, &feature)?))?;
     }
     if let Some(out) = &args.mcap {
-        let frame = terrawatt_experiments::ros2::GridPlacement {
+        let frame = terrawatt_ros::GridPlacement {
             resolution_m: args.cell_size,
             origin: ros.as_ref().map_or((0.0, 0.0, 0.0), |r| r.origin),
             height: energy.grid().height(),
@@ -217,18 +217,18 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         let scale = terrawatt_energy::occupancy::OccupancyScale::spanning(energy.grid())
             .context("--mcap: every cell is impassable")?;
         let values = scale.values(energy.grid()).context("--mcap")?;
-        let mut file = terrawatt_experiments::ros2::McapFile::new()?;
+        let mut file = terrawatt_ros::McapFile::new()?;
         file.write(
             "/terrawatt/energy",
             "nav_msgs/msg/OccupancyGrid",
             0,
-            &terrawatt_experiments::ros2::occupancy_grid(&values, &frame, "map", 0)?,
+            &terrawatt_ros::nav_msgs::occupancy_grid(&values, &frame, "map", 0)?,
         )?;
         file.write(
             "/terrawatt/plan",
             "nav_msgs/msg/Path",
             0,
-            &terrawatt_experiments::ros2::path(&path.cells, &frame, "map", 0)?,
+            &terrawatt_ros::nav_msgs::path(&path.cells, &frame, "map", 0)?,
         )?;
         outputs.write_bytes(out, &file.finish()?)?;
     }

@@ -51,8 +51,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(p) = &args.mcap {
         outputs.plan(p, "--mcap")?;
     }
-    let mut file = args.mcap.as_ref().map(|_| terrawatt_experiments::ros2::McapFile::new()).transpose()?;
-    let frame = terrawatt_experiments::ros2::GridPlacement {
+    let mut file = args.mcap.as_ref().map(|_| terrawatt_ros::McapFile::new()).transpose()?;
+    let frame = terrawatt_ros::GridPlacement {
         resolution_m: scenario.world.map.cell_size_m(),
         origin: (0.0, 0.0, 0.0),
         height: scenario.world.map.height(),
@@ -62,7 +62,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         let snapshots = if file.is_some() { terrawatt_nav::Snapshots::Record } else { terrawatt_nav::Snapshots::Skip };
         let e = scenario.run(m, snapshots)?;
         if let Some(f) = file.as_mut() {
-            terrawatt_experiments::ros2::write_episode(f, &format!("/terrawatt/{}", m.name()), &e, &frame)?;
+            terrawatt_experiments::write_episode(f, &format!("/terrawatt/{}", m.name()), &e, &frame)?;
         }
         if !e.energy_j.is_finite() {
             bail!("method {} produced a non-finite energy", m.name());

@@ -24,7 +24,7 @@ pub fn print(text: &str) -> Result<()> {
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(ClosedPipe.into()),
-        Err(e) => anyhow::bail!("cannot write to standard output: {}", terrawatt_experiments::output::io_message(&e)),
+        Err(e) => anyhow::bail!("cannot write to standard output: {}", terrawatt_outputs::io_message(&e)),
     }
 }
 

@@ -4,9 +4,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use terrawatt_experiments::study::{
-    EpisodeRow, SeedRange, Shard, merge_rows, preset, read_episodes, run_study, summary_markdown,
-};
+use terrawatt_experiments::{SeedRange, Shard};
+use terrawatt_studies::study::{EpisodeRow, merge_rows, preset, read_episodes, run_study, summary_markdown};
 
 use crate::output::Outputs;
 
@@ -43,9 +42,10 @@ pub struct StudyArgs {
     /// Output directory: episodes.csv, summary.md, plot.png and study.json (what was run).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// The BorealTC data folder, for the presets on worlds of real measurements (`real-*`).
-    #[arg(long, value_name = "DIR", default_value = "../shared/data/borealtc")]
-    data_dir: PathBuf,
+    /// The BorealTC data folder, for the presets on worlds of real measurements (`real-*`)
+    /// [default: the repository's data/borealtc, found from where terrawatt was built]
+    #[arg(long, value_name = "DIR")]
+    data_dir: Option<PathBuf>,
     #[command(flatten)]
     limits: crate::limits::CellLimit,
     #[command(flatten)]
@@ -111,8 +111,7 @@ fn write_outputs(mut outputs: Outputs, out: &Path, rows: &[EpisodeRow], manifest
             first.size,
             rows.iter().filter(|r| r.method == "ours").count()
         );
-        let png =
-            terrawatt_experiments::figures::study_plot(&title, &terrawatt_experiments::study::method_stats(rows))?;
+        let png = terrawatt_studies::study::study_plot(&title, rows)?;
         outputs.write_bytes(&out.join("plot.png"), &png)?;
     }
     outputs.write_bytes(&out.join(MANIFEST), (serde_json::to_string_pretty(manifest)? + "\n").as_bytes())?;
@@ -129,7 +128,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     }
     let (shard, out) = match args.shard {
         Some(s) => (Some(s), args.out.clone()),
-        None => match terrawatt_experiments::study::slurm_shard(|k| std::env::var(k).ok())? {
+        None => match terrawatt_experiments::slurm_shard(|k| std::env::var(k).ok())? {
             Some(s) => {
                 let out = args.out.join(format!("shard-{}-of-{}", s.k(), s.n()));
                 eprintln!("Slurm array task: shard {s}, writing {}", out.display());
@@ -157,9 +156,12 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     }
     let mut outputs = Outputs::default();
     plan_outputs(&mut outputs, &out)?;
-    if p.family == terrawatt_experiments::families::Family::Borealtc {
-        terrawatt_experiments::borealtc::load_study_series(&args.data_dir).context("--data-dir")?;
-    }
+    let real = if p.family == terrawatt_studies::families::Family::Borealtc {
+        let dir = terrawatt_borealtc::data_dir(args.data_dir.as_deref()).context("--data-dir")?;
+        Some(terrawatt_borealtc::load_study_series(&dir).with_context(|| format!("--data-dir {}", dir.display()))?)
+    } else {
+        None
+    };
     let seeds = range.seeds(shard);
     let bar = indicatif::ProgressBar::new(seeds.len() as u64);
     bar.set_style(
@@ -168,7 +170,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     );
     bar.set_message(format!("study {}", p.name));
     let t0 = std::time::Instant::now();
-    let rows = merge_rows(run_study(p, &seeds, size, &|| bar.inc(1))?)?;
+    let rows = merge_rows(run_study(p, &seeds, size, real.as_deref(), &|| bar.inc(1))?)?;
     bar.finish_and_clear();
     manifest.rows = rows.len();
     write_outputs(outputs, &out, &rows, &manifest)?;
@@ -223,17 +225,24 @@ fn print_sbatch(args: &StudyArgs, range: &SeedRange, size: usize, n: u64) -> Res
     }
     let exe = std::env::current_exe().context("finding the terrawatt executable for the script")?;
     let out = std::path::absolute(&args.out).with_context(|| format!("--out {}", args.out.display()))?;
-    let data =
-        std::path::absolute(&args.data_dir).with_context(|| format!("--data-dir {}", args.data_dir.display()))?;
+    // Every task must find the data, so the script names the folder, given or found (a preset
+    // of synthetic worlds needs none).
+    let data = match terrawatt_borealtc::data_dir(args.data_dir.as_deref()) {
+        Ok(d) => {
+            let d = std::path::absolute(&d).with_context(|| format!("--data-dir {}", d.display()))?;
+            format!(" --data-dir {}", shell_quote(&d.to_string_lossy()))
+        }
+        Err(_) if preset(&args.preset)?.family != terrawatt_studies::families::Family::Borealtc => String::new(),
+        Err(e) => return Err(e.context("--data-dir")),
+    };
     let q = |p: &Path| shell_quote(&p.to_string_lossy());
     let extra: String = args.sbatch_arg.iter().map(|a| format!(" {}", shell_quote(a))).collect();
     let run = format!(
-        "{} study --preset {} --seeds {}..{} --size {size} --data-dir {} --max-cells {} --max-seeds {} --out {} --resume",
+        "{} study --preset {} --seeds {}..{} --size {size}{data} --max-cells {} --max-seeds {} --out {} --resume",
         q(&exe),
         shell_quote(&args.preset),
         range.start(),
         range.end(),
-        q(&data),
         args.limits.max_cells,
         args.seed_limit.max_seeds,
         q(&out)

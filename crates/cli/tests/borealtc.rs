@@ -1,6 +1,5 @@
-//! `terrawatt data borealtc` on the real BorealTC logs (`../shared/data/borealtc`, beside the
-//! checkout) regenerates `results/borealtc/` byte for byte. Without the data folder the test
-//! skips, except under CI (`CI` set), where a missing folder is a failure.
+//! `terrawatt data borealtc` on the real BorealTC logs (the repository's `data/borealtc`)
+//! regenerates `results/borealtc/` byte for byte.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
@@ -11,12 +10,8 @@ use std::path::Path;
 #[test]
 fn the_committed_borealtc_results_regenerate_byte_for_byte() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let data = root.join("../shared/data/borealtc");
-    if !data.is_dir() {
-        assert!(std::env::var_os("CI").is_none(), "CI: the BorealTC data folder {} is missing", data.display());
-        eprintln!("skipped: no {}", data.display());
-        return;
-    }
+    let data = root.join("data/borealtc");
+    assert!(data.is_dir(), "the repository's BorealTC data folder {} is missing", data.display());
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bt");
     let args = ["data", "borealtc", "--dir", data.to_str().unwrap(), "--out", out.to_str().unwrap()];

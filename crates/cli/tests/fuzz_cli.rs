@@ -11,7 +11,6 @@ mod common;
 use std::path::Path;
 use std::time::Duration;
 
-#[path = "../../experiments/tests/mutation/mod.rs"]
 mod mutation;
 
 use proptest::prelude::*;

@@ -17,7 +17,7 @@ fn shards_merge_into_the_single_run_and_bad_arguments_fail() {
     assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
     let csv = std::fs::read_to_string(dir.path().join("whole/episodes.csv")).unwrap();
     assert!(csv.starts_with("preset,family,seed,size,method,energy_j,optimal_j,ratio,"), "{csv}");
-    let per_env = 4 + terrawatt_experiments::study::preset("informative").unwrap().variants.len();
+    let per_env = 4 + terrawatt_studies::study::preset("informative").unwrap().variants.len();
     assert_eq!(csv.lines().count(), 1 + 6 * per_env, "4 methods and the variants of ours per environment");
     for k in ["1/2", "2/2"] {
         let out = terrawatt(&[&base[..], &["--shard", k, "--out", &d(&format!("s{}", &k[..1]))]].concat());

@@ -106,7 +106,7 @@ pub fn bless_or_check<R: Expected>(report: &R, path: &Path, bless: bool, check: 
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
-        let mut out = crate::output::Outputs::default();
+        let mut out = terrawatt_outputs::Outputs::default();
         out.plan(path, "the expectation")?;
         out.write_bytes(path, text.as_bytes())?;
         out.commit()?;

@@ -1,11 +1,9 @@
-//! Experiments: scenarios (RON files, interfaces.md, optionally with slope), the runner that
-//! drives every method through the online loop, the paper's comparison table with its committed
-//! expectation, the figures ([`figures`]), the studies over generated environments
-//! ([`families`], [`study`], [`stats`]), the simulated field test ([`field`]), real robot
-//! measurements ([`borealtc`]), the calibration of path-energy predictions per family
-//! ([`calibration`]), ROS 2 messages in MCAP files ([`ros2`]), telemetry from rosbag2
-//! recordings ([`rosbag`]) and all-or-nothing output files
-//! ([`output`]).
+//! The paper's experiments: scenarios (RON files, interfaces.md, optionally with slope), the
+//! runner that drives every method through the online loop, the paper's comparison table with
+//! its committed expectation and figures, the slope scenario ([`slope`]), the simulated field
+//! test ([`field`]), and what they share with the studies built on top (`terrawatt-studies`):
+//! seed ranges and shards ([`SeedRange`], [`Shard`]), statistics ([`stats`]), the
+//! bless-or-check of committed expectations ([`check`]).
 //!
 //! This crate is an edge: it reads files and returns `anyhow` errors with context naming the
 //! file and field. The maths lives in `nav`, `baselines`, `gp` and `planners`.
@@ -24,26 +22,23 @@
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 
-pub mod borealtc;
-pub mod calibration;
 pub mod check;
-pub mod families;
+mod episode_mcap;
 pub mod field;
-pub mod figures;
 mod generate;
-pub mod output;
-pub mod ros2;
-pub mod rosbag;
-pub mod scale;
 mod scenario;
+mod seeds;
 pub mod slope;
 pub mod stats;
-pub mod study;
 mod table;
+mod table_figures;
 
 pub use check::{Check, Expected, bless_or_check};
+pub use episode_mcap::write_episode;
 pub use generate::GeneratedTruth;
 pub use scenario::{Init, Method, Scenario, ScenarioFile, Sharing, TruthSource};
+pub use seeds::{SeedRange, Shard, slurm_shard};
 pub use table::{ByMethod, Expectation, ExpectedRow, Table, TableRow, check_table, run_all};
+pub use table_figures::table_figures;
 /// What [`Scenario::run`] takes and returns, re-exported.
 pub use terrawatt_nav::{Episode, Snapshots};

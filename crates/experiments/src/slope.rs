@@ -9,8 +9,8 @@ use anyhow::{Context, Result};
 use terrawatt_nav::Episode;
 
 use crate::check::{Check, Expected};
-use crate::figures::{METHOD_COLOURS, RGBColor, Trace, map_figure};
 use crate::{Expectation, Method, Scenario, Table, check_table, run_all};
+use terrawatt_figures::{METHOD_COLOURS, RGBColor, Trace, map_figure};
 
 /// The slope scenarios, run.
 #[derive(Debug)]

@@ -5,6 +5,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use terrawatt_nav::normal_cdf;
 
 /// Arithmetic mean (NaN for no values).
 pub fn mean(values: &[f64]) -> f64 {
@@ -111,11 +112,6 @@ fn exact_p(n: usize, t: f64) -> f64 {
     #[allow(clippy::cast_possible_truncation, reason = "n <= 50")]
     let all = 2f64.powi(n as i32);
     (2.0 * below / all).min(1.0)
-}
-
-/// Standard normal CDF, through `libm::erfc` (a port of musl's).
-fn normal_cdf(z: f64) -> f64 {
-    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2)
 }
 
 #[cfg(test)]

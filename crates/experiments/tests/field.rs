@@ -147,7 +147,7 @@ fn the_seed_study_is_deterministic_and_checked() {
     let field = Field::load(&fixture()).unwrap();
     let at = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| field.run_seeds(terrawatt_experiments::study::SeedRange::new(1, 5).unwrap()).unwrap())
+        pool.install(|| field.run_seeds(terrawatt_experiments::SeedRange::new(1, 5).unwrap()).unwrap())
     };
     let seeds = at(2);
     assert_eq!(seeds, at(1));

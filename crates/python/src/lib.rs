@@ -622,7 +622,8 @@ fn study<'py>(
     size: Option<usize>,
     data_dir: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use terrawatt_experiments::study::{SeedRange, Shard, merge_rows, preset as find, run_study};
+    use terrawatt_experiments::{SeedRange, Shard};
+    use terrawatt_studies::study::{merge_rows, preset as find, run_study};
     let preset = preset.to_owned();
     let rows = detached(py, move || {
         let p = find(&preset).context("preset")?;
@@ -636,14 +637,16 @@ fn study<'py>(
         if cells > terrawatt_terrain::limits::max_cells() {
             bail!("size {size} gives {cells} cells, more than the limit {}", terrawatt_terrain::limits::max_cells());
         }
-        if p.family == terrawatt_experiments::families::Family::Borealtc {
-            let dir = data_dir.unwrap_or_else(|| PathBuf::from("../shared/data/borealtc"));
-            terrawatt_experiments::borealtc::load_study_series(&dir).context("data_dir")?;
-        }
-        merge_rows(run_study(p, &range.seeds(shard), size, &|| {})?)
+        let real = if p.family == terrawatt_studies::families::Family::Borealtc {
+            let dir = terrawatt_borealtc::data_dir(data_dir.as_deref()).context("data_dir")?;
+            Some(terrawatt_borealtc::load_study_series(&dir).with_context(|| format!("data_dir {}", dir.display()))?)
+        } else {
+            None
+        };
+        merge_rows(run_study(p, &range.seeds(shard), size, real.as_deref(), &|| {})?)
     })?;
     let out = PyDict::new(py);
-    let strings = |f: fn(&terrawatt_experiments::study::EpisodeRow) -> &str| -> Vec<String> {
+    let strings = |f: fn(&terrawatt_studies::study::EpisodeRow) -> &str| -> Vec<String> {
         rows.iter().map(|r| f(r).to_owned()).collect()
     };
     out.set_item("preset", strings(|r| &r.preset))?;
@@ -679,7 +682,7 @@ fn set_max_cells(n: u64) -> PyResult<()> {
 /// The study presets' names, in the preset file's order.
 #[pyfunction]
 fn study_presets() -> PyResult<Vec<String>> {
-    let all = terrawatt_experiments::study::presets().map_err(|e| py_err(&e))?;
+    let all = terrawatt_studies::study::presets().map_err(|e| py_err(&e))?;
     Ok(all.iter().map(|p| p.name.clone()).collect())
 }
 

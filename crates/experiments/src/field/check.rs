@@ -2,10 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::run::{FieldReport, FieldRun, FieldTrajectory, SeedSummary};
 use crate::Method;
 use crate::check::{Check, Expected};
-
-use super::*;
 
 /// The committed expectation of the field test.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]

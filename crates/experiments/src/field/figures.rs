@@ -3,15 +3,14 @@
 use anyhow::Result;
 use terrawatt_terrain::ClassId;
 
+use super::run::{Field, FieldRun};
 use crate::Method;
-
-use super::*;
 
 /// Draws one figure per pair, returned as `(file name, PNG)` (`field-<pair>.png`, spaces as
 /// dashes): the map with the shortest path (green), ours (red) and the optimum (light blue),
 /// and the J/m measured along each, like the paper's field figure.
 pub fn field_figures(field: &Field, runs: &[FieldRun]) -> Result<Vec<(String, Vec<u8>)>> {
-    use plotters::style::RGBColor;
+    use terrawatt_figures::RGBColor;
     let colour_of = |c: ClassId| -> RGBColor {
         field
             .palette
@@ -52,12 +51,12 @@ pub fn field_figures(field: &Field, runs: &[FieldRun]) -> Result<Vec<(String, Ve
         // Ours on top.
         let mut order: Vec<usize> = (0..run.trajectories.len()).collect();
         order.sort_by_key(|&i| run.trajectories[i].method != Method::Ours);
-        let traces: Vec<(crate::figures::Trace<'_>, &[(f64, f64)])> = order
+        let traces: Vec<(terrawatt_figures::Trace<'_>, &[(f64, f64)])> = order
             .iter()
             .map(|&i| {
                 let t = &run.trajectories[i];
                 (
-                    crate::figures::Trace { label: &labels[i], cells: &t.episode.cells, colour: colours(t.method) },
+                    terrawatt_figures::Trace { label: &labels[i], cells: &t.episode.cells, colour: colours(t.method) },
                     t.profile.as_slice(),
                 )
             })
@@ -72,7 +71,7 @@ pub fn field_figures(field: &Field, runs: &[FieldRun]) -> Result<Vec<(String, Ve
         let map = &field.world.map;
         written.push((
             file,
-            crate::figures::field_figure(&title, map.classes(), map.cell_size_m(), &colour_of, &legend, &traces)?,
+            terrawatt_figures::field_figure(&title, map.classes(), map.cell_size_m(), &colour_of, &legend, &traces)?,
         ));
     }
     Ok(written)

@@ -6,8 +6,8 @@
 //!
 //! In `field/`: `schema.rs` (the field file), `run.rs` (driving the pairs, the seed study, the
 //! report both `terrawatt field` and `cargo xtask reproduce-table` write), `report.rs` (the
-//! tables), `check.rs` (the expectation and its check), `figures.rs`; every item is
-//! re-exported here.
+//! tables), `check.rs` (the expectation and its check), `figures.rs`; the public items are
+//! re-exported here by name.
 
 mod check;
 mod figures;
@@ -15,8 +15,10 @@ mod report;
 mod run;
 mod schema;
 
-pub use check::*;
-pub use figures::*;
-pub use report::*;
-pub use run::*;
-pub use schema::*;
+pub use check::{
+    FieldExpectation, FieldExpected, SAVED_TOLERANCE_PP, SEEDS_FINDING_SHARE, check_field, field_expectation,
+};
+pub use figures::field_figures;
+pub use report::{field_csv, field_json, field_markdown, seeds_markdown};
+pub use run::{FIELD_METHODS, Field, FieldReport, FieldRun, FieldTrajectory, REPORT_SEEDS, SeedSummary, seeds_csv};
+pub use schema::{FieldFile, FieldRunSpec, PaperNumbers, RobotSpec, TelemetrySpec, check_run_name};

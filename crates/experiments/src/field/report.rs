@@ -1,8 +1,7 @@
 //! The field test's tables: Markdown beside the paper's numbers, CSV and JSON.
 
+use super::run::{FieldRun, SeedSummary};
 use crate::Method;
-
-use super::*;
 
 /// The seed statistics in Markdown, one line per pair.
 pub fn seeds_markdown(summaries: &[SeedSummary]) -> String {

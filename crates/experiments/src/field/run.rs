@@ -12,10 +12,10 @@ use terrawatt_nav::{
 };
 use terrawatt_terrain::{Cell, ClassId, Palette};
 
+use super::report::{field_csv, field_json, field_markdown, seeds_markdown};
+use super::schema::{FieldFile, FieldRunSpec, check_run_name};
 use crate::Method;
-use crate::study::SeedRange;
-
-use super::*;
+use crate::seeds::SeedRange;
 
 /// A loaded field test.
 #[derive(Debug, Clone)]

@@ -93,7 +93,7 @@ pub fn check_run_name(name: &str) -> Result<()> {
     if !ok {
         bail!(
             "run name {:?} is not accepted: names become file names, so they are 1–64 characters of letters, digits, spaces, '-', '_' and '.', not starting with '.'",
-            crate::output::cut(name, 80)
+            terrawatt_outputs::cut(name, 80)
         );
     }
     Ok(())
