@@ -172,7 +172,7 @@ impl ClassBlockGp {
         // Every class's update is prepared first (in parallel; a class new to the model on an
         // empty GP of its own), and only if all succeed are they written, in place: a failure
         // leaves the model as it was, and no factor is copied (a copy per batch cost as much as
-        // the append itself: the 2000² episode's appends 0.67–0.79 s with it, 0.32–0.39 without).
+        // the append itself).
         let mut empty = BTreeMap::new();
         for &label in batches.keys() {
             if !self.classes.contains_key(&label) {

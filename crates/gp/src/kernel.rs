@@ -72,7 +72,7 @@ pub(crate) const EXP_FLUSH_BELOW: f64 = -345.0;
 /// The flush keeps subnormal numbers out of the arithmetic: a product of two kernel factors —
 /// the lattice mean multiplies an `exp` along y by one along x — is then at least 2e-300, a
 /// normal number, where unflushed factors made subnormal products that slowed faer's matrix
-/// product 5.6× (issue 15); and it skips libm's slow underflow path for far-apart points.
+/// product several times over; and it skips libm's slow underflow path for far-apart points.
 #[inline]
 pub(crate) fn exp_neg(x: f64) -> f64 {
     if x < EXP_FLUSH_BELOW { 0.0 } else { x.exp() }

@@ -26,13 +26,11 @@
 //! (docs/scale.md, `crates/gp/tests/reduced_rank.rs`). The exact [`crate::Gp`] stays the
 //! reference.
 
-use faer::linalg::matmul::matmul;
-use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat};
 use ndarray::Array2;
 use rayon::prelude::*;
 
-use crate::upper_state::clear_upper_state;
+use crate::upper_state::{cholesky, mat_mul, rank_update, solve_lower, solve_upper};
 use crate::{GpError, Hyperparameters, Point};
 
 /// The most basis functions one reduced-rank GP holds (its `A` is `8·M²` bytes: 128 MB).
@@ -294,29 +292,20 @@ impl ReducedRankGp {
         let updated = if small {
             let mut w = f.clone();
             let mut ones = faer::Col::<f64>::from_fn(points.len(), |_| 1.0).into_diagonal();
-            let u = faer::linalg::cholesky::llt::update::rank_r_update_clobber(
-                self.factor.as_mut(),
-                w.as_mut(),
-                ones.as_mut(),
-            );
-            clear_upper_state();
-            u.is_ok()
+            rank_update(self.factor.as_mut(), w.as_mut(), ones.as_mut())
         } else {
             false
         };
         let mut gram = std::mem::replace(&mut self.gram, Mat::zeros(0, 0));
-        matmul(gram.as_mut(), Accum::Add, f.as_ref(), f.as_ref().transpose(), 1.0, Par::Seq);
-        clear_upper_state();
+        mat_mul(gram.as_mut(), Accum::Add, f.as_ref(), f.as_ref().transpose(), 1.0);
         if !updated {
             // A big batch, or a failed update (not expected: a positive update of a
             // positive-definite factor): refactorise; if even that fails, leave the GP as it was.
-            match crate::single::cholesky_seq(&gram) {
+            match cholesky(&gram) {
                 Some(l) => self.factor = l,
                 None => {
-                    matmul(gram.as_mut(), Accum::Add, f.as_ref(), f.as_ref().transpose(), -1.0, Par::Seq);
-                    clear_upper_state();
-                    self.factor =
-                        crate::single::cholesky_seq(&gram).ok_or(GpError::NotPositiveDefinite { jitter: 0.0 })?;
+                    mat_mul(gram.as_mut(), Accum::Add, f.as_ref(), f.as_ref().transpose(), -1.0);
+                    self.factor = cholesky(&gram).ok_or(GpError::NotPositiveDefinite { jitter: 0.0 })?;
                     self.gram = gram;
                     return Err(GpError::NotPositiveDefinite { jitter: 0.0 });
                 }
@@ -329,9 +318,8 @@ impl ReducedRankGp {
             }
         }
         let mut v = Mat::from_fn(rhs.len(), 1, |i, _| rhs[i]);
-        solve_lower_triangular_in_place(self.factor.as_ref(), v.as_mut(), Par::Seq);
-        solve_upper_triangular_in_place(self.factor.as_ref().transpose(), v.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(self.factor.as_ref(), v.as_mut());
+        solve_upper(self.factor.as_ref().transpose(), v.as_mut());
         self.weights = (0..rhs.len()).map(|i| v[(i, 0)]).collect();
         self.gram = gram;
         self.rhs = rhs;
@@ -347,8 +335,7 @@ impl ReducedRankGp {
             .map(|i| self.hyper.mean + f.col(i).iter().zip(&self.weights).map(|(a, w)| a * w).sum::<f64>())
             .collect();
         let mut z = f;
-        solve_lower_triangular_in_place(self.factor.as_ref(), z.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(self.factor.as_ref(), z.as_mut());
         let var = self.noise_std * self.noise_std;
         let variance =
             (0..queries.len()).map(|i| (var * z.col(i).iter().map(|v| v * v).sum::<f64>()).max(0.0)).collect();
@@ -359,9 +346,8 @@ impl ReducedRankGp {
     fn inverse(&self) -> Mat<f64> {
         let m = self.rhs.len();
         let mut inv = Mat::from_fn(m, m, |i, j| if i == j { 1.0 } else { 0.0 });
-        solve_lower_triangular_in_place(self.factor.as_ref(), inv.as_mut(), Par::Seq);
-        solve_upper_triangular_in_place(self.factor.as_ref().transpose(), inv.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(self.factor.as_ref(), inv.as_mut());
+        solve_upper(self.factor.as_ref().transpose(), inv.as_mut());
         inv
     }
 
@@ -401,10 +387,9 @@ impl ReducedRankGp {
         // Mean: μ + Py·Wᵀ·Pxᵀ, W[j, k] = weight (j, k).
         let w = Mat::from_fn(mx, my, |j, k| self.weights[j * my + k]);
         let mut pw = Mat::zeros(ny, mx);
-        matmul(pw.as_mut(), Accum::Replace, py.as_ref(), w.as_ref().transpose(), 1.0, Par::Seq);
+        mat_mul(pw.as_mut(), Accum::Replace, py.as_ref(), w.as_ref().transpose(), 1.0);
         let mut mean_m = Mat::zeros(ny, nx);
-        matmul(mean_m.as_mut(), Accum::Replace, pw.as_ref(), px.as_ref().transpose(), 1.0, Par::Seq);
-        clear_upper_state();
+        mat_mul(mean_m.as_mut(), Accum::Replace, pw.as_ref(), px.as_ref().transpose(), 1.0);
         let mean = Array2::from_shape_fn((ny, nx), |(y, x)| self.hyper.mean + off_mean + mean_m[(y, x)]);
         if !with_variance {
             return Ok((mean, None));
@@ -443,8 +428,7 @@ impl ReducedRankGp {
             .map(|&x0| {
                 let rows = LATTICE_ROWS.min(nx - x0);
                 let mut t = Mat::zeros(rows, pys.len());
-                matmul(t.as_mut(), Accum::Replace, p2.as_ref().subrows(x0, rows), c2.as_ref(), 1.0, Par::Seq);
-                clear_upper_state();
+                mat_mul(t.as_mut(), Accum::Replace, p2.as_ref().subrows(x0, rows), c2.as_ref(), 1.0);
                 t
             })
             .collect();
@@ -456,10 +440,9 @@ impl ReducedRankGp {
         let cross = offset.then(|| {
             let u = Mat::from_fn(mx, my, |j, k| inv[(at(j, k), m - 1)]);
             let mut pu = Mat::zeros(nx, my);
-            matmul(pu.as_mut(), Accum::Replace, px.as_ref(), u.as_ref(), 1.0, Par::Seq);
+            mat_mul(pu.as_mut(), Accum::Replace, px.as_ref(), u.as_ref(), 1.0);
             let mut c = Mat::zeros(ny, nx);
-            matmul(c.as_mut(), Accum::Replace, py.as_ref(), pu.as_ref().transpose(), 1.0, Par::Seq);
-            clear_upper_state();
+            mat_mul(c.as_mut(), Accum::Replace, py.as_ref(), pu.as_ref().transpose(), 1.0);
             c
         });
         let b2 = if offset { self.hyper.offset_std * self.hyper.offset_std * inv[(m - 1, m - 1)] } else { 0.0 };
@@ -470,8 +453,7 @@ impl ReducedRankGp {
             .map(|&y0| {
                 let rows = LATTICE_ROWS.min(ny - y0);
                 let mut v = Mat::zeros(rows, nx);
-                matmul(v.as_mut(), Accum::Replace, q.as_ref().subrows(y0, rows), t.as_ref().transpose(), 1.0, Par::Seq);
-                clear_upper_state();
+                mat_mul(v.as_mut(), Accum::Replace, q.as_ref().subrows(y0, rows), t.as_ref().transpose(), 1.0);
                 let mut out = Vec::with_capacity(rows * nx);
                 for y in 0..rows {
                     for x in 0..nx {
@@ -521,8 +503,7 @@ impl ReducedRankGp {
             Mat::from_fn(self.rhs.len(), 1, |j, _| f.row(j).iter().zip(weights).map(|(a, w)| a * w).sum::<f64>());
         let mean = self.hyper.mean * weights.iter().sum::<f64>()
             + (0..self.rhs.len()).map(|j| g[(j, 0)] * self.weights[j]).sum::<f64>();
-        solve_lower_triangular_in_place(self.factor.as_ref(), g.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(self.factor.as_ref(), g.as_mut());
         let var = self.noise_std * self.noise_std * (0..self.rhs.len()).map(|j| g[(j, 0)] * g[(j, 0)]).sum::<f64>();
         Ok((mean, var.max(0.0)))
     }

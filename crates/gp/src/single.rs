@@ -3,15 +3,13 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, PoisonError};
 
-use faer::linalg::matmul::matmul;
-use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat};
 use ndarray::Array2;
 use rayon::prelude::*;
 
 use crate::kernel::exp_neg;
 use crate::pivoted::AxisFactor;
-use crate::upper_state::clear_upper_state;
+use crate::upper_state::{cholesky, mat_mul, solve_lower, solve_upper};
 use crate::{GpError, Hyperparameters, Point};
 
 /// Queries per block in [`Gp::predict`]: fixed, so the arithmetic (and therefore every bit of the
@@ -205,19 +203,16 @@ impl Gp {
         }
         let h = self.hyper;
         let mut z = Mat::from_fn(n, m, |i, j| h.kernel(self.points[i], points[j]));
-        solve_lower_triangular_in_place(self.factor.as_ref(), z.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(self.factor.as_ref(), z.as_mut());
         let s2 = self.noise_std * self.noise_std;
         let mut s = Mat::from_fn(m, m, |i, j| h.kernel(points[i], points[j]) + if i == j { s2 } else { 0.0 });
-        matmul(s.as_mut(), Accum::Add, z.transpose(), z.as_ref(), -1.0, Par::Seq);
-        clear_upper_state();
+        mat_mul(s.as_mut(), Accum::Add, z.transpose(), z.as_ref(), -1.0);
         let (l22, jitter) = jittered_cholesky(s)?;
         // w₂ = L₂₂⁻¹ (r₂ − Zᵀ w₁): only the new rows of L are touched.
         let mu = self.hyper.mean;
         let mut w2 =
             Mat::from_fn(m, 1, |i, _| values[i] - mu - (0..n).map(|k| z[(k, i)] * self.whitened[k]).sum::<f64>());
-        solve_lower_triangular_in_place(l22.as_ref(), w2.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(l22.as_ref(), w2.as_mut());
         Ok(Some(Update {
             points: points.to_vec(),
             values: values.to_vec(),
@@ -267,8 +262,7 @@ impl Gp {
     /// `α = L⁻ᵀ w`: one backward solve (one pass over `L`).
     fn update_alpha(&mut self) {
         let mut r = Mat::from_fn(self.len(), 1, |i, _| self.whitened[i]);
-        solve_upper_triangular_in_place(self.factor.transpose(), r.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_upper(self.factor.transpose(), r.as_mut());
         self.alpha = (0..self.len()).map(|i| r[(i, 0)]).collect();
     }
 
@@ -288,8 +282,7 @@ impl Gp {
                 let mean: Vec<f64> = (0..block.len())
                     .map(|j| h.mean + (0..self.len()).map(|i| ks[(i, j)] * self.alpha[i]).sum::<f64>())
                     .collect();
-                solve_lower_triangular_in_place(self.factor.as_ref(), ks.as_mut(), Par::Seq);
-                clear_upper_state();
+                solve_lower(self.factor.as_ref(), ks.as_mut());
                 let var: Vec<f64> = (0..block.len())
                     .map(|j| (prior_var - ks.col(j).iter().map(|v| v * v).sum::<f64>()).max(0.0))
                     .collect();
@@ -390,8 +383,7 @@ impl Gp {
         }
         let mean = h.mean * w_sum + u.iter().zip(&self.alpha).map(|(a, b)| a * b).sum::<f64>();
         let mut v = Mat::from_fn(self.len(), 1, |i, _| u[i]);
-        solve_lower_triangular_in_place(self.factor.as_ref(), v.as_mut(), Par::Seq);
-        clear_upper_state();
+        solve_lower(self.factor.as_ref(), v.as_mut());
         let explained: f64 = v.col(0).iter().map(|x| x * x).sum();
         Ok((mean, (prior - explained).max(0.0)))
     }
@@ -594,15 +586,7 @@ impl Gp {
                 continue;
             }
             let mut product = Mat::<f64>::zeros(block.len(), hi - lo);
-            matmul(
-                product.as_mut(),
-                Accum::Replace,
-                a.as_ref(),
-                factors.b.as_ref().subcols(lo, hi - lo),
-                1.0,
-                Par::Seq,
-            );
-            clear_upper_state();
+            mat_mul(product.as_mut(), Accum::Replace, a.as_ref(), factors.b.as_ref().subcols(lo, hi - lo), 1.0);
             for i in 0..block.len() {
                 for (j, v) in out[i * w + lo..i * w + hi].iter_mut().enumerate() {
                     if keep(i, lo + j) {
@@ -681,7 +665,7 @@ enum Columns {
 }
 
 /// The largest difference the low-rank lattice mean may have from the exact mean, as a
-/// fraction of `σ_f`, by the bound of [`Gp::low_rank_core`] (issue 15's accuracy target).
+/// fraction of `σ_f`, by the bound of [`Gp::low_rank_core`].
 pub(crate) const LOW_RANK_TOLERANCE: f64 = 1e-6;
 
 /// The dense lattice product's size (lattice cells × measurements) from which the low-rank
@@ -803,7 +787,7 @@ pub const MAX_MEASUREMENTS: usize = 1 << 18;
 /// (`10⁻¹⁰ · mean(diag)`, ×10 per try, up to `10⁻⁴ · mean(diag)`). Returns the factor and the
 /// jitter used (0 if none was needed).
 fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
-    if let Some(l) = cholesky_seq(&a) {
+    if let Some(l) = cholesky(&a) {
         return Ok((l, 0.0));
     }
     let n = a.nrows();
@@ -819,35 +803,12 @@ fn jittered_cholesky(a: Mat<f64>) -> Result<(Mat<f64>, f64), GpError> {
         for i in 0..n {
             b[(i, i)] += jitter;
         }
-        if let Some(l) = cholesky_seq(&b) {
+        if let Some(l) = cholesky(&b) {
             return Ok((l, jitter));
         }
         jitter *= 10.0;
     }
     Err(GpError::NotPositiveDefinite { jitter: jitter / 10.0 })
-}
-
-/// The lower Cholesky factor of the lower triangle of `a` on the calling thread (`Par::Seq`:
-/// faer's `Mat::llt` takes the global parallelism, whose rayon workers would be left with dirty
-/// vector registers, `upper_state`), strict upper triangle zero; `None` if a pivot is not
-/// positive.
-pub(crate) fn cholesky_seq(a: &Mat<f64>) -> Option<Mat<f64>> {
-    use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
-    let n = a.nrows();
-    let mut l = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { 0.0 });
-    let mut mem = faer::dyn_stack::MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()));
-    let stack = faer::dyn_stack::MemStack::new(&mut mem);
-    let ok = cholesky_in_place(l.as_mut(), Default::default(), Par::Seq, stack, Default::default()).is_ok();
-    clear_upper_state();
-    if !ok {
-        return None;
-    }
-    for j in 1..n {
-        for i in 0..j {
-            l[(i, j)] = 0.0;
-        }
-    }
-    Some(l)
 }
 
 /// A row-major lattice result as an array of shape `(rows, columns)`, without a copy.

@@ -2,8 +2,6 @@
 
 use terrawatt_terrain::Cell;
 
-use crate::Endpoint;
-
 /// Everything that can go wrong building a graph or planning on it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -111,4 +109,22 @@ pub enum PlanError {
         /// Why it is not legal.
         reason: &'static str,
     },
+}
+
+/// Which end of a query a cell is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Endpoint {
+    /// The start cell.
+    Start,
+    /// The goal cell.
+    Goal,
+}
+
+impl std::fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Start => "start",
+            Self::Goal => "goal",
+        })
+    }
 }

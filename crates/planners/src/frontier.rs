@@ -20,6 +20,26 @@ use std::collections::BinaryHeap;
 
 use crate::radix_heap::RadixHeap;
 
+/// The bucket settings: the buckets' inverse width and the ring's mask (a power of two at
+/// least the ratio of the dearest move to the width, plus two).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Ring {
+    pub(crate) inv_width: f64,
+    pub(crate) mask: u64,
+}
+
+impl Ring {
+    /// Buckets `factor` times as wide, in a ring long enough for them: a move spans at most
+    /// `mask - 1` narrow widths, so it lands at most `⌈(mask - 1) / factor⌉ + 1` wide buckets
+    /// ahead (one more for the rounding to whole buckets); with a factor of 1, the same ring.
+    pub(crate) fn widened(self, factor: u32) -> Self {
+        #[allow(clippy::cast_possible_truncation, reason = "the ring's length is at most 2^17")]
+        let spanned = self.mask as usize - 1;
+        let wide = (spanned.div_ceil(factor.max(1) as usize) + 2).next_power_of_two();
+        Self { inv_width: self.inv_width / f64::from(factor.max(1)), mask: wide as u64 - 1 }
+    }
+}
+
 /// A priority queue of cells keyed by non-negative costs.
 pub(crate) trait Frontier {
     /// Inserts `cell` with `key_j >= 0` (for monotone queues, `>=` the last popped key).
@@ -114,8 +134,8 @@ impl Buckets {
 impl Buckets {
     /// The buckets' inverse width and ring mask, for a search that keeps rings of its own
     /// (`stripes.rs`).
-    pub(crate) fn ring(&self) -> crate::stripes::Ring {
-        crate::stripes::Ring { inv_width: self.inv_width, mask: self.mask }
+    pub(crate) fn ring(&self) -> Ring {
+        Ring { inv_width: self.inv_width, mask: self.mask }
     }
 }
 

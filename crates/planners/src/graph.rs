@@ -594,9 +594,8 @@ fn cost_ok(v: f64) -> bool {
 /// and, if `check` (else the values are known to be costs and the verdict is only the bounds'),
 /// a second pass for NaN. Every value is a cost a graph takes exactly when there is no NaN, the
 /// smallest is `>= 0` (no negative cost, no `-inf`) and the largest finite one is at most
-/// [`MAX_ENERGY_J_PER_M`]. (One pass with a third lane for NaN, or with selects in place of
-/// `min`/`max`, was 3× slower in a side-by-side timing: 1.5–2.0 against 0.44–0.74 ms over a
-/// million cells, the compiler no longer vectorising it.)
+/// [`MAX_ENERGY_J_PER_M`]. (One pass with a third lane for NaN, or selects in place of
+/// `min`/`max`, keep the compiler from vectorising it.)
 fn finite_bounds(row: &[f64], check: bool) -> (bool, f64, f64) {
     let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
     let chunks = row.chunks_exact(4);

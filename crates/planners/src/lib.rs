@@ -36,6 +36,7 @@
 mod error;
 mod frontier;
 mod graph;
+mod link;
 mod moves;
 mod pages;
 pub mod petgraph_visit;
@@ -45,9 +46,9 @@ mod search;
 mod stripes;
 mod sweep;
 
-pub use error::PlanError;
+pub use error::{Endpoint, PlanError};
 pub use graph::GridGraph;
 pub use replan::{ReplanStats, Replanner};
-pub use search::{CostToGo, Endpoint, FrontierKind, Path, astar, cost_to_go, cost_to_go_with, dijkstra, dijkstra_with};
+pub use search::{CostToGo, FrontierKind, Path, astar, cost_to_go, cost_to_go_with, dijkstra, dijkstra_with};
 pub use terrawatt_energy::EnergyGrid;
 pub use terrawatt_terrain::{Cell, Grid, ndarray};

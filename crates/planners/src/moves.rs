@@ -3,13 +3,12 @@
 //! A search expands a cell `u` by offering each of its eight neighbours `v` the cost through
 //! `u`. [`offers`] computes the eight offers at once, without a branch (so that the compiler
 //! vectorises the arithmetic and the comparisons), and returns them with bit masks by direction
-//! (bit `d` for the direction `d` of `search.rs`'s `to`): which moves are open, which offers are
+//! (bit `d` for the direction `d` of `link.rs`'s `to`): which moves are open, which offers are
 //! below the neighbour's cost, and which equal it. A search then loops over the set bits only,
-//! in the order of the directions (E, W, S, N, SE, NE, SW, NW), which is the order in which it
-//! relaxed them one by one before (docs/scale.md, change 25): the same pushes in the same order,
-//! so the same results.
+//! in the order of the directions (E, W, S, N, SE, NE, SW, NW): the same pushes in the same order
+//! as relaxing the moves one by one, so the same results.
 
-use crate::search::{Link, to};
+use crate::link::{Link, to};
 
 /// Where the eight moves from a cell land in its 3×3 window of the padded storage (offsets from
 /// its north-west neighbour, by direction), and how long they are.
@@ -235,9 +234,9 @@ mod tests {
         let window = Window::new(stride, 1.0);
         let u = window.centre;
         for (d, (&at, &back)) in window.at.iter().zip(&BACK).enumerate() {
-            assert_eq!(crate::search::linked(at, back, stride), u, "direction {d}");
+            assert_eq!(crate::link::linked(at, back, stride), u, "direction {d}");
             let link = Link::try_from(d).unwrap_or_else(|_| unreachable!("8 directions"));
-            assert_eq!(at, crate::search::linked(u, link, stride), "direction {d}");
+            assert_eq!(at, crate::link::linked(u, link, stride), "direction {d}");
             let expected = if NORTHWARD >> d & 1 == 1 {
                 0
             } else if SOUTHWARD >> d & 1 == 1 {

@@ -67,9 +67,8 @@ const SLACK: f64 = 1e-6;
 /// (the robot mostly approaches the goal, and the cells beyond cannot be on its path).
 const REACH: f64 = 1.25;
 
-/// Cells relaxed by the sweeps in the time a plan's search expands one cell: about 5 ns
-/// against 70 ns on the 1000² study episode (docs/scale.md, change 23). The ski rental prices a
-/// swept reference with it.
+/// Cells relaxed by the sweeps in the time a plan's search expands one cell (measured on the
+/// 1000² study episode; docs/benchmarks.md). The ski rental prices a swept reference with it.
 const SWEEP_CELLS_PER_EXPANSION: usize = 8;
 
 /// The sweeps give up after relaxing this many maps' worth of cells (they need about two on a
@@ -154,8 +153,7 @@ struct Reference {
 
 /// `x >= 0` rounded up to an `f32` (`inf` stays `inf`): rounded to the nearest, then one step
 /// up where that fell below (the next `f32` up from a non-negative one is the next bit
-/// pattern), without a branch (with `next_up` behind a branch, the reference's conversion
-/// passes cost the 1000² episode about 0.25 s).
+/// pattern), without a branch (a branch here made the reference's conversion measurably slower).
 #[inline]
 fn f32_up(x: f64) -> f32 {
     #[allow(clippy::cast_possible_truncation, reason = "rounded, then corrected upwards")]

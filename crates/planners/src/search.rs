@@ -7,27 +7,10 @@ use terrawatt_terrain::Cell;
 use terrawatt_terrain::ndarray::ArrayView2;
 
 use crate::frontier::{Binary, Buckets, Frontier, Radix};
+use crate::link::{Link, NO_LINK, link_offset, linked};
 use crate::moves::{BACK, Window, break_tie, each, offers};
 use crate::pages::Pages;
-use crate::{GridGraph, PlanError, stripes};
-
-/// Which end of a query a cell is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Endpoint {
-    /// The start cell.
-    Start,
-    /// The goal cell.
-    Goal,
-}
-
-impl std::fmt::Display for Endpoint {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Start => "start",
-            Self::Goal => "goal",
-        })
-    }
-}
+use crate::{Endpoint, GridGraph, PlanError, stripes};
 
 /// A path from start to goal, inclusive, with its energy and horizontal length.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,51 +33,6 @@ pub struct CostToGo {
 }
 
 const NONE: u32 = u32::MAX;
-
-/// A field's link: which of its 8 neighbours a cell's predecessor (forward search) or successor
-/// (reverse) is, one byte per cell rather than a 4-byte index (less memory for the search to
-/// write and the caches to hold), [`NO_LINK`] for none; [`linked`] follows it.
-pub(crate) type Link = u8;
-
-/// The links' directions (y grows southwards, down the rows).
-pub(crate) mod to {
-    use super::Link;
-    pub(crate) const EAST: Link = 0;
-    pub(crate) const WEST: Link = 1;
-    pub(crate) const SOUTH: Link = 2;
-    pub(crate) const NORTH: Link = 3;
-    pub(crate) const SOUTH_EAST: Link = 4;
-    pub(crate) const NORTH_EAST: Link = 5;
-    pub(crate) const SOUTH_WEST: Link = 6;
-    pub(crate) const NORTH_WEST: Link = 7;
-}
-
-/// No link (the source, or a cell not reached).
-pub(crate) const NO_LINK: Link = Link::MAX;
-
-/// The padded index that `link` at padded index `i` points to, in storage of row stride
-/// `stride`. `link` must not be [`NO_LINK`].
-#[inline]
-pub(crate) fn linked(i: usize, link: Link, stride: usize) -> usize {
-    i.wrapping_add_signed(link_offset(link, stride))
-}
-
-/// The index offset from a cell to the neighbour `link` points to, in row-major storage of
-/// row stride `stride`. `link` must not be [`NO_LINK`].
-#[inline]
-fn link_offset(link: Link, stride: usize) -> isize {
-    let s = stride.cast_signed();
-    match link {
-        to::EAST => 1,
-        to::WEST => -1,
-        to::SOUTH => s,
-        to::NORTH => -s,
-        to::SOUTH_EAST => s + 1,
-        to::NORTH_EAST => 1 - s,
-        to::SOUTH_WEST => s - 1,
-        _ => -s - 1, // to::NORTH_WEST
-    }
-}
 
 impl CostToGo {
     /// The goal.
@@ -485,13 +423,8 @@ pub fn cost_to_go_with(graph: &GridGraph, goal: Cell, kind: FrontierKind) -> Res
 }
 
 /// Maps from this many cells, divided by the threads' widening, get their cost-to-go on
-/// several threads. Below, waiting for one another at every bucket costs more than it saves:
-/// with buckets one width wide, on the 300² bench map (about 5 000 buckets, nine cells a
-/// bucket for each of two threads) 7.3 / 9.3 ms against 6.2 / 6.9 ms serial; on the 1000² one
-/// 59–64 against 82–89 ms (2026-12-23, alternately). The widening cuts the buckets as many
-/// times: with the bench maps' widening of 10, two threads took 44–47 ns a cell against 58–60
-/// serial on the 150² map, 34–50 against 64–75 on the 300² one (the best of many calls, three
-/// alternating runs each, 2026-12-24).
+/// several threads. Below, waiting for one another at every bucket costs more than it saves
+/// (the measurements behind the threshold are in docs/notes.md).
 const PARALLEL_CELLS: usize = 1 << 18;
 
 /// The output of a reverse search: its padded field's costs (settled ones negated) and links,

@@ -49,18 +49,16 @@ use std::time::{Duration, Instant};
 use terrawatt_energy::flat_move_energy_j;
 
 use crate::GridGraph;
+use crate::frontier::Ring;
+use crate::link::{Link, NO_LINK};
 use crate::moves::{BACK, NORTHWARD, SOUTHWARD, Window, break_tie, each, offers};
 use crate::pages::Pages;
-use crate::search::{Link, NO_LINK};
 
 /// Rows per stripe on a map of `height` rows for `threads` threads: four stripes per thread
 /// (a bucket's cells, a ring around the goal, fall on every thread's stripes once the ring is a
 /// few stripes across, wherever the goal is), and at least 32 rows (the first and last row of a
-/// stripe send their moves across as messages). On the 1000² bench map (random costs, the goal
-/// at the centre), two threads of the first version (b43ce3f: one shared field of atomics) took
-/// 62–84 ms with stripes of 32 rows, 55–73 ms with 128, 54–68 ms with 256 and 56–67 ms with
-/// 500, against 83–115 ms for the serial search (scratch timings run one after another,
-/// 2026-12-23, a slow stretch).
+/// stripe send their moves across as messages). Stripes from 128 to 500 rows timed alike on
+/// the 1000² bench map (docs/notes.md).
 pub(crate) fn stripe_rows(height: usize, threads: usize) -> usize {
     height.div_ceil(4 * threads.max(1)).max(32)
 }
@@ -70,13 +68,8 @@ pub(crate) fn stripe_rows(height: usize, threads: usize) -> usize {
 /// 10th percentile of a sample of about 4096 cells taken at a fixed stride, so the same for
 /// the same map), floored, from 1 to [`MAX_WIDENING`]. A bucket is then about as wide as the cheapest
 /// tenth of the moves, and moves lighter than it (which may improve a cell of their own bucket
-/// after it was expanded, and expand it again) are rare.
-///
-/// Measured on 1000² maps of random costs (2026-12-24, expansions against the million cells of
-/// the narrow buckets, two threads): costs uniform in 1–100 (this rule gives 10) 1.0005 times
-/// as many at 8, 1.003 at 16, with 2 472 and 1 476 rounds against about 16 400; on smooth costs
-/// (25–95 J/m, the rule gives 1) 1.008 at 2, 1.17 at 4 and 2.1 at 8, and on costs uniform in
-/// 40–60 1.10 at 2 and 1.73 at 4: there, wider buckets only cost.
+/// after it was expanded, and expand it again) are rare. On smooth costs the rule gives 1, where
+/// wider buckets only add expansions (docs/notes.md has the counts).
 pub(crate) fn widening(graph: &GridGraph) -> u32 {
     let costs = graph.padded_costs();
     let mut sample: Vec<f64> =
@@ -247,26 +240,6 @@ const WAIT_CAP_S: f64 = 100e-6;
 /// only as long as they work, well under that.)
 fn tired(round: u64, (waited, worked): (f64, f64)) -> bool {
     round >= WINDOW && waited > 15e-6 && waited > 2.0 * worked
-}
-
-/// The bucket settings: the buckets' inverse width and the ring's mask (a power of two at
-/// least the ratio of the dearest move to the width, plus two).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Ring {
-    pub(crate) inv_width: f64,
-    pub(crate) mask: u64,
-}
-
-impl Ring {
-    /// Buckets `factor` times as wide, in a ring long enough for them: a move spans at most
-    /// `mask - 1` narrow widths, so it lands at most `⌈(mask - 1) / factor⌉ + 1` wide buckets
-    /// ahead (one more for the rounding to whole buckets); with a factor of 1, the same ring.
-    pub(crate) fn widened(self, factor: u32) -> Self {
-        #[allow(clippy::cast_possible_truncation, reason = "the ring's length is at most 2^17")]
-        let spanned = self.mask as usize - 1;
-        let wide = (spanned.div_ceil(factor.max(1) as usize) + 2).next_power_of_two();
-        Self { inv_width: self.inv_width / f64::from(factor.max(1)), mask: wide as u64 - 1 }
-    }
 }
 
 /// One thread's field over the whole padded map, on huge pages: the costs (expanded ones
