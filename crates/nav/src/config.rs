@@ -162,7 +162,7 @@ mod tests {
         check_rejected(&with("length_scale_m: -3.0"), "length_scale_m");
         check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: 0.0"), "noise_std must be finite, > 0");
         check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: -1.0"), "noise_std");
-        // Values whose squares overflow, or whose jitter loop would never end (issue 10).
+        // Values whose squares overflow, or whose jitter loop would never end.
         check_rejected(&EXAMPLE.replace("noise_std: 1.0", "noise_std: 1.5e154"), "at most 1e12");
         check_rejected(&EXAMPLE.replace("signal_std: 5.0", "signal_std: 1e200"), "signal_std must be in [0, 1e12]");
         check_rejected(&with("length_scale_m: 1e300"), "length_scale_m must be in [1e-6, 1e9]");
