@@ -5,11 +5,7 @@ use anyhow::Context as _;
 
 /// Checks `--cell-size`.
 pub fn check_cell_size(cell_size_m: f64) -> anyhow::Result<()> {
-    if !(cell_size_m.is_finite()
-        && (terrawatt_terrain::MIN_CELL_SIZE_M..=terrawatt_terrain::MAX_CELL_SIZE_M).contains(&cell_size_m))
-    {
-        anyhow::bail!("--cell-size must be a number of metres in [1e-6, 1e6], got {cell_size_m}");
-    }
+    terrawatt_terrain::check_cell_size(cell_size_m).context("--cell-size")?;
     Ok(())
 }
 

@@ -106,28 +106,23 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         outputs.plan(out, "--geojson")?;
     }
     let mut energy = EnergyGrid::read(&args.energy).context("reading the energy grid (--energy)")?;
-    let mut elevation = None;
+    let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
     if let (Some(path), Some(mass_kg)) = (&args.elevation, args.mass_kg) {
         let e = crate::inputs::elevation(path, args.cell_size)?;
-        if e.nodata_cells > 0 {
-            // Nodata cells have no height, so no move into or out of them has an energy.
-            let cells: Vec<Cell> = e.grid.iter_cells().filter(|(_, h)| h.is_nan()).map(|(c, _)| c).collect();
+        let (sloped, nodata) = graph
+            .with_elevation_nodata(&e.grid, mass_kg)
+            .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;
+        graph = sloped;
+        if !nodata.is_empty() {
             eprintln!(
                 "note: {} cells of --elevation {} are nodata (value {}); they are impassable",
-                cells.len(),
+                nodata.len(),
                 path.display(),
                 e.nodata.as_deref().unwrap_or("?")
             );
-            energy = energy.with_impassable_cells(cells);
+            // The written energy map shows them impassable too, as the plan saw them.
+            energy = energy.with_impassable_cells(nodata);
         }
-        let heights = e.grid.map(|h| if h.is_nan() { 0.0 } else { *h });
-        elevation = Some((heights, mass_kg, path));
-    }
-    let mut graph = GridGraph::new(&energy, args.cell_size).context("building the grid graph")?;
-    if let Some((heights, mass_kg, path)) = &elevation {
-        graph = graph
-            .with_elevation(heights, *mass_kg)
-            .with_context(|| format!("using {} as the elevation of {}", path.display(), args.energy.display()))?;
     }
     // Read before planning, so that a bad map leaves no output at all.
     let ros = args

@@ -407,9 +407,10 @@ fn measure_handles_samples_far_off_the_map() {
     let log = write(d, "log.csv", "t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,1e200,1e200\n1,1.5,0.5,1e200,1e200\n");
     let args = ["measure", "--telemetry", &log, "--classes", &classes, "--out", &out];
     assert_clean_failure(&terrawatt(&args), "voltage_v = 1e200 is out of range", &args);
-    for (opt, v, needle) in
-        [("--cell-size", "1e-12", "--cell-size must be"), ("--min-distance-m", "NaN", "--min-distance-m must be")]
-    {
+    for (opt, v, needle) in [
+        ("--cell-size", "1e-12", "--cell-size: cell size must be"),
+        ("--min-distance-m", "NaN", "--min-distance-m must be"),
+    ] {
         let log = write(d, "log.csv", "t_s,x_m,y_m,voltage_v,current_a\n0,0.5,0.5,24,1\n1,1.5,0.5,24,1\n");
         let args = ["measure", "--telemetry", &log, "--classes", &classes, "--out", &out, opt, v];
         assert_clean_failure(&terrawatt(&args), needle, &args);

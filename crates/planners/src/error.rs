@@ -6,8 +6,9 @@ use terrawatt_terrain::Cell;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlanError {
-    /// The cell size is not a positive finite number of metres.
-    #[error("cell size must be a positive finite number of metres, got {0}")]
+    /// The cell size is not a number of metres in
+    /// [[`terrawatt_terrain::MIN_CELL_SIZE_M`], [`terrawatt_terrain::MAX_CELL_SIZE_M`]].
+    #[error("cell size must be a number of metres in [1e-6, 1e6], got {0}")]
     BadCellSize(f64),
     /// The robot mass for the gravity term is negative or not finite.
     #[error("robot mass must be a finite number of kg >= 0, got {0}")]

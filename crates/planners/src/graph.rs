@@ -200,7 +200,7 @@ impl GridGraph {
         check: bool,
         mut row: impl FnMut(usize, &mut [f64]),
     ) -> Result<Self, PlanError> {
-        if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
+        if terrawatt_terrain::check_cell_size(cell_size_m).is_err() {
             return Err(PlanError::BadCellSize(cell_size_m));
         }
         let padded_cells = (width + 2).checked_mul(height + 2);
@@ -341,6 +341,32 @@ impl GridGraph {
         }
         self.gravity = Some((pad(elevation_m.view(), 0.0), mass_kg));
         Ok(self)
+    }
+
+    /// Adds the gravity term from an elevation with nodata: a NaN height is a cell whose height
+    /// is unknown, so no move into or out of it has an energy, and the cell becomes impassable
+    /// (its cost `inf`); every other height must be finite. Returns the graph and the nodata
+    /// cells, in row-major order. The one nodata rule of the CLI's `plan` and Python's `plan`.
+    ///
+    /// ```
+    /// use terrawatt_planners::{Cell, Grid, GridGraph};
+    ///
+    /// let graph = GridGraph::from_rows(3, 2, 1.0, |_, cells| cells.fill(10.0))?;
+    /// let heights = Grid::from_vec(3, 2, vec![0.0, f64::NAN, 0.5, 0.0, 0.0, 1.0]).unwrap();
+    /// let (graph, nodata) = graph.with_elevation_nodata(&heights, 20.0)?;
+    /// assert_eq!(nodata, vec![Cell::new(1, 0)]);
+    /// assert!(!graph.is_passable(Cell::new(1, 0)) && graph.has_gravity());
+    /// # Ok::<(), terrawatt_planners::PlanError>(())
+    /// ```
+    pub fn with_elevation_nodata(self, elevation_m: &Grid<f64>, mass_kg: f64) -> Result<(Self, Vec<Cell>), PlanError> {
+        if elevation_m.shape() != (self.width, self.height) {
+            return Err(PlanError::ElevationShape { expected: (self.width, self.height), found: elevation_m.shape() });
+        }
+        let nodata: Vec<Cell> = elevation_m.iter_cells().filter(|(_, h)| h.is_nan()).map(|(c, _)| c).collect();
+        let runs: Vec<(usize, usize, usize)> = nodata.iter().map(|c| (c.y, c.x, c.x + 1)).collect();
+        let graph = self.rewrite_runs(&runs, |_, _, cells| cells.fill(f64::INFINITY))?;
+        let heights = elevation_m.map(|h| if h.is_nan() { 0.0 } else { *h });
+        Ok((graph.with_elevation(&heights, mass_kg)?, nodata))
     }
 
     /// Columns.
@@ -687,5 +713,31 @@ mod tests {
             }
         });
         assert!(matches!(bad, Err(PlanError::BadCost { cell: Cell { x: 2, y: 1 }, .. })), "{bad:?}");
+    }
+
+    proptest! {
+        /// Nodata heights give the graph built from the costs with `inf` at those cells and
+        /// their heights 0: the same costs, bounds and gravity, whatever cells are nodata.
+        #[test]
+        fn nodata_cells_are_impassable(
+            (w, h, costs, nan) in (1usize..7, 1usize..7).prop_flat_map(|(w, h)| (
+                Just(w), Just(h),
+                proptest::collection::vec(prop_oneof![1 => Just(f64::INFINITY), 4 => 0.5f64..100.0], w * h),
+                proptest::collection::vec(proptest::bool::weighted(0.3), w * h),
+            ))
+        ) {
+            let heights: Vec<f64> = (0..w * h).map(|i| if nan[i] { f64::NAN } else { i as f64 * 0.25 }).collect();
+            let graph = GridGraph::from_rows(w, h, 0.5, |y, c| c.copy_from_slice(&costs[y * w..(y + 1) * w])).unwrap();
+            let (got, nodata) = graph.with_elevation_nodata(&Grid::from_vec(w, h, heights.clone()).unwrap(), 12.0).unwrap();
+            let masked: Vec<f64> = (0..w * h).map(|i| if nan[i] { f64::INFINITY } else { costs[i] }).collect();
+            let zeroed: Vec<f64> = heights.iter().map(|v| if v.is_nan() { 0.0 } else { *v }).collect();
+            let want = GridGraph::from_rows(w, h, 0.5, |y, c| c.copy_from_slice(&masked[y * w..(y + 1) * w]))
+                .unwrap()
+                .with_elevation(&Grid::from_vec(w, h, zeroed).unwrap(), 12.0)
+                .unwrap();
+            prop_assert_eq!(&got, &want);
+            prop_assert_eq!((got.min_cost_j_per_m(), got.max_cost_j_per_m()), (want.min_cost_j_per_m(), want.max_cost_j_per_m()));
+            prop_assert_eq!(nodata.len(), nan.iter().filter(|&&b| b).count());
+        }
     }
 }

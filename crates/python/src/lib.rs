@@ -49,10 +49,7 @@ fn cell(name: &str, (x, y): (i64, i64), width: usize, height: usize) -> Result<C
 }
 
 fn check_cell_size(cell_size_m: f64) -> Result<()> {
-    let (lo, hi) = (terrawatt_terrain::MIN_CELL_SIZE_M, terrawatt_terrain::MAX_CELL_SIZE_M);
-    if !(cell_size_m.is_finite() && (lo..=hi).contains(&cell_size_m)) {
-        bail!("cell_size_m must be a number of metres in [{lo}, {hi}], got {cell_size_m}");
-    }
+    terrawatt_terrain::check_cell_size(cell_size_m).context("cell_size_m")?;
     Ok(())
 }
 
@@ -70,25 +67,10 @@ fn graph(
     if heights.dim() != costs.dim() {
         bail!("elevation_m has shape {:?} but costs has {:?}; they must be the same grid", heights.dim(), costs.dim());
     }
-    if !(mass_kg.is_finite() && mass_kg > 0.0) {
-        bail!("mass_kg must be a positive number of kilograms, got {mass_kg}");
-    }
-    let nodata = heights.iter().any(|h| h.is_nan());
-    let base = if nodata {
-        // A nodata cell has no height, so no move into or out of it has an energy.
-        let mut owned = costs.to_owned();
-        owned.zip_mut_with(&heights, |c, h| {
-            if h.is_nan() {
-                *c = f64::INFINITY;
-            }
-        });
-        GridGraph::from_array(owned.view(), cell_size_m)
-    } else {
-        GridGraph::from_array(costs, cell_size_m)
-    }
-    .context("costs")?;
-    let heights = Grid::from_array(heights.mapv(|h| if h.is_nan() { 0.0 } else { h }))?;
-    base.with_elevation(&heights, mass_kg).context("elevation_m")
+    let base = GridGraph::from_array(costs, cell_size_m).context("costs")?;
+    let heights = Grid::from_array(heights.to_owned())?;
+    let (graph, _nodata) = base.with_elevation_nodata(&heights, mass_kg).context("elevation_m, mass_kg")?;
+    Ok(graph)
 }
 
 /// A planned path (what `terrawatt plan` prints).

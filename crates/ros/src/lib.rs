@@ -24,7 +24,7 @@
 //! use terrawatt_ros::{CdrReader, GridPlacement, McapFile, nav_msgs, std_msgs};
 //! use terrawatt_terrain::Grid;
 //!
-//! let values = Grid::filled(4, 3, 50u8);
+//! let values = Grid::filled(4, 3, 50u8)?;
 //! let frame = GridPlacement { resolution_m: 0.5, origin: (10.0, 20.0, 0.0), height: 3 };
 //! let message = nav_msgs::occupancy_grid(&values, &frame, "map", 1_500_000_000)?;
 //! let mut r = CdrReader::new(&message)?;

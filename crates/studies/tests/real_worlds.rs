@@ -59,18 +59,22 @@ fn real_measurement_worlds() {
 #[test]
 fn two_data_sets_in_one_process_give_their_own_worlds() {
     let full = load_study_series(&repository_data()).unwrap();
+    // A second data set: every terrain, but only its first two runs.
     let dir = tempfile::tempdir().unwrap();
-    for terrain in ["ASPHALT", "SNOW"] {
+    for terrain in ["ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW"] {
         let to = dir.path().join(terrain);
         std::fs::create_dir(&to).unwrap();
-        for entry in std::fs::read_dir(repository_data().join(terrain)).unwrap() {
-            let from = entry.unwrap().path();
-            std::fs::copy(&from, to.join(from.file_name().unwrap())).unwrap();
+        for run in ["pro_00.csv", "pro_01.csv"] {
+            std::fs::copy(repository_data().join(terrain).join(run), to.join(run)).unwrap();
         }
     }
     let two: Vec<ClassSeries> = load_study_series(dir.path()).unwrap();
-    assert_eq!(two.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["ASPHALT", "SNOW"]);
-    assert_eq!(full.len(), 5);
+    assert_eq!((two.len(), full.len()), (5, 5));
+    assert_ne!(
+        two.iter().map(|s| s.values.len()).collect::<Vec<_>>(),
+        full.iter().map(|s| s.values.len()).collect::<Vec<_>>(),
+        "the second data set has fewer metres"
+    );
     let spec =
         EnvironmentSpec { family: Family::Borealtc, prior: Prior::Informative, size: 24, seed: 1, replan_every: 10 };
     let a = generate(&spec, Some(&full)).unwrap();

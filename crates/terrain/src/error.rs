@@ -257,7 +257,7 @@ pub enum TerrainError {
         /// `(width, height)` of the layer.
         found: (usize, usize),
     },
-    /// The cell size is not a positive finite number of metres.
+    /// The cell size is not a number of metres in [1e-6, 1e6] (`check_cell_size`).
     #[error("cell size must be a number of metres in [1e-6, 1e6], got {0}")]
     BadCellSize(f64),
     /// An elevation value is not finite (only from in-memory construction; files give `BadValue`).

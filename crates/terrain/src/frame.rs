@@ -58,9 +58,7 @@ impl MapFrame {
     /// `cell_size_m` cells (pixel = map-frame metres / cell size). `[a, b, d, e, f, h]` is a
     /// GeoTIFF's ModelTransformationTag's first two rows (GDAL's geotransform, reordered).
     pub fn raster(pixel_to_world: [f64; 6], cell_size_m: f64) -> Result<Self, TerrainError> {
-        if !(cell_size_m.is_finite() && cell_size_m > 0.0) {
-            return Err(TerrainError::BadCellSize(cell_size_m));
-        }
+        let cell_size_m = crate::check_cell_size(cell_size_m)?;
         let [a, b, d, e, f, h] = pixel_to_world;
         let k = cell_size_m.recip();
         Self::from_world_from_map(Matrix3::new(a * k, b * k, d, e * k, f * k, h, 0.0, 0.0, 1.0))

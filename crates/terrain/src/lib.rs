@@ -71,7 +71,7 @@ pub use grid_file::{
     GridLayer, array_extension, read_grid, read_npy_grid, read_npz_grid, write_csv_grid, write_grid, write_npy,
     write_npz,
 };
-pub use map::{ClassId, MAX_CELL_SIZE_M, MIN_CELL_SIZE_M, TerrainMap, cell_centre_m};
+pub use map::{ClassId, MAX_CELL_SIZE_M, MIN_CELL_SIZE_M, TerrainMap, cell_centre_m, check_cell_size};
 pub use nalgebra;
 pub use ndarray;
 #[cfg(feature = "io")]

@@ -27,6 +27,22 @@ pub const MIN_CELL_SIZE_M: f64 = 1e-6;
 /// The largest cell side accepted, m (1000 km).
 pub const MAX_CELL_SIZE_M: f64 = 1e6;
 
+/// Checks a cell side in metres: finite and in [[`MIN_CELL_SIZE_M`], [`MAX_CELL_SIZE_M`]]. The
+/// one rule every constructor, reader and front end applies to a cell size.
+///
+/// ```
+/// assert!(terrawatt_terrain::check_cell_size(0.5).is_ok());
+/// assert!(terrawatt_terrain::check_cell_size(0.0).is_err());
+/// assert!(terrawatt_terrain::check_cell_size(f64::NAN).is_err());
+/// ```
+pub fn check_cell_size(cell_size_m: f64) -> Result<f64, TerrainError> {
+    if cell_size_m.is_finite() && (MIN_CELL_SIZE_M..=MAX_CELL_SIZE_M).contains(&cell_size_m) {
+        Ok(cell_size_m)
+    } else {
+        Err(TerrainError::BadCellSize(cell_size_m))
+    }
+}
+
 /// A segmented map: a class per cell, the cell size, which classes cannot be driven on and,
 /// optionally, an elevation per cell.
 ///
@@ -43,9 +59,7 @@ impl TerrainMap {
     /// A map with every class passable and no elevation. `cell_size_m` must be in
     /// `[1e-6, 1e6]` m.
     pub fn new(classes: Grid<ClassId>, cell_size_m: f64) -> Result<Self, TerrainError> {
-        if !(cell_size_m.is_finite() && (MIN_CELL_SIZE_M..=MAX_CELL_SIZE_M).contains(&cell_size_m)) {
-            return Err(TerrainError::BadCellSize(cell_size_m));
-        }
+        let cell_size_m = check_cell_size(cell_size_m)?;
         Ok(Self { classes, cell_size_m, impassable: BTreeSet::new(), elevation_m: None })
     }
 
