@@ -1,5 +1,5 @@
 //! Fits a GP to energy measurements and predicts a map with `terrawatt-gp` as the only
-//! dependency (issue 11's "done when"; `cargo run -p example-gp-fit`).
+//! dependency (`cargo run -p example-gp-fit`).
 
 use terrawatt_gp::{Gp, GpError, Hyperparameters};
 

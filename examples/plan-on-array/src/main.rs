@@ -1,5 +1,5 @@
-//! Plans on a 2-D array of costs with `terrawatt-planners` as the only dependency (issue 11's
-//! "done when": at most ten lines of planning; `cargo run -p example-plan-on-array`).
+//! Plans on a 2-D array of costs with `terrawatt-planners` as the only dependency: at most ten
+//! lines of planning (`cargo run -p example-plan-on-array`).
 
 use terrawatt_planners::ndarray::Array2;
 use terrawatt_planners::{Cell, GridGraph, PlanError, dijkstra};
