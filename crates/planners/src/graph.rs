@@ -726,7 +726,7 @@ mod tests {
                 proptest::collection::vec(proptest::bool::weighted(0.3), w * h),
             ))
         ) {
-            let heights: Vec<f64> = (0..w * h).map(|i| if nan[i] { f64::NAN } else { i as f64 * 0.25 }).collect();
+            let heights: Vec<f64> = (0..w * h).map(|i| if nan[i] { f64::NAN } else { f64::from(u32::try_from(i).unwrap()) * 0.25 }).collect();
             let graph = GridGraph::from_rows(w, h, 0.5, |y, c| c.copy_from_slice(&costs[y * w..(y + 1) * w])).unwrap();
             let (got, nodata) = graph.with_elevation_nodata(&Grid::from_vec(w, h, heights.clone()).unwrap(), 12.0).unwrap();
             let masked: Vec<f64> = (0..w * h).map(|i| if nan[i] { f64::INFINITY } else { costs[i] }).collect();
