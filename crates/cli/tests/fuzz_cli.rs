@@ -6,12 +6,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::time::Duration;
 
-mod mutation;
+use crate::mutation;
 
 use proptest::prelude::*;
 use proptest::test_runner::TestRunner;

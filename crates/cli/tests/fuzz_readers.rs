@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-mod mutation;
+use crate::mutation;
 
 use proptest::prelude::*;
 use proptest::test_runner::TestRunner;

@@ -9,7 +9,7 @@
     reason = "test and benchmark sizes, indices and counts are small"
 )]
 
-mod common;
+use crate::common;
 
 use common::{fixture, json, terrawatt, write};
 

@@ -16,7 +16,7 @@
     reason = "test and benchmark sizes, indices and counts are small"
 )]
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

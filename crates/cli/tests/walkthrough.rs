@@ -8,7 +8,7 @@
 //! measurements, an estimated energy map (PNG and grid) and a planned path (GeoJSON). Also a ROS
 //! map as the class map.
 
-mod common;
+use crate::common;
 
 use common::{ok, terrawatt};
 

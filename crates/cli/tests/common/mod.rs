@@ -1,7 +1,7 @@
 //! Helpers shared by the CLI test binaries: running the program (optionally under a memory
 //! limit and a time limit), writing input files, and checking what every command promises.
 
-#![allow(dead_code, reason = "each test binary uses a different part")]
+#![allow(dead_code, reason = "not every helper is used by every build of the tests")]
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
 use std::path::{Path, PathBuf};
