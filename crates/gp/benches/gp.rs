@@ -139,7 +139,7 @@ fn path_energy(c: &mut Criterion) {
     group.finish();
 }
 
-/// The reduced-rank GP on issue 15's field scale: a 500 m × 500 m map of 1000 × 1000 cells
+/// The reduced-rank GP at field scale: a 500 m × 500 m map of 1000 × 1000 cells
 /// (0.5 m), the field test's kernel (`σ_f = 15`, `σ_d = 30 m`), `σ_ε = 3`, the default basis
 /// (`Basis::for_kernel`: 37 × 37 = 1369 functions); measurements at random positions.
 fn reduced_rank(c: &mut Criterion) {

@@ -432,11 +432,8 @@ fn reference_costs(graph: &GridGraph, reference: &mut [f32], chunks: &mut ChunkB
 /// `c` where `r` is `inf`), for the costs `costs` against the reference costs `reference`.
 ///
 /// In four independent lanes of selects (no branch on whether a cell fell, no chain of
-/// dependent minima and sums from cell to cell): 3× faster than the plain loop on a million
-/// cells (1.7–1.9 against 5.2–6.1 ms a pass, timed side by side in a scratch test, 2026-12-17:
-/// a 1000² uniform random map against the same with a third of its cells scaled by 0.9–1.1,
-/// where whether a cell fell is a coin flip); on the study episode, where whole classes change
-/// together and the plain loop's branch is predicted, the two are within noise.
+/// dependent minima and sums from cell to cell), because where whether a cell fell is a coin
+/// flip the plain loop's branch mispredicts (docs/notes.md has the timing).
 fn chunk_bounds(costs: &[f64], reference: &[f32]) -> (f64, f64, bool) {
     let (mut rho, mut decrease, mut opened) = ([1.0f64; 4], [0.0f64; 4], false);
     let mut lane = |k: usize, c: f64, r: f32| {

@@ -14,9 +14,8 @@
 //!
 //! Each timed routine hands back, with its result, the copy of the estimator or replanner it
 //! worked on, so that criterion drops it after the timing: the loop keeps one estimator and one
-//! replanner for the whole episode and never frees a copy of either (with n = 5000, dropping the
-//! estimator's copy with its Cholesky factors took about 5 ms; until 2026-12-23 it was
-//! inside `replan_graph_after_10_more`'s time).
+//! replanner for the whole episode and never frees a copy of either (dropping the estimator's
+//! copy with its Cholesky factors is milliseconds at n = 5000, work the loop never does).
 
 #![allow(clippy::expect_used, reason = "benchmark inputs are constructed valid; a failure is a bug to see")]
 use std::hint::black_box;
@@ -43,7 +42,7 @@ fn replan(c: &mut Criterion) {
         .collect();
     // The optimal path's cells (the 1000² episode ends with 1226 measurements), or as many plus
     // cells of more paths across the map (corner to corner the other way, the mid-lines, the
-    // quarter-lines), to `TERRAWATT_BENCH_N` (5000: issue 15's replan target; at most what
+    // quarter-lines), to `TERRAWATT_BENCH_N` (5000: the field-scale replan target; at most what
     // those paths hold).
     let target_n: usize = std::env::var("TERRAWATT_BENCH_N")
         .map(|v| v.parse().expect("TERRAWATT_BENCH_N must be a number of measurements, e.g. 5000"))
