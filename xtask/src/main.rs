@@ -478,7 +478,7 @@ fn field_table(args: &ReproduceArgs, root: &std::path::Path, results: &std::path
 }
 
 /// One figure per scenario (truth + the four trajectories) and the initialisation figure, in
-/// `results/figures/` ([`terrawatt_figures::table_figures`]).
+/// `results/figures/` ([`terrawatt_experiments::table_figures`]).
 fn figures(
     root: &std::path::Path,
     results: &std::path::Path,
