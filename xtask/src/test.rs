@@ -114,34 +114,59 @@ fn python(root: &Path) -> Result<PathBuf> {
     Ok(py)
 }
 
+/// Runs `cmd` with its output captured, and shows the output only if it fails: for a step that
+/// runs beside another whose output is being shown.
+fn run_quietly(what: &str, cmd: &mut Command) -> Result<()> {
+    let out = cmd.output().with_context(|| format!("{what}: cannot start {:?}", cmd.get_program()))?;
+    if !out.status.success() {
+        std::io::stderr().write_all(&out.stdout)?;
+        std::io::stderr().write_all(&out.stderr)?;
+        bail!("{what} failed ({})", out.status);
+    }
+    Ok(())
+}
+
 /// Runs every test.
+///
+/// The release builds the Python tests need (the `terrawatt` binary, the extension module) run
+/// on a second thread while the Rust tests build and run: they are another profile's target
+/// directory, so neither waits for the other's lock, and a 2-core machine keeps both cores busy
+/// through the tests' serial stretches.
 pub fn test(root: &Path, args: &TestArgs) -> Result<()> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut counts = Counts::default();
-    run_counted(
-        "the Rust tests (cargo test --workspace)",
-        Runner::Cargo,
-        Command::new(&cargo).current_dir(root).args(["test", "--workspace"]),
-        &mut counts,
-    )?;
-    run(
-        "the terrawatt binary the Python tests compare with (release)",
-        Command::new(&cargo).current_dir(root).args(["build", "--release", "--quiet", "-p", "terrawatt-cli"]),
-    )?;
     let py = python(root)?;
     let prefix = Command::new(&py)
         .args(["-c", "import sys; print(sys.prefix)"])
         .output()
         .with_context(|| format!("running {}", py.display()))?;
     let prefix = String::from_utf8(prefix.stdout).context("sys.prefix")?.trim().to_owned();
-    run(
-        "the Python package, built by maturin into the test environment",
-        Command::new(&py)
-            .current_dir(root.join("crates/python"))
-            .args(["-m", "maturin", "develop", "--release", "--quiet"])
-            .env("VIRTUAL_ENV", &prefix)
-            .env("CARGO", &cargo),
-    )?;
+    let mut counts = Counts::default();
+    let (rust, release) = std::thread::scope(|scope| {
+        let release = scope.spawn(|| -> Result<()> {
+            eprintln!("== beside the Rust tests: the terrawatt binary the Python tests compare with (release), then the Python package, built by maturin into the test environment");
+            run_quietly(
+                "the terrawatt binary the Python tests compare with (release)",
+                Command::new(&cargo).current_dir(root).args(["build", "--release", "--quiet", "-p", "terrawatt-cli"]),
+            )?;
+            run_quietly(
+                "the Python package, built by maturin into the test environment",
+                Command::new(&py)
+                    .current_dir(root.join("crates/python"))
+                    .args(["-m", "maturin", "develop", "--release", "--quiet"])
+                    .env("VIRTUAL_ENV", &prefix)
+                    .env("CARGO", &cargo),
+            )
+        });
+        let rust = run_counted(
+            "the Rust tests (cargo test --workspace)",
+            Runner::Cargo,
+            Command::new(&cargo).current_dir(root).args(["test", "--workspace"]),
+            &mut counts,
+        );
+        (rust, release.join())
+    });
+    rust?;
+    release.map_err(|_| anyhow::anyhow!("the release builds' thread panicked"))??;
     run_counted(
         "the Python tests (pytest crates/python/tests)",
         Runner::Pytest,
