@@ -737,7 +737,8 @@ mod tests {
                 .unwrap();
             prop_assert_eq!(&got, &want);
             prop_assert_eq!((got.min_cost_j_per_m(), got.max_cost_j_per_m()), (want.min_cost_j_per_m(), want.max_cost_j_per_m()));
-            prop_assert_eq!(nodata.len(), nan.iter().filter(|&&b| b).count());
+            let want_nodata: Vec<Cell> = (0..w * h).filter(|&i| nan[i]).map(|i| Cell::new(i % w, i / w)).collect();
+            prop_assert_eq!(nodata, want_nodata);
         }
     }
 }

@@ -1,10 +1,9 @@
-//! Helpers shared by the CLI test binaries: running the program (optionally under a memory
+//! Helpers shared by the CLI's test modules: running the program (optionally under a memory
 //! limit and a time limit), writing input files, and checking what every command promises.
 
-#![allow(dead_code, reason = "not every helper is used by every build of the tests")]
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a test that cannot set up should fail loudly")]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -139,11 +138,6 @@ pub fn validate_geojson(text: &str) -> Result<(), String> {
         }
     }
     Ok(())
-}
-
-/// A path buffer from a string.
-pub fn pb(s: &str) -> PathBuf {
-    PathBuf::from(s)
 }
 
 /// Writes a map_server map in raw mode: `NAME.pgm` of `pixels` (`width` per row, row 0 at the

@@ -3,8 +3,6 @@
 //! (`crates/cli/tests/fuzz_cli.rs`): seeded random edits of a
 //! valid input's bytes.
 
-#![allow(dead_code, reason = "not every helper is used by every build of the tests")]
-
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 
